@@ -1,0 +1,1 @@
+"""CAN protocol (DBC via cantools) and bus construction (python-can); no rclpy."""

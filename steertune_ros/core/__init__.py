@@ -1,0 +1,1 @@
+"""Pure numpy/scipy algorithm core: no rclpy import anywhere below this package."""
