@@ -1,0 +1,266 @@
+"""Tests for steertune_ros.core.plant_id (step-experiment identification)."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from steertune_ros.core.plant import PlantConfig, SteeringPlant
+from steertune_ros.core.plant_id import (PlantIdentificationError, StepFit, _jacobian, fit_step,
+                                         step_response)
+
+TS = 0.01
+
+
+def step_experiment(K, tau, sigma, seed, u_step, T, delay=0.0, n_pre=20, **cfg):
+    """Hold zero for n_pre samples, then step; t = 0 is the step instant."""
+    cfg.setdefault("gamma_min", -10.0)
+    cfg.setdefault("gamma_max", 10.0)
+    plant = SteeringPlant(PlantConfig(K=K, tau=tau, delay=delay, noise_sigma=sigma, seed=seed,
+                                      Ts=TS, **cfg))
+    n = int(round(T / TS))
+    y_pre = plant.simulate(np.zeros(n_pre))
+    y = plant.simulate(np.full(n, u_step))
+    t = np.r_[np.arange(-n_pre + 1, 1) * TS, np.arange(1, n + 1) * TS]
+    return t, np.r_[y_pre, y]
+
+
+@pytest.mark.parametrize("K, tau, u, theta", [(1.0, 0.1, 1.0, 0.0), (0.145, 0.118, 0.5, 0.17),
+                                              (2.0, 1.0, -0.3, 0.05), (0.5, 0.01, 1.0, 0.013)])
+def test_step_response_matches_ode(K, tau, u, theta):
+    t_eval = np.linspace(0.0, 3.0, 301)
+
+    def rhs(t, x):
+        u_del = u if t >= theta else 0.0
+        return [x[1], (K * u_del - x[1]) / tau]
+
+    # Integrate the delay interval and the active interval separately (input jumps at theta).
+    y = np.zeros_like(t_eval)
+    after = t_eval >= theta
+    sol = solve_ivp(rhs, (theta, 3.0), [0.0, 0.0], t_eval=t_eval[after], rtol=1e-11,
+                    atol=1e-13, method="LSODA" if tau < 0.05 else "DOP853")
+    y[after] = sol.y[0]
+    np.testing.assert_allclose(step_response(t_eval, K, tau, u, theta), y, rtol=1e-7, atol=1e-10)
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.17, 0.0437])
+def test_step_response_equals_exact_zoh_plant_samples(delay):
+    K, tau, u = 0.145, 0.118, 0.5
+    t, y = step_experiment(K, tau, 0.0, 0, u, 2.0, delay=delay)
+    np.testing.assert_allclose(y, step_response(t, K, tau, u, delay), rtol=1e-10, atol=1e-14)
+
+
+def test_analytic_jacobian_matches_finite_differences():
+    ts = np.linspace(0.0, 2.0, 201)
+    p = np.array([0.7, 0.2, 0.1337])
+    J = _jacobian(ts, *p, -0.4, True)
+    h = 1e-6
+    for j in range(3):
+        dp = np.zeros(3)
+        dp[j] = h
+        fd = (step_response(ts, *(p + dp)[:2], -0.4, (p + dp)[2])
+              - step_response(ts, *(p - dp)[:2], -0.4, (p - dp)[2])) / (2 * h)
+        np.testing.assert_allclose(J[:, j], fd, rtol=1e-5, atol=1e-8)
+
+
+def test_step_response_rejects_bad_parameters():
+    with pytest.raises(ValueError, match="tau"):
+        step_response([0.0, 1.0], 1.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="theta"):
+        step_response([0.0, 1.0], 1.0, 0.1, 1.0, theta=-0.1)
+
+
+@pytest.mark.parametrize("fit_delay", [False, True])
+def test_noise_free_fit_is_exact(fit_delay):
+    K, tau, theta = 0.6, 0.25, (0.0437 if fit_delay else 0.0)
+    t, y = step_experiment(K, tau, 0.0, 0, 0.8, 3.0, delay=theta)
+    fit = fit_step(t, y, 0.8, fit_delay=fit_delay)
+    np.testing.assert_allclose([fit.K, fit.tau, fit.theta], [K, tau, theta], rtol=1e-6,
+                               atol=1e-8)
+    assert fit.rmse < 1e-9 and fit.r2 == pytest.approx(1.0)
+    assert fit.model == ("lag_delay" if fit_delay else "lag")
+    assert fit.n_samples == 301  # t = 0 (the last pre-step sample) counts
+    assert math.isnan(fit.theta_se) != fit_delay
+
+
+# Tolerances at sigma = 1e-3, u_step = 0.5, 4 s step, six seeds each: K within 2 %, tau within
+# 5 %, except K = 0.1, tau = 0.05 whose lag offset K u tau = 2.5 mrad is only 2.5 sigma (25 %).
+@pytest.mark.parametrize("K", [0.1, 0.5, 1.0])
+@pytest.mark.parametrize("tau", [0.05, 0.3, 1.0])
+def test_fit_recovers_K_and_tau_on_noisy_steps(K, tau):
+    tol_tau = 0.25 if K * tau < 0.01 else 0.05
+    for seed in range(6):
+        t, y = step_experiment(K, tau, 1e-3, seed, 0.5, 4.0)
+        fit = fit_step(t, y, 0.5)
+        assert fit.K == pytest.approx(K, rel=0.02)
+        assert fit.tau == pytest.approx(tau, rel=tol_tau)
+        # The reported standard errors explain the error.
+        assert abs(fit.K - K) < 4 * fit.K_se
+        assert abs(fit.tau - tau) < 4 * fit.tau_se
+        assert fit.nfev < 50
+
+
+@pytest.mark.parametrize("fit_delay", [False, True])
+def test_standard_errors_are_calibrated(fit_delay):
+    K, tau, theta, sigma = 0.5, 0.2, (0.1 if fit_delay else 0.0), 0.003
+    est, se = [], []
+    for seed in range(24):
+        t, y = step_experiment(K, tau, sigma, seed, 0.5, 3.0, delay=theta)
+        f = fit_step(t, y, 0.5, fit_delay=fit_delay)
+        est.append((f.K, f.tau, f.theta))
+        se.append((f.K_se, f.tau_se, f.theta_se))
+    est, se = np.array(est), np.array(se)
+    p = 3 if fit_delay else 2
+    ratio = est[:, :p].std(axis=0, ddof=1) / se[:, :p].mean(axis=0)
+    assert np.all((ratio > 0.6) & (ratio < 1.6)), ratio
+    # No bias beyond the Monte-Carlo error of the mean.
+    bias = est[:, :p].mean(axis=0) - np.array([K, tau, theta])[:p]
+    assert np.all(np.abs(bias) < 3 * se[:, :p].mean(axis=0) / math.sqrt(24)), bias
+
+
+def test_negative_step_and_offset_initial_angle():
+    t, y = step_experiment(0.5, 0.2, 1e-3, 3, -0.6, 3.0)
+    ref = fit_step(t, y, -0.6)
+    shifted = fit_step(t, y + 0.3, -0.6)
+    explicit = fit_step(t[t > 0], y[t > 0] + 0.3, -0.6, y0=float(np.mean(y[t <= 0]) + 0.3))
+    assert ref.K == pytest.approx(0.5, rel=0.02) and ref.tau == pytest.approx(0.2, rel=0.05)
+    np.testing.assert_allclose([shifted.K, shifted.tau], [ref.K, ref.tau], rtol=1e-8)
+    np.testing.assert_allclose([explicit.K, explicit.tau], [ref.K, ref.tau], rtol=1e-8)
+    d = fit_step(t, y, -0.6, fit_delay=True)
+    assert d.K == pytest.approx(0.5, rel=0.02) and d.theta < 0.02
+
+
+THESIS = dict(K=0.145, tau=0.118, delay=0.17)
+
+
+def test_delay_free_fit_folds_the_delay_into_tau():
+    """Thesis 4.3/4.5.1: the delay-free NLS gives tau ~ 0.288 s on a 0.118 s lag + 0.17 s delay."""
+    for seed in range(5):
+        t, y = step_experiment(THESIS["K"], THESIS["tau"], 0.002, seed, 0.5, 5.0,
+                               delay=THESIS["delay"])
+        fit = fit_step(t, y, 0.5)
+        assert 0.27 < fit.tau < 0.33
+        assert fit.tau > 2.0 * THESIS["tau"]
+        assert fit.K == pytest.approx(THESIS["K"], rel=0.02)
+
+
+def test_delay_fit_recovers_the_thesis_plant():
+    # sigma = 0.002 rad, one 5 s step of u = 1.0, 20 pre-step samples. The reported standard
+    # errors are ~10 ms for theta and ~8 % for tau, so the 20 ms / 15 % targets are ~2 SE: they
+    # hold for the median over seeds and for the reported SE, and each seed is checked against
+    # 3.5 of its own SE (a per-seed 20 ms bound would fail ~1 seed in 10 by chance alone).
+    errs = []
+    for seed in range(8):
+        t, y = step_experiment(THESIS["K"], THESIS["tau"], 0.002, seed, 1.0, 5.0,
+                               delay=THESIS["delay"])
+        f = fit_step(t, y, 1.0, fit_delay=True)
+        e_theta, e_tau = f.theta - THESIS["delay"], f.tau / THESIS["tau"] - 1.0
+        errs.append((abs(e_theta), abs(e_tau)))
+        assert abs(e_theta) < 3.5 * f.theta_se
+        assert abs(f.tau - THESIS["tau"]) < 3.5 * f.tau_se
+        assert f.theta_se < 0.02 and f.tau_se < 0.15 * THESIS["tau"]
+        assert f.K == pytest.approx(THESIS["K"], rel=0.01)
+    med = np.median(errs, axis=0)
+    assert med[0] < 0.020 and med[1] < 0.15
+    assert np.mean(np.array(errs)[:, 0] < 0.020) >= 0.75
+
+
+def test_delay_fit_is_robust_to_tilt_and_wiggle():
+    """Thesis 4.1: a sensitive sensor adds body tilt; a slow small drift must not derail the fit."""
+    t, y = step_experiment(THESIS["K"], THESIS["tau"], 0.002, 1, 1.0, 5.0, delay=THESIS["delay"])
+    tilt = 0.002 * np.sin(2 * np.pi * 0.4 * t) * (t > 0) + 0.001 * np.exp(-t / 0.3) * (t > 0) \
+        * np.sin(2 * np.pi * 3.0 * t)
+    f = fit_step(t, y + tilt, 1.0, fit_delay=True)
+    # A correlated 2 mrad tilt biases the split by a few SE (~35 ms here) but must not derail it.
+    assert abs(f.theta - THESIS["delay"]) < 0.05
+    assert f.tau == pytest.approx(THESIS["tau"], rel=0.4)
+    assert f.K == pytest.approx(THESIS["K"], rel=0.02)
+    assert f.r2 > 0.999
+    lag = fit_step(t, y + tilt, 1.0)
+    assert 0.27 < lag.tau < 0.34
+
+
+def test_fit_delay_zero_delay_plant_and_theta_max():
+    t, y = step_experiment(1.0, 0.3, 1e-3, 0, 0.5, 3.0)
+    f = fit_step(t, y, 0.5, fit_delay=True)
+    assert f.theta < 0.01 and f.tau == pytest.approx(0.3, rel=0.05)
+    t, y = step_experiment(1.0, 0.1, 1e-3, 0, 0.5, 3.0, delay=0.3)
+    capped = fit_step(t, y, 0.5, fit_delay=True, theta_max=0.1)
+    assert capped.theta <= 0.1 + 1e-12
+
+
+def test_as_dict():
+    t, y = step_experiment(1.0, 0.3, 1e-3, 0, 0.5, 3.0)
+    d = fit_step(t, y, 0.5).as_dict()
+    assert set(d) == {f for f in StepFit.__dataclass_fields__}
+    assert isinstance(d["n_samples"], int) and isinstance(d["K"], float) and d["model"] == "lag"
+
+
+# ---- failure reasons -------------------------------------------------------------------------
+
+def reason(*args, **kwargs):
+    with pytest.raises(PlantIdentificationError) as info:
+        fit_step(*args, **kwargs)
+    assert isinstance(info.value, ValueError)
+    return info.value.reason
+
+
+@pytest.mark.parametrize("fit_delay", [False, True])
+def test_no_motion_inside_the_deadband(fit_delay):
+    t, y = step_experiment(1.0, 0.1, 2e-3, 0, 0.25, 3.0, d_pos=0.3, d_neg=0.3)
+    assert reason(t, y, 0.25, fit_delay=fit_delay) == "no_motion"
+    assert reason(t, np.zeros_like(t), 0.25, fit_delay=fit_delay) == "no_motion"
+
+
+@pytest.mark.parametrize("fit_delay", [False, True])
+def test_saturated_at_the_mechanical_stop(fit_delay):
+    t, y = step_experiment(1.0, 0.1, 1e-3, 0, 0.5, 4.0, gamma_max=0.5)
+    assert reason(t, y, 0.5, fit_delay=fit_delay) == "saturated"
+    active = y < 0.48  # the caller may pass only the part before the stop
+    f = fit_step(t[active], y[active], 0.5, fit_delay=fit_delay)
+    assert f.K == pytest.approx(1.0, rel=0.02)
+
+
+def test_saturated_when_input_switched_off_inside_the_data():
+    plant = SteeringPlant(PlantConfig(K=0.5, tau=0.1, noise_sigma=1e-3, gamma_max=5.0))
+    y = plant.simulate(np.r_[np.full(200, 0.5), np.zeros(200)])
+    t = np.arange(1, 401) * TS
+    assert reason(t, y, 0.5) == "saturated"
+
+
+def test_too_short():
+    t, y = step_experiment(1.0, 0.1, 1e-3, 0, 0.5, 0.15)  # 15 samples after the step
+    assert reason(t, y, 0.5) == "too_short"
+    t, y = step_experiment(1.0, 1.0, 1e-3, 0, 0.5, 0.6)  # 60 samples but only 0.6 tau
+    assert reason(t, y, 0.5) == "too_short"
+    assert reason(t, y, 0.5, fit_delay=True) == "too_short"
+    assert reason(np.array([0.0]), np.array([0.0]), 0.5) == "too_short"
+
+
+@pytest.mark.parametrize("fit_delay", [False, True])
+def test_not_converged_when_the_angle_moves_against_the_input(fit_delay):
+    t, y = step_experiment(0.5, 0.2, 1e-3, 0, 0.5, 3.0)
+    assert reason(t, -y, 0.5, fit_delay=fit_delay) == "not_converged"
+
+
+@pytest.mark.parametrize("mutate", [
+    lambda t, y: (t, np.r_[y[:-1], np.nan], 0.5),
+    lambda t, y: (t, y[:-1], 0.5),
+    lambda t, y: (t[::-1], y, 0.5),
+    lambda t, y: (np.r_[t[:5], t[4], t[6:]], y, 0.5),
+    lambda t, y: (t, y, 0.0),
+    lambda t, y: (t, y, float("inf")),
+    lambda t, y: (t, np.c_[y, y], 0.5),
+    lambda t, y: (t, np.r_[y[:-1], np.inf], 0.5),
+])
+def test_bad_input(mutate):
+    t, y = step_experiment(0.5, 0.2, 1e-3, 0, 0.5, 1.0)
+    assert reason(*mutate(t, y)) == "bad_input"
+
+
+def test_bad_options():
+    t, y = step_experiment(0.5, 0.2, 1e-3, 0, 0.5, 1.0)
+    assert reason(t, y, 0.5, Ts=0.0) == "bad_input"
+    assert reason(t, y, 0.5, theta_max=-1.0, fit_delay=True) == "bad_input"
+    assert reason(t, y, 0.5, y0=float("nan")) == "bad_input"
