@@ -1,0 +1,133 @@
+"""Open python-can buses with uniform error handling.
+
+On the vehicle the bridge uses ``interface='socketcan', channel='can0'``; tests and the lockstep
+simulator use ``interface='virtual'``.  The bitrate of a SocketCAN device is a property of the
+kernel interface (``ip link set can0 type can bitrate 500000``), not of the socket, and a
+virtual bus has none, so `bitrate` is only forwarded to interfaces that configure the
+controller themselves (PCAN, Kvaser, Vector, ...).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import can
+
+__all__ = [
+    "BusConfigError",
+    "BusError",
+    "bus_state_name",
+    "open_bus",
+]
+
+_LOG = logging.getLogger(__name__)
+
+# The kernel (ip link) owns the bitrate of these, or there is no bitrate at all.
+_NO_BITRATE_INTERFACES = frozenset({"socketcan", "virtual", "udp_multicast", "remote"})
+
+
+class BusError(RuntimeError):
+    """A CAN bus could not be opened or used."""
+
+
+class BusConfigError(BusError, ValueError):
+    """The arguments given to :func:`open_bus` are invalid."""
+
+
+def open_bus(
+    interface: str,
+    channel: str,
+    bitrate: int | None = None,
+    *,
+    receive_own_messages: bool = False,
+    preserve_timestamps: bool = False,
+    **kw,
+) -> can.BusABC:
+    """Open a python-can bus.
+
+    Parameters
+    ----------
+    interface : str
+        python-can interface name, e.g. ``'socketcan'`` or ``'virtual'``.
+    channel : str
+        Channel, e.g. ``'can0'``; for ``'virtual'`` any name (buses on the same name in one
+        process see each other's frames).
+    bitrate : int, optional
+        Bit rate in bit/s, forwarded only to interfaces that set it themselves; ignored (with a
+        log message) for ``socketcan`` and ``virtual``.
+    receive_own_messages : bool
+        Deliver frames sent by this bus object back to it.
+    preserve_timestamps : bool
+        ``'virtual'`` only: received frames keep the sender's ``timestamp`` instead of the
+        send time, which lets a simulator carry simulated time in the frames.
+    **kw
+        Further keyword arguments for ``can.Bus`` (e.g. ``can_filters``, ``fd``).
+
+    Returns
+    -------
+    can.BusABC
+        Open bus; the caller shuts it down (it is a context manager).
+
+    Raises
+    ------
+    BusConfigError
+        Invalid arguments (also a ``ValueError``).
+    BusError
+        python-can or the OS refused to open the bus.
+    """
+    if not isinstance(interface, str) or not interface.strip():
+        raise BusConfigError(f"interface must be a non-empty string, got {interface!r}")
+    if not isinstance(channel, str) or not channel.strip():
+        raise BusConfigError(f"channel must be a non-empty string, got {channel!r}")
+    if "bustype" in kw:
+        raise BusConfigError("use interface=, not the deprecated bustype=")
+    args = dict(kw)
+    if bitrate is not None:
+        if isinstance(bitrate, bool) or not isinstance(bitrate, int) or bitrate <= 0:
+            raise BusConfigError(f"bitrate must be a positive integer, got {bitrate!r}")
+        if interface in _NO_BITRATE_INTERFACES:
+            _LOG.info("bitrate %d ignored for interface %r (configure it with ip link)",
+                      bitrate, interface)
+        else:
+            args["bitrate"] = bitrate
+    if preserve_timestamps:
+        if interface != "virtual":
+            raise BusConfigError(
+                f"preserve_timestamps is only supported by interface 'virtual', not {interface!r}"
+            )
+        args["preserve_timestamps"] = True
+    try:
+        return can.Bus(
+            interface=interface,
+            channel=channel,
+            receive_own_messages=bool(receive_own_messages),
+            **args,
+        )
+    except (can.CanError, OSError, ValueError, ImportError, TypeError) as exc:
+        # ImportError: a backend whose driver library is missing; TypeError: bad kwargs.
+        raise BusError(
+            f"cannot open CAN bus interface={interface!r} channel={channel!r}: "
+            f"{type(exc).__name__}: {exc}"
+        ) from exc
+
+
+def bus_state_name(bus: can.BusABC) -> str:
+    """Return the controller state of `bus` as ``'ACTIVE'``, ``'PASSIVE'``, ``'ERROR'``.
+
+    Parameters
+    ----------
+    bus : can.BusABC
+        An open bus.
+
+    Returns
+    -------
+    str
+        The state name, or ``'UNKNOWN'`` if the interface cannot report it.
+    """
+    try:
+        state = bus.state
+    except (NotImplementedError, can.CanError, OSError, AttributeError):
+        return "UNKNOWN"
+    if isinstance(state, can.BusState) and state.name in ("ACTIVE", "PASSIVE", "ERROR"):
+        return state.name
+    return "UNKNOWN"

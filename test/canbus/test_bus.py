@@ -1,0 +1,110 @@
+"""Tests for steertune_ros.canbus.bus on python-can's virtual interface."""
+
+import logging
+import uuid
+
+import can
+import pytest
+
+from steertune_ros.canbus.bus import BusConfigError, BusError, bus_state_name, open_bus
+from steertune_ros.canbus.protocol import SteeringProtocol
+
+
+@pytest.fixture
+def channel():
+    return f"steertune-test-{uuid.uuid4().hex}"
+
+
+@pytest.fixture(scope="module")
+def proto():
+    return SteeringProtocol()
+
+
+def test_two_virtual_buses_exchange_frames(channel, proto):
+    with open_bus("virtual", channel) as sensor, open_bus("virtual", channel) as bridge:
+        for counter in range(5):
+            sensor.send(proto.encode_angle(0.1 * counter, counter))
+            sample = proto.decode_angle(bridge.recv(timeout=1.0))
+            assert sample.counter == counter
+            assert sample.angle == pytest.approx(0.1 * counter, abs=1e-6)
+            bridge.send(proto.encode_valve(12.3 * counter, sample.counter))
+            fields = proto.decode_valve(sensor.recv(timeout=1.0))
+            assert fields.counter == counter
+            assert fields.current_ma == pytest.approx(12.3 * counter, abs=0.05)
+        assert sensor.recv(timeout=0.01) is None  # no own messages by default
+        assert bridge.recv(timeout=0.01) is None
+
+
+def test_preserve_timestamps_carries_sender_time(channel, proto):
+    with open_bus("virtual", channel, preserve_timestamps=True) as tx, \
+            open_bus("virtual", channel) as rx:
+        tx.send(proto.encode_angle(0.2, 1, timestamp=42.125))
+        assert proto.decode_angle(rx.recv(timeout=1.0)).timestamp == 42.125
+
+
+def test_without_preserve_timestamps_send_time_is_used(channel, proto):
+    with open_bus("virtual", channel) as tx, open_bus("virtual", channel) as rx:
+        tx.send(proto.encode_angle(0.2, 1, timestamp=42.125))
+        assert rx.recv(timeout=1.0).timestamp != 42.125
+
+
+def test_receive_own_messages(channel, proto):
+    with open_bus("virtual", channel, receive_own_messages=True) as bus:
+        bus.send(proto.encode_valve(1.0, 3))
+        assert proto.decode_valve(bus.recv(timeout=1.0)).counter == 3
+
+
+def test_bitrate_ignored_for_virtual(channel, caplog):
+    with caplog.at_level(logging.INFO, logger="steertune_ros.canbus.bus"):
+        with open_bus("virtual", channel, bitrate=500_000) as bus:
+            assert isinstance(bus, can.BusABC)
+    assert "ignored" in caplog.text
+
+
+def test_unknown_interface_is_bus_error(channel):
+    with pytest.raises(BusError, match="no_such_interface"):
+        open_bus("no_such_interface", channel)
+
+
+def test_missing_socketcan_device_is_bus_error():
+    # No SocketCAN here (address family unsupported); on a CAN host the device is missing.
+    with pytest.raises(BusError, match="steertune_nodev0"):
+        open_bus("socketcan", "steertune_nodev0")
+
+
+@pytest.mark.parametrize("args, kwargs", [
+    (("", "x"), {}),
+    (("virtual", ""), {}),
+    (("virtual", None), {}),
+    (("virtual", "x", 0), {}),
+    (("virtual", "x", -5), {}),
+    (("virtual", "x", 1.5), {}),
+    (("socketcan", "can0"), {"preserve_timestamps": True}),
+    (("virtual", "x"), {"bustype": "virtual"}),
+])
+def test_bad_arguments(args, kwargs):
+    with pytest.raises(BusConfigError):
+        open_bus(*args, **kwargs)
+    assert issubclass(BusConfigError, ValueError) and issubclass(BusConfigError, BusError)
+
+
+def test_bus_state_name(channel):
+    with open_bus("virtual", channel) as bus:
+        assert bus_state_name(bus) == "ACTIVE"
+
+    class Fake:
+        def __init__(self, state):
+            self._state = state
+
+        @property
+        def state(self):
+            if isinstance(self._state, Exception):
+                raise self._state
+            return self._state
+
+    assert bus_state_name(Fake(can.BusState.PASSIVE)) == "PASSIVE"
+    assert bus_state_name(Fake(can.BusState.ERROR)) == "ERROR"
+    assert bus_state_name(Fake(NotImplementedError())) == "UNKNOWN"
+    assert bus_state_name(Fake(can.CanOperationError("x"))) == "UNKNOWN"
+    assert bus_state_name(Fake("weird")) == "UNKNOWN"
+    assert bus_state_name(object()) == "UNKNOWN"
