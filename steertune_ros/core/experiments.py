@@ -1,0 +1,676 @@
+"""Standstill experiments as sample-driven state machines: the ramp (3.4.2.1) and the step (3.6.1).
+
+Each experiment is fed one angle sample at a time and answers with the normalised valve command
+``u_valve / V_max`` in ``[-1, 1]`` to hold until the next sample. The same objects run inside the
+ROS experiment nodes (one call per angle frame) and in offline simulation against the synthetic
+plant, so what is tested here is exactly what moves the vehicle.
+
+Every experiment is bounded: an angle window (the mechanical range minus a margin) that no command
+may drive past, a maximum duration, a check that the vehicle is at standstill before it starts, a
+"no motion" check, and an abort to zero on a non-finite angle. After each direction the vehicle is
+brought back toward the angle it started from.
+"""
+
+from __future__ import annotations
+
+import collections
+import enum
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+__all__ = [
+    "ExperimentError",
+    "Phase",
+    "Segment",
+    "Record",
+    "RampConfig",
+    "StepConfig",
+    "RampExperiment",
+    "StepExperiment",
+    "records_to_array",
+    "records_from_array",
+    "RECORD_FIELDS",
+]
+
+
+class ExperimentError(ValueError):
+    """Invalid experiment configuration or input."""
+
+
+class Phase(str, enum.Enum):
+    """Where an experiment is."""
+
+    IDLE = "idle"
+    SETTLE = "settle"
+    RAMP_UP = "ramp_up"
+    RAMP_DOWN = "ramp_down"
+    STEP = "step"
+    HOLD = "hold"
+    RETURN = "return"
+    DONE = "done"
+    ABORTED = "aborted"
+
+
+class Segment(enum.IntEnum):
+    """Kind of a recorded sample, stored numerically in the experiment data."""
+
+    BASELINE = 0
+    RAMP_UP = 1
+    RAMP_DOWN = 2
+    STEP = 3
+
+
+RECORD_FIELDS = ("t", "u_valve", "angle", "segment", "direction", "u_lti")
+"""Columns of the flat experiment data array (one row per recorded sample)."""
+
+
+@dataclass
+class Record:
+    """Samples recorded in one direction of an experiment."""
+
+    segment: Segment
+    direction: int
+    u_lti: float = float("nan")  # nominal useful actuation of a step; NaN for ramps
+    t: list = field(default_factory=list)
+    u_valve: list = field(default_factory=list)
+    angle: list = field(default_factory=list)
+
+    def append(self, t: float, u_valve: float, angle: float) -> None:
+        self.t.append(t)
+        self.u_valve.append(u_valve)
+        self.angle.append(angle)
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def arrays(self):
+        """Return ``(t, u_valve, angle)`` as float arrays."""
+        return (np.asarray(self.t, float), np.asarray(self.u_valve, float),
+                np.asarray(self.angle, float))
+
+
+def records_to_array(records) -> np.ndarray:
+    """Stack records into an ``(N, 6)`` array with columns `RECORD_FIELDS`."""
+    rows = []
+    for rec in records:
+        t, u, y = rec.arrays()
+        n = len(t)
+        rows.append(np.column_stack([t, u, y, np.full(n, float(rec.segment)),
+                                     np.full(n, float(rec.direction)), np.full(n, rec.u_lti)]))
+    if not rows:
+        return np.zeros((0, len(RECORD_FIELDS)))
+    return np.vstack(rows)
+
+
+def records_from_array(data) -> list:
+    """Split an ``(N, 6)`` array with columns `RECORD_FIELDS` back into records.
+
+    Consecutive rows with the same segment and direction form one record.
+    """
+    data = np.asarray(data, dtype=float)
+    if data.ndim != 2 or data.shape[1] != len(RECORD_FIELDS):
+        raise ExperimentError(
+            f"experiment data must have shape (N, {len(RECORD_FIELDS)}), got {data.shape}")
+    if not np.all(np.isfinite(data[:, :5])):
+        raise ExperimentError("experiment data holds non-finite t, u_valve, angle or labels")
+    records = []
+    current = None
+    for row in data:
+        key = (int(row[3]), int(row[4]))
+        if current is None or key != (int(current.segment), current.direction):
+            try:
+                segment = Segment(key[0])
+            except ValueError:
+                raise ExperimentError(f"unknown segment code {key[0]}") from None
+            if key[1] not in (-1, 1):
+                raise ExperimentError(f"direction must be +1 or -1, got {key[1]}")
+            current = Record(segment, key[1], float(row[5]))
+            records.append(current)
+        current.append(float(row[0]), float(row[1]), float(row[2]))
+    return records
+
+
+def _check(name, value, lo=None, hi=None, lo_open=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ExperimentError(f"{name} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ExperimentError(f"{name} must be finite, got {value!r}")
+    if lo is not None and (value <= lo if lo_open else value < lo):
+        raise ExperimentError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {value}")
+    if hi is not None and value > hi:
+        raise ExperimentError(f"{name} must be <= {hi}, got {value}")
+    return value
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Bounds shared by the experiments.
+
+    Attributes
+    ----------
+    angle_min, angle_max : float
+        Mechanical articulation range [rad].
+    margin : float
+        Distance kept from the mechanical range [rad].
+    max_duration : float
+        Hard time limit of the whole experiment [s].
+    settle_time : float
+        Zero-valve time before each direction, used to check standstill and record a baseline [s].
+    standstill_rate : float
+        Largest angle drift rate (least-squares slope over `settle_time`) that still counts as
+        standstill [rad/s].
+    standstill_timeout : float
+        Longest wait for standstill before a direction; past it the experiment aborts [s].
+    return_tol : float
+        The return to the start angle ends within this distance [rad].
+    return_timeout : float
+        Longest time allowed for a return [s].
+    return_gain : float
+        Useful actuation per rad of distance to the start angle during a return [1/rad].
+    return_slope : float
+        Rate at which the return raises its base command while the angle does not approach the
+        start angle (the deadband on the return side may still be unknown) [1/s].
+    brake_time : float
+        The return closes the valve while the angle would coast to the target within this time
+        at its current rate; an upper bound of lag plus delay [s].
+    """
+
+    angle_min: float = -0.7
+    angle_max: float = 0.7
+    margin: float = 0.1
+    max_duration: float = 180.0
+    settle_time: float = 1.0
+    standstill_rate: float = 0.002
+    standstill_timeout: float = 10.0
+    return_tol: float = 0.01
+    return_timeout: float = 30.0
+    return_gain: float = 2.0
+    return_slope: float = 0.05
+    brake_time: float = 1.0
+
+    def validate(self) -> None:
+        _check("angle_min", self.angle_min)
+        _check("angle_max", self.angle_max)
+        _check("margin", self.margin, 0.0)
+        if self.angle_max - self.margin <= self.angle_min + self.margin:
+            raise ExperimentError(
+                f"angle window [{self.angle_min}+{self.margin}, {self.angle_max}-{self.margin}] "
+                "is empty")
+        _check("max_duration", self.max_duration, 0.0, lo_open=True)
+        _check("settle_time", self.settle_time, 0.0)
+        _check("standstill_rate", self.standstill_rate, 0.0, lo_open=True)
+        _check("standstill_timeout", self.standstill_timeout, self.settle_time)
+        _check("return_tol", self.return_tol, 0.0, lo_open=True)
+        _check("return_timeout", self.return_timeout, 0.0, lo_open=True)
+        _check("return_gain", self.return_gain, 0.0, lo_open=True)
+        _check("return_slope", self.return_slope, 0.0, lo_open=True)
+        _check("brake_time", self.brake_time, 0.0)
+
+    @property
+    def window(self):
+        """Angle window ``(low, high)`` no command may drive past."""
+        return self.angle_min + self.margin, self.angle_max - self.margin
+
+
+@dataclass(frozen=True)
+class RampConfig:
+    """Slow valve ramp (3.4.2.1) in each direction, up until motion and back down until it stops.
+
+    Attributes
+    ----------
+    directions : tuple of int
+        Ramp directions, each +1 or -1, run in order.
+    start : float
+        Normalised valve command the ramp starts from (the thesis vehicle test started at
+        220 of 550 mA, 0.4); must lie below the deadband for the identification to work.
+    slope : float
+        Ramp slope alpha [1/s] in normalised valve units.
+    u_end : float
+        Largest normalised valve command the ramp may reach; reaching it without motion aborts
+        with "no motion".
+    motion_threshold : float
+        Angle change from the baseline that counts as motion [rad].
+    active_travel : float
+        Angle travel recorded past the motion threshold before the ramp turns down [rad].
+    ramp_down : bool
+        Ramp back down after the active part, to measure the stop current (hysteresis, 4.5.4).
+    rest_rate : float
+        Angle rate below which the vehicle counts as stopped on the way down [rad/s], estimated
+        as the least-squares slope over the last `rest_window` seconds (robust to sensor noise).
+    rest_window : float
+        Length of that slope window [s].
+    safety : SafetyConfig
+    """
+
+    directions: tuple = (1, -1)
+    start: float = 0.3
+    slope: float = 0.01
+    u_end: float = 1.0
+    motion_threshold: float = 0.01
+    active_travel: float = 0.08
+    ramp_down: bool = True
+    rest_rate: float = 0.003
+    rest_window: float = 1.0
+    safety: SafetyConfig = SafetyConfig()
+
+    def validate(self) -> None:
+        if not self.directions or any(d not in (1, -1) for d in self.directions):
+            raise ExperimentError(f"directions must be a non-empty list of +1/-1, got "
+                                  f"{self.directions!r}")
+        _check("start", self.start, 0.0, 1.0)
+        _check("slope", self.slope, 0.0, 1.0, lo_open=True)
+        _check("u_end", self.u_end, self.start, 1.0, lo_open=True)
+        _check("motion_threshold", self.motion_threshold, 0.0, lo_open=True)
+        _check("active_travel", self.active_travel, 0.0, lo_open=True)
+        _check("rest_rate", self.rest_rate, 0.0, lo_open=True)
+        _check("rest_window", self.rest_window, 0.05, lo_open=True)
+        self.safety.validate()
+
+
+@dataclass(frozen=True)
+class StepConfig:
+    """Step to ``u_step`` of useful actuation and back to zero (3.6.1) in each direction.
+
+    The step is applied through the ideal deadband inverse (3.4) with the identified half-widths,
+    so the LTI core sees exactly ``u_step`` when the deadband estimate is right.
+
+    Attributes
+    ----------
+    directions : tuple of int
+    u_step : float
+        Step amplitude in normalised useful actuation, in (0, 1].
+    duration : float
+        Step length [s]; the step ends earlier if the angle window would be left.
+    pre_time : float
+        Zero-valve samples kept before the onset for the initial angle [s].
+    post_time : float
+        Zero-valve hold recorded after the step [s].
+    d_pos, d_neg : float
+        Identified deadband half-widths in normalised valve units.
+    travel_limit : float
+        Largest angle travel from the start angle a step may cause [rad] (besides the window).
+    motion_threshold : float
+        A step that moves the angle less than this over its whole duration aborts with
+        "no motion" [rad].
+    safety : SafetyConfig
+    """
+
+    directions: tuple = (1, -1)
+    u_step: float = 0.8
+    duration: float = 2.5
+    pre_time: float = 0.5
+    post_time: float = 0.5
+    d_pos: float = 0.0
+    d_neg: float = 0.0
+    travel_limit: float = 0.3
+    motion_threshold: float = 0.01
+    safety: SafetyConfig = SafetyConfig()
+
+    def validate(self) -> None:
+        if not self.directions or any(d not in (1, -1) for d in self.directions):
+            raise ExperimentError(f"directions must be a non-empty list of +1/-1, got "
+                                  f"{self.directions!r}")
+        _check("u_step", self.u_step, 0.0, 1.0, lo_open=True)
+        _check("duration", self.duration, 0.0, lo_open=True)
+        _check("pre_time", self.pre_time, 0.0)
+        _check("post_time", self.post_time, 0.0)
+        _check("d_pos", self.d_pos, 0.0, 0.99)
+        _check("d_neg", self.d_neg, 0.0, 0.99)
+        _check("travel_limit", self.travel_limit, 0.0, lo_open=True)
+        _check("motion_threshold", self.motion_threshold, 0.0, lo_open=True)
+        self.safety.validate()
+
+
+class _Experiment:
+    """Common sequencing: settle, run one direction, return to the start angle, next direction."""
+
+    def __init__(self, safety: SafetyConfig, directions):
+        self._safety = safety
+        self._directions = list(directions)
+        self.phase = Phase.IDLE
+        self.reason = ""
+        self.records: list = []
+        self._t0 = None
+        self._t_phase = 0.0
+        self._dir_index = 0
+        self._u = 0.0
+        self._home = 0.0
+        self._settle = []
+        self._return_base = 0.0
+        self._return_best = 0.0
+        self._last = None
+        self._recent_samples = collections.deque(maxlen=20)
+        self.warnings: list = []  # (t, angle) of the previous sample
+
+    # -- public API -------------------------------------------------------------------------
+    @property
+    def done(self) -> bool:
+        """True once the experiment finished successfully."""
+        return self.phase is Phase.DONE
+
+    @property
+    def finished(self) -> bool:
+        """True once the experiment ended, successfully or not."""
+        return self.phase in (Phase.DONE, Phase.ABORTED)
+
+    @property
+    def direction(self) -> int:
+        """Direction of the current part (+1/-1), or 0 when not running."""
+        if self.finished or self.phase is Phase.IDLE:
+            return 0
+        return self._directions[min(self._dir_index, len(self._directions) - 1)]
+
+    @property
+    def command(self) -> float:
+        """Normalised valve command of the last sample."""
+        return self._u
+
+    def progress(self) -> float:
+        """Fraction of the experiment completed, in [0, 1]."""
+        if self.phase is Phase.DONE:
+            return 1.0
+        if self.phase is Phase.IDLE:
+            return 0.0
+        n = len(self._directions)
+        return min(0.999, (self._dir_index + self._part_progress()) / n)
+
+    def abort(self, reason: str) -> float:
+        """Stop now with `reason`; the command becomes zero."""
+        if not self.finished:
+            self.phase = Phase.ABORTED
+            self.reason = reason
+        self._u = 0.0
+        return 0.0
+
+    def update(self, t: float, angle: float) -> float:
+        """Advance one sample taken at time `t` [s] with measured `angle` [rad]; return the command.
+
+        A non-finite sample, a sample older than the previous one, or leaving the angle window
+        aborts the experiment and returns 0.
+        """
+        if self.finished:
+            self._u = 0.0
+            return 0.0
+        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+            return self.abort(f"non-finite sample time {t!r}")
+        if not math.isfinite(angle):
+            return self.abort(f"non-finite angle {angle!r}")
+        if self._last is not None and t <= self._last[0]:
+            return self.abort(f"sample time went backwards ({t} after {self._last[0]})")
+        low, high = self._safety.window
+        if not (self._safety.angle_min <= angle <= self._safety.angle_max):
+            return self.abort(f"angle {angle:.4f} rad outside the mechanical range "
+                              f"[{self._safety.angle_min}, {self._safety.angle_max}]")
+        if self._t0 is None:
+            self._t0 = t
+            self._home = angle
+            self._enter(Phase.SETTLE, t)
+        if t - self._t0 > self._safety.max_duration:
+            return self.abort(f"time limit of {self._safety.max_duration} s exceeded")
+        self._recent_samples.append((t, angle))
+        u = self._advance(t, angle)
+        # Never push further out of the window: only commands toward the centre pass there.
+        if (angle >= high and u > 0) or (angle <= low and u < 0):
+            if self.phase not in (Phase.RETURN,):
+                u = self._on_window(t, angle)
+            else:
+                u = 0.0
+        self._last = (t, angle)
+        self._u = float(np.clip(u, -1.0, 1.0))
+        return self._u
+
+    # -- sequencing ---------------------------------------------------------------------------
+    def _enter(self, phase: Phase, t: float) -> None:
+        self.phase = phase
+        self._t_phase = t
+        if phase is Phase.SETTLE:
+            self._settle = []
+
+    def _settle_step(self, t, angle) -> Optional[float]:
+        """Hold zero until the last `settle_time` seconds show no drift; None once settled.
+
+        Drift is the least-squares slope of the angle over the window, which averages out white
+        sensor noise. A vehicle still drifting after
+        ``standstill_timeout`` aborts the experiment: it is not at standstill.
+        """
+        s = self._safety
+        self._settle.append((t, angle))
+        while len(self._settle) > 2 and t - self._settle[1][0] >= s.settle_time:
+            self._settle.pop(0)
+        if t - self._t_phase < s.settle_time:
+            return 0.0
+        ts, angles = np.array(self._settle).T
+        drift = abs(float(np.polyfit(ts - ts[-1], angles, 1)[0])) if len(ts) > 2 else 0.0
+        if drift <= s.standstill_rate:
+            return None
+        if t - self._t_phase >= s.standstill_timeout:
+            self.abort(f"not at standstill: the angle drifts at {drift:.4f} rad/s with zero "
+                       f"valve command after {s.standstill_timeout} s")
+        return 0.0
+
+    def _start_return(self, t: float, base: float, angle: float) -> None:
+        """Begin driving back to the start angle from a base command just past the deadband."""
+        self._return_base = min(abs(base), 0.95)
+        self._return_best = abs(self._home - angle)
+        self._enter(Phase.RETURN, t)
+
+    def _return_step(self, t, angle) -> float:
+        """Drive toward the start angle without overshooting it; raise the base if stuck.
+
+        The command is ``base + clip(gain * |error|, 0.05, 0.5) * (1 - base)``: the base jumps
+        the (estimated) deadband and the proportional part slows the approach. While the angle
+        already moves toward the target fast enough to coast there within ``brake_time`` (the
+        lag and delay keep it moving after the valve closes) the valve is closed.
+        """
+        s = self._safety
+        error = self._home - angle
+        if abs(error) <= s.return_tol:
+            return self._next_direction(t)
+        if t - self._t_phase > s.return_timeout:
+            self.warnings.append(f"return to {self._home:.3f} rad incomplete after "
+                                 f"{s.return_timeout} s (angle {angle:.3f} rad)")
+            return self._next_direction(t)
+        toward = math.copysign(1.0, error) * self._rate()
+        if toward * s.brake_time >= abs(error):
+            return 0.0
+        if toward < s.return_tol / max(s.brake_time, 1e-6):
+            dt = t - self._last[0]
+            self._return_base = min(0.95, self._return_base + s.return_slope * dt)
+        push = float(np.clip(s.return_gain * abs(error), 0.05, 0.5))
+        return math.copysign(self._return_base + push * (1.0 - self._return_base), error)
+
+    def _rate(self) -> float:
+        """Least-squares angle rate over the recent samples [rad/s] (0 until enough samples)."""
+        if len(self._recent_samples) < 5:
+            return 0.0
+        ts, ys = np.array(self._recent_samples).T
+        return float(np.polyfit(ts - ts[-1], ys, 1)[0])
+
+    def _next_direction(self, t) -> float:
+        self._dir_index += 1
+        if self._dir_index >= len(self._directions):
+            self.phase = Phase.DONE
+        else:
+            self._enter(Phase.SETTLE, t)
+        return 0.0
+
+    def _on_window(self, t, angle) -> float:  # pragma: no cover - overridden
+        return self.abort(f"angle {angle:.4f} rad reached the window edge")
+
+    def _advance(self, t, angle) -> float:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def _part_progress(self) -> float:  # pragma: no cover - overridden
+        return 0.0
+
+
+class RampExperiment(_Experiment):
+    """Slow valve ramp in each direction: identifies start (and stop) currents of the deadband."""
+
+    def __init__(self, config: RampConfig = RampConfig()):
+        config.validate()
+        super().__init__(config.safety, config.directions)
+        self.config = config
+        self._baseline = 0.0
+        self._u_motion = None
+        self._record = None
+        self._down = None
+        self._moving_peak = 0.0
+
+    def _part_progress(self) -> float:
+        c = self.config
+        if self.phase is Phase.RAMP_UP:
+            return 0.1 + 0.6 * min(1.0, abs(self._u - c.start) / max(c.u_end - c.start, 1e-9))
+        if self.phase is Phase.RAMP_DOWN:
+            return 0.75
+        if self.phase is Phase.RETURN:
+            return 0.9
+        return 0.05
+
+    def _advance(self, t, angle) -> float:
+        c = self.config
+        sign = self.direction
+        if self.phase is Phase.SETTLE:
+            u = self._settle_step(t, angle)
+            if u is not None:
+                return u
+            self._baseline = float(np.mean([a for _, a in self._settle]))
+            self._home = self._baseline if self._dir_index == 0 else self._home
+            self._u_motion = None
+            self._recent = collections.deque(maxlen=10)
+            self._record = Record(Segment.RAMP_UP, sign)
+            self.records.append(self._record)
+            self._enter(Phase.RAMP_UP, t)
+        if self.phase is Phase.RAMP_UP:
+            mag = c.start + c.slope * (t - self._t_phase)
+            if mag > c.u_end:
+                if self._u_motion is None:
+                    return self.abort(f"no motion: the valve reached {c.u_end:.3f} of V_max in "
+                                      f"direction {sign:+d} and the angle moved less than "
+                                      f"{c.motion_threshold} rad")
+                return self._turn_down(t, angle)
+            self._recent.append(angle)
+            moved = sign * (float(np.mean(self._recent)) - self._baseline)
+            if self._u_motion is None and moved < -c.motion_threshold:
+                return self.abort(f"angle moved against the command in direction {sign:+d}: "
+                                  "check the valve polarity")
+            if self._u_motion is None and moved > c.motion_threshold:
+                self._u_motion = mag
+            u = sign * mag
+            self._record.append(t, u, angle)
+            if self._u_motion is not None and moved > c.motion_threshold + c.active_travel:
+                return self._turn_down(t, angle)
+            return u
+        if self.phase is Phase.RAMP_DOWN:
+            mag = self._down_start - c.slope * (t - self._t_phase)
+            self._window.append((t, angle))
+            while t - self._window[0][0] > c.rest_window:
+                self._window.popleft()
+            stopped = False
+            if t - self._window[0][0] >= 0.9 * c.rest_window:
+                tw, aw = np.array(self._window).T
+                rate = sign * np.polyfit(tw - tw[-1], aw, 1)[0]
+                stopped = rate < c.rest_rate
+            if mag <= 0.0 or stopped:
+                self._start_return(t, self._u_motion, angle)
+                return 0.0
+            u = sign * mag
+            self._down.append(t, u, angle)
+            return u
+        if self.phase is Phase.RETURN:
+            return self._return_step(t, angle)
+        return 0.0
+
+    def _turn_down(self, t, angle) -> float:
+        c = self.config
+        if not c.ramp_down:
+            self._start_return(t, self._u_motion, angle)
+            return 0.0
+        self._down_start = abs(self._u)
+        self._window = collections.deque()
+        self._down = Record(Segment.RAMP_DOWN, self.direction)
+        self.records.append(self._down)
+        self._enter(Phase.RAMP_DOWN, t)
+        return self.direction * self._down_start
+
+    def _on_window(self, t, angle) -> float:
+        if self._u_motion is None:
+            return self.abort(f"angle {angle:.4f} rad reached the window edge before motion "
+                              "was detected")
+        self._start_return(t, self._u_motion, angle)
+        return 0.0
+
+
+class StepExperiment(_Experiment):
+    """Step to ``u_step`` of useful actuation and back in each direction (thesis 3.6.1)."""
+
+    def __init__(self, config: StepConfig = StepConfig()):
+        config.validate()
+        super().__init__(config.safety, config.directions)
+        self.config = config
+        self._record = None
+        self._onset = 0.0
+
+    def valve_for(self, direction: int) -> float:
+        """Return the normalised valve command giving ``u_step`` past the deadband (3.4)."""
+        c = self.config
+        d = c.d_pos if direction > 0 else c.d_neg
+        return direction * (d + c.u_step * (1.0 - d))
+
+    def _part_progress(self) -> float:
+        c = self.config
+        if self.phase is Phase.STEP and self._last is not None:
+            return 0.1 + 0.7 * min(1.0, (self._last[0] - self._onset) / c.duration)
+        if self.phase is Phase.HOLD:
+            return 0.8
+        if self.phase is Phase.RETURN:
+            return 0.9
+        return 0.05
+
+    def _advance(self, t, angle) -> float:
+        c = self.config
+        sign = self.direction
+        if self.phase is Phase.SETTLE:
+            u = self._settle_step(t, angle)
+            if u is not None:
+                return u
+            # The settled samples just before the onset give the fit its initial angle (t <= 0).
+            self._onset = t
+            pre = [(ts, a) for ts, a in self._settle if ts > t - c.pre_time - 1e-9] or \
+                self._settle[-1:]
+            self._record = Record(Segment.STEP, sign, sign * c.u_step)
+            self.records.append(self._record)
+            for ts, a in pre:
+                self._record.append(ts - t, 0.0, a)
+            self._start_angle = float(np.mean([a for _, a in pre]))
+            self._enter(Phase.STEP, t)
+        if self.phase is Phase.STEP:
+            travel = sign * (angle - self._start_angle)
+            low, high = self._safety.window
+            near_edge = angle >= high if sign > 0 else angle <= low
+            if t - self._onset >= c.duration or travel >= c.travel_limit or near_edge:
+                if travel < c.motion_threshold:
+                    return self.abort(f"no motion: the step in direction {sign:+d} moved the "
+                                      f"angle only {travel:.4f} rad in {c.duration} s")
+                self._enter(Phase.HOLD, t)
+                return 0.0
+            u = self.valve_for(sign)
+            if t > self._onset:
+                self._record.append(t - self._onset, u, angle)
+            return u
+        if self.phase is Phase.HOLD:
+            if t - self._t_phase >= c.post_time:
+                d = c.d_pos if sign > 0 else c.d_neg
+                self._start_return(t, d, angle)
+            return 0.0
+        if self.phase is Phase.RETURN:
+            return self._return_step(t, angle)
+        return 0.0
+
+    def _on_window(self, t, angle) -> float:
+        self._enter(Phase.HOLD, t)
+        return 0.0

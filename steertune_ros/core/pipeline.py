@@ -1,0 +1,375 @@
+"""The standstill auto-tuning pipeline: experiment records -> deadband, plant, ADRC settings.
+
+This is the logic of the tuner node, kept free of ROS so it can be tested and benchmarked
+directly, and so that a bag replay derives exactly what the vehicle derived:
+
+1. Deadband (thesis 3.4): A-pos on each ramp direction gives the start half-widths; the ramp back
+   down gives the stop half-widths (hysteresis, thesis 4.5.4).
+2. Plant (thesis 3.6.1, extended): the step in each direction is fitted with the delay-aware model
+   ``K e^{-theta s} / (s (tau s + 1))`` so the transport delay is not folded into ``tau``
+   (the thesis's Chapter 4 failure); the directions are combined by inverse-variance weighting.
+   Once ``theta`` is known the ramp fits are repeated with the command shifted by the delay.
+3. Tuning: the thesis rule (Table 3.2) or the delay-aware extension.
+
+Every stage checks plausibility and raises `PipelineError` with the stage and a reason, so a
+tuner can refuse to publish and keep the previous good tuning.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from . import tuning_rule
+from .deadband import Deadband
+from .deadband_id import DeadbandFit, DeadbandIdentificationError, identify_apos
+from .experiments import (RampConfig, RampExperiment, Record, Segment, StepConfig,
+                          StepExperiment)
+from .plant import PlantConfig, SteeringPlant
+from .plant_id import PlantIdentificationError, StepFit, fit_step
+from .tuning_rule import AdrcTuning, TuningError
+
+__all__ = [
+    "PipelineError",
+    "DeadbandResult",
+    "PlantResult",
+    "TuningReport",
+    "RULES",
+    "identify_deadband",
+    "identify_plant",
+    "tune",
+    "run_experiment",
+    "identify_offline",
+]
+
+RULES = ("thesis", "delay_aware")
+"""Names of the tuning rules `tune` accepts."""
+
+
+class PipelineError(ValueError):
+    """A pipeline stage could not produce a trustworthy result.
+
+    Attributes
+    ----------
+    stage : str
+        ``"deadband"``, ``"plant"`` or ``"tuning"``.
+    reason : str
+        What went wrong, for the operator.
+    """
+
+    def __init__(self, stage: str, reason: str):
+        super().__init__(f"{stage}: {reason}")
+        self.stage = stage
+        self.reason = reason
+
+
+# ------------------------------------------------------------------------------------ deadband
+@dataclass(frozen=True)
+class DeadbandResult:
+    """Identified deadband in normalised valve units (``v_max = 1``).
+
+    Attributes
+    ----------
+    start : Deadband
+        Break-away half-widths (the thesis's deadband).
+    stop : Deadband or None
+        Release half-widths from the ramp back down, clamped to ``<= start``; None when the
+        experiment did not ramp down.
+    fits : dict
+        The individual A-pos fits keyed ``"start_pos"``, ``"start_neg"``, ``"stop_pos"``,
+        ``"stop_neg"``.
+    delay_shift : int
+        Samples by which the command was shifted against the angle (the identified delay).
+    """
+
+    start: Deadband
+    stop: Optional[Deadband]
+    fits: dict = field(default_factory=dict)
+    delay_shift: int = 0
+
+    @property
+    def hysteresis(self) -> bool:
+        """True if a stop deadband was measured and differs from the start deadband."""
+        return self.stop is not None and (self.stop.d_pos < self.start.d_pos
+                                          or self.stop.d_neg < self.start.d_neg)
+
+    def as_dict(self) -> dict:
+        out = {"d_pos": self.start.d_pos, "d_neg": self.start.d_neg,
+               "delay_shift_samples": self.delay_shift}
+        if self.stop is not None:
+            out.update(d_stop_pos=self.stop.d_pos, d_stop_neg=self.stop.d_neg)
+        out["fits"] = {k: {"d_hat": f.d_hat, "rmse": f.rmse, "n_samples": f.n_samples}
+                       for k, f in self.fits.items()}
+        return out
+
+
+def _shift(u: np.ndarray, y: np.ndarray, m: int):
+    """Pair angle sample ``k + m`` with command ``k``: the angle answers the command m late."""
+    if m <= 0:
+        return u, y
+    if m >= len(u) - 20:
+        raise PipelineError("deadband", f"delay shift of {m} samples leaves too few ramp samples")
+    return u[:-m], y[m:]
+
+
+def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10) -> DeadbandResult:
+    """Identify start (and stop) half-widths from ramp records (thesis 3.4.2, Appendix B).
+
+    Parameters
+    ----------
+    records : sequence of Record
+        Output of `RampExperiment`; needs one ``RAMP_UP`` record per direction (+1 and -1).
+        A direction that is missing takes the other direction's value (symmetric deadband), and
+        says so through the fit keys.
+    delay_samples : int
+        Transport delay in samples; the command is shifted by it before the fit, so the
+        identified current is the one that caused the motion, not the one applied when the motion
+        became visible.
+    min_segment : int
+        Smallest number of samples on each side of a breakpoint.
+
+    Raises
+    ------
+    PipelineError
+        With stage ``"deadband"`` if no ramp is usable or a fit fails.
+    """
+    fits: dict = {}
+    for rec in records:
+        if rec.segment not in (Segment.RAMP_UP, Segment.RAMP_DOWN):
+            continue
+        kind = "start" if rec.segment is Segment.RAMP_UP else "stop"
+        key = f"{kind}_{'pos' if rec.direction > 0 else 'neg'}"
+        _, u, y = rec.arrays()
+        u, y = _shift(u, y, int(delay_samples))
+        try:
+            fits[key] = identify_apos(u, y, min_segment=min_segment)
+        except DeadbandIdentificationError as exc:
+            if kind == "start":
+                raise PipelineError("deadband", f"ramp in direction "
+                                    f"{rec.direction:+d}: {exc}") from None
+            continue  # a missing stop current only disables the hysteresis compensation
+    if "start_pos" not in fits and "start_neg" not in fits:
+        raise PipelineError("deadband", "no ramp-up record in the experiment data")
+    d_pos = fits.get("start_pos", fits.get("start_neg")).d_hat
+    d_neg = fits.get("start_neg", fits.get("start_pos")).d_hat
+    for name, d in (("positive", d_pos), ("negative", d_neg)):
+        if not 0.0 <= d < 0.95:
+            raise PipelineError("deadband", f"implausible {name} half-width {d:.4f} of V_max")
+    start = Deadband(d_pos, d_neg, 1.0)
+    stop = None
+    if "stop_pos" in fits or "stop_neg" in fits:
+        s_pos = min(fits["stop_pos"].d_hat, d_pos) if "stop_pos" in fits else d_pos
+        s_neg = min(fits["stop_neg"].d_hat, d_neg) if "stop_neg" in fits else d_neg
+        stop = Deadband(s_pos, s_neg, 1.0)
+    return DeadbandResult(start, stop, fits, int(delay_samples))
+
+
+# --------------------------------------------------------------------------------------- plant
+@dataclass(frozen=True)
+class PlantResult:
+    """Identified plant ``K e^{-theta s} / (s (tau s + 1))``, directions combined.
+
+    Attributes
+    ----------
+    K, tau, theta : float
+        Inverse-variance weighted estimates over the step directions.
+    K_se, tau_se, theta_se : float
+        Their standard errors.
+    fits : dict
+        The per-direction `StepFit` keyed ``"pos"``/``"neg"``.
+    """
+
+    K: float
+    tau: float
+    theta: float
+    K_se: float
+    tau_se: float
+    theta_se: float
+    fits: dict = field(default_factory=dict)
+
+    def as_dict(self) -> dict:
+        return {"K": self.K, "tau": self.tau, "theta": self.theta, "K_se": self.K_se,
+                "tau_se": self.tau_se, "theta_se": self.theta_se,
+                "fits": {k: f.as_dict() for k, f in self.fits.items()}}
+
+
+def _combine(values, ses):
+    values = np.asarray(values, float)
+    ses = np.asarray(ses, float)
+    if len(values) == 1 or not np.all(np.isfinite(ses)) or np.any(ses <= 0):
+        return float(np.mean(values)), float(np.max(ses)) if np.all(np.isfinite(ses)) else \
+            float("nan")
+    w = 1.0 / ses ** 2
+    return float(np.sum(w * values) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
+
+
+def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
+                   Ts: float = 0.01, max_rel_se: float = 0.25) -> PlantResult:
+    """Fit ``K``, ``tau`` (and ``theta``) to each step record and combine the directions.
+
+    Parameters
+    ----------
+    records : sequence of Record
+        Output of `StepExperiment`; ``STEP`` records carry the nominal useful actuation.
+    fit_delay : bool
+        Fit the transport delay (default); False reproduces the thesis's fit (3.16)-(3.18).
+    theta_max : float
+        Largest delay searched [s].
+    Ts : float
+        Sample time [s] (delay grid).
+    max_rel_se : float
+        Reject a fit whose ``K`` or ``tau`` standard error exceeds this fraction of the estimate.
+
+    Raises
+    ------
+    PipelineError
+        With stage ``"plant"``.
+    """
+    fits = {}
+    for rec in records:
+        if rec.segment is not Segment.STEP:
+            continue
+        t, _, y = rec.arrays()
+        key = "pos" if rec.direction > 0 else "neg"
+        try:
+            fit = fit_step(t, y, rec.u_lti, fit_delay=fit_delay, theta_max=theta_max, Ts=Ts)
+        except PlantIdentificationError as exc:
+            raise PipelineError("plant", f"step in direction {rec.direction:+d} "
+                                f"({exc.reason}): {exc}") from None
+        for name, val, se in (("K", fit.K, fit.K_se), ("tau", fit.tau, fit.tau_se)):
+            if not (math.isfinite(se) and se <= max_rel_se * abs(val)):
+                raise PipelineError("plant", f"step in direction {rec.direction:+d}: {name} = "
+                                    f"{val:.4g} is too uncertain (standard error {se:.3g})")
+        fits[key] = fit
+    if not fits:
+        raise PipelineError("plant", "no step record in the experiment data")
+    K, K_se = _combine([f.K for f in fits.values()], [f.K_se for f in fits.values()])
+    tau, tau_se = _combine([f.tau for f in fits.values()], [f.tau_se for f in fits.values()])
+    if fit_delay:
+        theta, theta_se = _combine([f.theta for f in fits.values()],
+                                   [f.theta_se for f in fits.values()])
+    else:
+        theta, theta_se = 0.0, float("nan")
+    return PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits)
+
+
+# -------------------------------------------------------------------------------------- tuning
+@dataclass(frozen=True)
+class TuningReport:
+    """Everything the pipeline derived, and the controller settings it implies."""
+
+    deadband: DeadbandResult
+    plant: PlantResult
+    tuning: AdrcTuning
+    rule: str
+    g: float = 0.1
+    Ts: float = 0.01
+    warnings: tuple = ()
+
+    def controller_parameters(self) -> dict:
+        """Return the controller node's parameter values (names as the node declares them)."""
+        stop = self.deadband.stop or self.deadband.start
+        return {
+            "order": int(self.tuning.order),
+            "b0": float(self.tuning.b0),
+            "omega_cl": float(self.tuning.omega_cl),
+            "k_eso": float(self.tuning.k_eso),
+            "half_gain": bool(self.tuning.half_gain),
+            "input_delay": int(getattr(self.tuning, "input_delay", 0)),
+            "deadband_pos": float(self.deadband.start.d_pos),
+            "deadband_neg": float(self.deadband.start.d_neg),
+            "deadband_stop_pos": float(stop.d_pos),
+            "deadband_stop_neg": float(stop.d_neg),
+            "g": float(self.g),
+        }
+
+    def as_dict(self) -> dict:
+        """Return a plain, YAML-ready summary."""
+        return {"rule": self.rule, "deadband": self.deadband.as_dict(),
+                "plant": self.plant.as_dict(), "controller": self.controller_parameters(),
+                "warnings": list(self.warnings)}
+
+
+def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_aware",
+         g: float = 0.1, Ts: float = 0.01) -> TuningReport:
+    """Apply a tuning rule to the identified plant.
+
+    Parameters
+    ----------
+    rule : {"thesis", "delay_aware"}
+        ``"thesis"`` is Table 3.2 on ``(K, tau)`` alone; ``"delay_aware"`` also respects
+        ``theta`` and feeds the ESO the delayed command (docs/delay_aware_tuning.md).
+
+    Raises
+    ------
+    PipelineError
+        With stage ``"tuning"``.
+    """
+    if rule not in RULES:
+        raise PipelineError("tuning", f"unknown rule {rule!r}; choose one of {RULES}")
+    warnings = []
+    try:
+        if rule == "thesis":
+            tuning = tuning_rule.thesis_rule(plant.K, plant.tau)
+            if plant.theta > 2 * Ts:
+                warnings.append(f"the thesis rule ignores the identified delay of "
+                                f"{plant.theta:.3f} s")
+        else:
+            tuning = tuning_rule.delay_aware_rule(plant.K, plant.tau, plant.theta, Ts=Ts)
+    except TuningError as exc:
+        raise PipelineError("tuning", str(exc)) from None
+    if len(plant.fits) == 2:
+        k_pos, k_neg = plant.fits["pos"].K, plant.fits["neg"].K
+        if abs(k_pos - k_neg) > 0.3 * max(k_pos, k_neg):
+            warnings.append(f"gain differs by direction (K+ {k_pos:.4g}, K- {k_neg:.4g}); the "
+                            "ESO absorbs the difference as disturbance")
+    return TuningReport(deadband, plant, tuning, rule, g, Ts, tuple(warnings))
+
+
+# ----------------------------------------------------------------------------- offline running
+def run_experiment(plant: SteeringPlant, experiment, *, Ts: float = 0.01, t0: float = 0.0,
+                   max_samples: int = 10_000_000):
+    """Run an experiment against a simulated plant, one sample at a time, as the node does.
+
+    Returns the experiment's records; raises `PipelineError` if it aborted.
+    """
+    y = plant.measure()
+    for k in range(max_samples):
+        u = experiment.update(t0 + k * Ts, y)
+        if experiment.finished:
+            break
+        y = plant.step(u)
+    if not experiment.done:
+        raise PipelineError("experiment", experiment.reason or "did not finish")
+    return experiment.records
+
+
+def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig(),
+                     step: StepConfig = StepConfig(), rule: str = "delay_aware",
+                     fit_delay: bool = True, seed: Optional[int] = None,
+                     g: float = 0.1) -> TuningReport:
+    """Run the whole standstill pipeline against a synthetic plant (valve normalised to 1).
+
+    The ramp identifies the deadband, the step (compensated with it) identifies the plant, the
+    ramp is re-fitted with the identified delay, and the rule gives the controller settings.
+    """
+    if plant_config.v_max != 1.0:
+        raise PipelineError("experiment", "identify_offline expects a normalised valve "
+                            f"(v_max = 1), got {plant_config.v_max}")
+    plant = SteeringPlant(plant_config)
+    if seed is not None:
+        plant.reset(seed=seed)
+    Ts = plant_config.Ts
+    ramp_records = run_experiment(plant, RampExperiment(ramp), Ts=Ts)
+    deadband = identify_deadband(ramp_records)
+    step = StepConfig(**{**step.__dict__, "d_pos": deadband.start.d_pos,
+                         "d_neg": deadband.start.d_neg})
+    step_records = run_experiment(plant, StepExperiment(step), Ts=Ts)
+    plant_result = identify_plant(step_records, fit_delay=fit_delay, Ts=Ts)
+    shift = int(round(plant_result.theta / Ts))
+    if shift > 0:
+        deadband = identify_deadband(ramp_records, delay_samples=shift)
+    return tune(deadband, plant_result, rule=rule, g=g, Ts=Ts)
