@@ -26,6 +26,8 @@ import can
 import cantools
 import cantools.database
 
+from ..config_paths import config_candidates, config_file
+
 __all__ = [
     "AngleSample",
     "ProtocolError",
@@ -36,7 +38,6 @@ __all__ = [
     "default_dbc_path",
 ]
 
-PACKAGE_NAME = "steertune_ros"
 _DBC_RELATIVE = Path("config") / "steering.dbc"
 
 
@@ -193,22 +194,12 @@ def default_dbc_path() -> Path:
     ProtocolError
         If neither location holds the file (reason ``"bad_dbc"``).
     """
-    candidates: list[Path] = []
-    try:
-        from ament_index_python.packages import get_package_share_directory
-    except ImportError:
-        get_package_share_directory = None
-    if get_package_share_directory is not None:
-        try:
-            candidates.append(Path(get_package_share_directory(PACKAGE_NAME)) / _DBC_RELATIVE)
-        except (LookupError, ValueError, OSError):
-            pass  # not installed in an ament prefix: use the source tree
-    candidates.append(Path(__file__).resolve().parents[2] / _DBC_RELATIVE)
-    for path in candidates:
-        if path.is_file():
-            return path
+    path = config_file(_DBC_RELATIVE.name)
+    if path is not None:
+        return path
     raise ProtocolError(
-        "steering DBC not found; looked in " + ", ".join(str(p) for p in candidates),
+        "steering DBC not found; looked in "
+        + ", ".join(str(p) for p in config_candidates(_DBC_RELATIVE.name)),
         "bad_dbc",
     )
 

@@ -25,11 +25,11 @@ import numpy as np
 
 from . import tuning_rule
 from .deadband import Deadband
-from .deadband_id import DeadbandFit, DeadbandIdentificationError, identify_apos
-from .experiments import (RampConfig, RampExperiment, Record, Segment, StepConfig,
+from .deadband_id import DeadbandIdentificationError, identify_apos
+from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
                           StepExperiment)
 from .plant import PlantConfig, SteeringPlant
-from .plant_id import PlantIdentificationError, StepFit, fit_step
+from .plant_id import PlantIdentificationError, fit_step
 from .tuning_rule import AdrcTuning, TuningError
 
 __all__ = [
@@ -104,6 +104,17 @@ class DeadbandResult:
         out["fits"] = {k: {"d_hat": f.d_hat, "rmse": f.rmse, "n_samples": f.n_samples}
                        for k, f in self.fits.items()}
         return out
+
+
+def _plain(value):
+    """Convert numpy scalars and containers to plain Python for YAML."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def _shift(u: np.ndarray, y: np.ndarray, m: int):
@@ -288,9 +299,9 @@ class TuningReport:
 
     def as_dict(self) -> dict:
         """Return a plain, YAML-ready summary."""
-        return {"rule": self.rule, "deadband": self.deadband.as_dict(),
-                "plant": self.plant.as_dict(), "controller": self.controller_parameters(),
-                "warnings": list(self.warnings)}
+        return _plain({"rule": self.rule, "deadband": self.deadband.as_dict(),
+                       "plant": self.plant.as_dict(), "controller": self.controller_parameters(),
+                       "warnings": list(self.warnings)})
 
 
 def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_aware",

@@ -1,0 +1,28 @@
+# Default parameters of the steertune_ros nodes (ros2 run ... --ros-args --params-file this).
+# autotune loads this file unless --params-file names another. Vehicle-specific values to check
+# before a real run: the articulation range (angle_min/angle_max), the ramp start current and
+# the valve limit (can_bridge v_max_ma).
+can_bridge:
+  ros__parameters:
+    cmd_timeout: 0.1
+    sensor_timeout: 0.1
+ramp_experiment:
+  ros__parameters:
+    start: 0.3
+    slope: 0.01
+    angle_min: -0.7
+    angle_max: 0.7
+    margin: 0.1
+step_experiment:
+  ros__parameters:
+    u_step: 0.8
+    duration: 2.5
+    travel_limit: 0.3
+    angle_min: -0.7
+    angle_max: 0.7
+    margin: 0.1
+controller:
+  ros__parameters:
+    angle_timeout: 0.1
+    reference_min: -0.45
+    reference_max: 0.45

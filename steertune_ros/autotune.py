@@ -1,0 +1,445 @@
+"""``ros2 run steertune_ros autotune``: the standstill auto-tuning run, end to end.
+
+ramp -> deadband -> step -> K, tau, delay -> tuning rule -> controller configured -> validation
+sweep (NRMSE, HFR) -> summary. All nodes of the stack run in this process on one executor, and
+every step goes through their ROS interfaces (services, parameters, topics), exactly as it would
+with the nodes in separate processes. With no arguments it runs against the built-in simulated
+vehicle on a python-can virtual bus, on simulated time (deterministic: the same seed gives the
+same tuning). ``--interface socketcan --channel can0 --yes`` runs it on a vehicle.
+
+On Ctrl-C, SIGTERM or any fault the valve goes to zero and the bag is finalised.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import SetBool, Trigger
+
+from .config_paths import config_file
+from .core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
+from .nodes.can_bridge import CanBridge
+from .nodes.controller import Controller
+from .nodes.interfaces import (CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
+                               TUNER_SUMMARY_TOPIC, status_values)
+from .nodes.ramp_experiment import RampExperimentNode
+from .nodes.recorder import Recorder
+from .nodes.sim_vehicle import SimVehicle, load_plant_config
+from .nodes.step_experiment import StepExperimentNode
+from .nodes.tuner import Tuner
+
+__all__ = ["AutotuneError", "AutotuneResult", "Autotune", "build_parser", "main"]
+
+NRMSE_MAX = 0.5   # thesis 3.5.2.3 acceptance anchors
+HFR_MAX = 0.01
+
+
+class AutotuneError(RuntimeError):
+    """The run stopped before producing a tuning; the message says where and why."""
+
+
+@dataclass
+class AutotuneResult:
+    """What a run produced."""
+
+    ok: bool = False
+    reason: str = ""
+    bag: str = ""
+    params_file: str = ""
+    summary: dict = field(default_factory=dict)
+    validation: dict = field(default_factory=dict)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="autotune", description="Standstill auto-tuning of the steering ADRC.")
+    parser.add_argument("--yes", action="store_true",
+                        help="confirm that the vehicle may move (required on a real bus)")
+    parser.add_argument("--interface", default="virtual",
+                        help="python-can interface (virtual: built-in simulated vehicle; "
+                             "socketcan on a vehicle)")
+    parser.add_argument("--channel", default="",
+                        help="CAN channel (default: a fresh virtual channel, or can0)")
+    parser.add_argument("--no-sim", action="store_true",
+                        help="do not start the built-in simulated vehicle on a virtual bus "
+                             "(something else simulates the vehicle on the channel)")
+    parser.add_argument("--vehicle-config", default="",
+                        help="YAML of the simulated vehicle (default config/sim_vehicle.yaml)")
+    parser.add_argument("--seed", type=int, default=0, help="noise seed of the simulation")
+    parser.add_argument("--output-dir", default="runs", help="where the run's bag goes")
+    parser.add_argument("--rule", choices=("delay_aware", "thesis"), default="delay_aware",
+                        help="tuning rule")
+    parser.add_argument("--validation-duration", type=float, default=60.0,
+                        help="length of the validation sine sweep in s (0: skip)")
+    parser.add_argument("--v-max-ma", type=float, default=550.0, help="valve current limit")
+    parser.add_argument("--phase-timeout", type=float, default=900.0,
+                        help="wall-clock limit of each phase in s")
+    parser.add_argument("--params-file", default="",
+                        help="ROS parameter YAML for the nodes (default config/steertune.yaml)")
+    parser.add_argument("--clock-every", type=int, default=10,
+                        help="simulation: publish /clock every N samples (node timers then "
+                             "tick at N samples of simulated time)")
+    parser.add_argument("--quiet", action="store_true", help="no progress output")
+    return parser
+
+
+class _Monitor(Node):
+    """The run's own node: service/parameter clients and the status it watches."""
+
+    def __init__(self, **kwargs):
+        super().__init__("autotune", **kwargs)
+        self.lock = threading.Lock()
+        self.statuses = {}
+        self.latest = {}
+        self.summary = None
+        self.outputs = []
+        self.collect = False
+        for name in ("ramp_experiment", "step_experiment", "controller"):
+            self.create_subscription(DiagnosticStatus, f"/{name}/status",
+                                     lambda m, n=name: self._on_status(n, m), LATCHED_QOS)
+        self.create_subscription(String, TUNER_SUMMARY_TOPIC, self._on_summary, LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, CONTROLLER_OUTPUT_TOPIC, self._on_output,
+                                 CONTROL_QOS)
+        self.clients_ = {
+            "ramp_start": self.create_client(Trigger, "/ramp_experiment/start"),
+            "ramp_abort": self.create_client(Trigger, "/ramp_experiment/abort"),
+            "step_start": self.create_client(Trigger, "/step_experiment/start"),
+            "step_abort": self.create_client(Trigger, "/step_experiment/abort"),
+            "arm": self.create_client(SetBool, "/controller/arm"),
+        }
+        self.params = {n: AsyncParameterClient(self, n) for n in ("step_experiment",
+                                                                  "controller")}
+
+    def _on_status(self, name, msg):
+        with self.lock:
+            self.statuses[name] = {"message": msg.message, **status_values(msg)}
+            self.latest = self.statuses[name]
+
+    def _on_summary(self, msg):
+        with self.lock:
+            self.summary = yaml.safe_load(msg.data)
+
+    def _on_output(self, msg):
+        if self.collect:
+            self.outputs.append(tuple(msg.data))
+
+
+class Autotune:
+    """One standstill auto-tuning run (build with parsed arguments, then `run`)."""
+
+    def __init__(self, args: argparse.Namespace, ros_args=None):
+        self.args = args
+        self.simulated = args.interface == "virtual" and not args.no_sim
+        self.channel = args.channel or (f"steertune_{uuid.uuid4().hex[:8]}"
+                                        if args.interface == "virtual" else "can0")
+        self.context = Context()
+        params_file = args.params_file or str(config_file("steertune.yaml") or "")
+        init_args = ["autotune", "--ros-args"] + (["--params-file", params_file]
+                                                  if params_file else []) + list(ros_args or [])
+        rclpy.init(args=init_args, context=self.context,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.nodes = []
+        self.executors = []
+        self._threads = []
+        self.sim = None
+        self.bridge = None
+        self.recorder = None
+        self._last_print = (None, -1.0, 0.0)
+
+    # ----------------------------------------------------------------------------- set-up
+    def _node(self, cls, *extra, **kw):
+        """Build a node of the stack in this run's context (simulated time if simulated)."""
+        overrides = [Parameter("use_sim_time", value=self.simulated), *extra]
+        node = cls(context=self.context, parameter_overrides=overrides, **kw)
+        self.nodes.append(node)
+        return node
+
+    def _bus_params(self):
+        return [Parameter("interface", value=self.args.interface),
+                Parameter("channel", value=self.channel)]
+
+    def _start(self) -> None:
+        a = self.args
+        if self.simulated:
+            path = a.vehicle_config or str(config_file("sim_vehicle.yaml") or "")
+            plant = load_plant_config(path) if path else None
+            self.sim = SimVehicle(plant, context=self.context, parameter_overrides=[
+                *self._bus_params(), Parameter("seed", value=a.seed),
+                Parameter("clock_every", value=a.clock_every),
+                Parameter("v_max_ma", value=a.v_max_ma)])
+            self.nodes.append(self.sim)
+        self.recorder = self._node(Recorder, *self._bus_params(),
+                                   Parameter("output_dir", value=a.output_dir))
+        self.bridge = self._node(CanBridge, *self._bus_params(),
+                                 Parameter("v_max_ma", value=a.v_max_ma))
+        self.ramp = self._node(RampExperimentNode)
+        self.step = self._node(StepExperimentNode)
+        self.controller = self._node(Controller)
+        self.params_file = str(self.recorder.path / "controller.yaml")
+        self.tuner = self._node(Tuner, Parameter("rule", value=a.rule),
+                                Parameter("params_file", value=self.params_file))
+        self.monitor = self._node(_Monitor)
+        # The 100 Hz path (bridge, experiments, controller) gets an executor of its own so its
+        # wait set stays small; recording, tuning and monitoring run beside it.
+        hot = (self.bridge, self.ramp, self.step, self.controller)
+        self.executors = [SingleThreadedExecutor(context=self.context) for _ in range(2)]
+        for node in self.nodes:
+            self.executors[0 if node in hot else 1].add_node(node)
+        self._threads = [threading.Thread(target=self._spin, args=(ex,), name=f"executor{i}",
+                                          daemon=True) for i, ex in enumerate(self.executors)]
+        for thread in self._threads:
+            thread.start()
+        if self.sim is not None:
+            self.sim.start_background()
+
+    def _spin(self, executor) -> None:
+        try:
+            executor.spin()
+        except Exception as exc:  # noqa: BLE001 - surface executor faults to the run
+            self._spin_error = exc
+
+    # ----------------------------------------------------------------------------- helpers
+    def _say(self, text: str) -> None:
+        if not self.args.quiet:
+            print(text, flush=True)
+
+    def _wait(self, what: str, predicate, timeout=None):
+        """Poll `predicate` (wall clock) until it returns a truthy value, showing progress."""
+        deadline = time.monotonic() + (timeout or self.args.phase_timeout)
+        while time.monotonic() < deadline:
+            value = predicate()
+            if value:
+                return value
+            if getattr(self, "_spin_error", None):
+                raise AutotuneError(f"executor failed: {self._spin_error}")
+            self._progress(what)
+            time.sleep(0.02)
+        raise AutotuneError(f"timed out waiting for {what}")
+
+    def _progress(self, what: str) -> None:
+        if self.args.quiet:
+            return
+        m = self.monitor
+        with m.lock:
+            status = m.statuses.get(what, {})
+            angle = m.latest.get("angle")
+            valve = float(m.latest.get("command", 0.0))
+        pct = float(status.get("progress", 0.0)) * 100.0
+        phase = status.get("phase", status.get("state", ""))
+        now = time.monotonic()
+        last_phase, last_pct, last_t = self._last_print
+        if phase != last_phase or pct >= last_pct + 10.0 or now - last_t > 2.0:
+            self._last_print = (phase, pct, now)
+            sim = f" t={self.sim.time:7.2f}s" if self.sim else ""
+            ang = "   n/a  " if angle is None else f"{float(angle):+.4f}"
+            print(f"  [{what:15s}] {phase:9s} {pct:5.1f}%  angle {ang} rad  valve "
+                  f"{valve:+.3f}{sim}", flush=True)
+
+    def _call(self, name: str, request, timeout=10.0):
+        client = self.monitor.clients_[name]
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise AutotuneError(f"service for {name} not available")
+        future = client.call_async(request)
+        self._wait(name, future.done, timeout)
+        return future.result()
+
+    def _set(self, node: str, **values) -> None:
+        future = self.monitor.params[node].set_parameters(
+            [Parameter(k, value=v) for k, v in values.items()])
+        self._wait(f"{node} parameters", future.done, 10.0)
+        for result in future.result().results:
+            if not result.successful:
+                raise AutotuneError(f"{node} rejected {values}: {result.reason}")
+
+    def _experiment(self, name: str) -> None:
+        response = self._call(f"{name[:4]}_start", Trigger.Request())
+        if not response.success:
+            raise AutotuneError(f"{name} refused to start: {response.message}")
+        self._say(f"{name}: started")
+
+        def finished():
+            s = self.monitor.statuses.get(name, {})
+            return s if s.get("phase") in ("done", "aborted") else None
+        status = self._wait(name, finished)
+        if status["phase"] == "aborted":
+            raise AutotuneError(f"{name} aborted: {status.get('reason') or status['message']}")
+        if status.get("warnings"):
+            self._say(f"{name}: warning: {status['warnings']}")
+        self._say(f"{name}: done")
+
+    def _summary(self, statuses) -> dict:
+        def ready():
+            s = self.monitor.summary
+            return s if s and s.get("status") in statuses else None
+        summary = self._wait("tuner", ready, 60.0)
+        return summary
+
+    # -------------------------------------------------------------------------------- run
+    def run(self) -> AutotuneResult:
+        result = AutotuneResult()
+        try:
+            self._start()
+            result.bag = str(self.recorder.path)
+            self._wait("angle", self._angle_seen, 20.0)
+            if not self.simulated and not self.args.yes:
+                raise AutotuneError("refusing to move a real vehicle without --yes")
+            if not self.recorder.healthy:
+                raise AutotuneError(f"cannot record: {self.recorder.last_error}")
+            self._say(f"autotune on {self.args.interface}:{self.channel}"
+                      f"{' (simulated vehicle)' if self.simulated else ''}; bag {result.bag}")
+            self._experiment("ramp_experiment")
+            deadband = self._summary(("ok", "rejected"))
+            if deadband["status"] != "ok" or deadband.get("stage") != "deadband":
+                raise AutotuneError(f"deadband identification failed: {deadband['reason']}")
+            d = deadband["deadband"]
+            self._say(f"deadband: d+ {d['d_pos']:.4f}  d- {d['d_neg']:.4f} of V_max")
+            self._set("step_experiment", d_pos=float(d["d_pos"]), d_neg=float(d["d_neg"]))
+            self._experiment("step_experiment")
+            summary = self._summary(("applied", "apply_failed", "rejected", "tuned_not_applied"))
+            result.summary = summary
+            if summary["status"] != "applied":
+                raise AutotuneError(f"tuning {summary['status']}: {summary['reason']}")
+            result.params_file = self.params_file
+            self._report_tuning(summary)
+            if self.args.validation_duration > 0:
+                result.validation = self._validate(self.args.validation_duration)
+            result.ok = True
+        except AutotuneError as exc:
+            result.reason = str(exc)
+            self._say(f"autotune stopped: {exc}")
+        except KeyboardInterrupt:
+            result.reason = "interrupted"
+            self._say("autotune interrupted: valve to zero, bag finalised")
+        finally:
+            self.shutdown()
+        if result.bag:
+            self._write_summary(result)
+        return result
+
+    def _angle_seen(self) -> bool:
+        return self.ramp.status().get("phase") is not None and self.ramp.has_angle
+
+    def _report_tuning(self, summary: dict) -> None:
+        p, c = summary["plant"], summary["controller"]
+        self._say(f"plant: K {p['K']:.4f} (±{p['K_se']:.4f})  tau {p['tau']:.4f} s "
+                  f"(±{p['tau_se']:.4f})  theta {p['theta']:.3f} s (±{p['theta_se']:.3f})")
+        self._say(f"controller ({summary['rule']} rule): order {c['order']}  b0 {c['b0']:.4f}  "
+                  f"omega_cl {c['omega_cl']:.3f} rad/s  k_eso {c['k_eso']:.2f}  "
+                  f"input_delay {c['input_delay']}  g {c['g']}")
+        for w in summary.get("warnings", []):
+            self._say(f"warning: {w}")
+
+    def _validate(self, duration: float) -> dict:
+        self._set("controller", reference_mode="sweep", sweep_duration=float(duration))
+        self.monitor.outputs = []
+        self.monitor.collect = True
+        response = self._call("arm", SetBool.Request(data=True))
+        if not response.success:
+            raise AutotuneError(f"controller refused to arm: {response.message}")
+        self._say(f"validation: sine sweep of {duration:.0f} s")
+
+        def disarmed():
+            s = self.monitor.statuses.get("controller", {})
+            return s if s.get("state") == "disarmed" else None
+        status = self._wait("controller", disarmed, self.args.phase_timeout + duration)
+        self.monitor.collect = False
+        if status.get("reason") != "sweep complete":
+            raise AutotuneError(f"validation stopped: {status.get('reason')}")
+        data = np.array(self.monitor.outputs)
+        validation = validation_metrics(data)
+        self._say(f"validation: NRMSE {validation['nrmse']:.3f} (<= {NRMSE_MAX}: "
+                  f"{'yes' if validation['nrmse_ok'] else 'no'})  HFR {validation['hfr']:.4f} "
+                  f"(<= {HFR_MAX}: {'yes' if validation['hfr_ok'] else 'no'})  at valve limit "
+                  f"{100 * validation['saturation']:.1f}% of samples")
+        return validation
+
+    def shutdown(self) -> None:
+        """Valve to zero, stop everything, finalise the bag (idempotent)."""
+        if self.bridge is not None:
+            self.bridge.close()          # zero current now, ignore later commands
+        if self.sim is not None:
+            self.sim.stop()
+        for executor in self.executors:
+            executor.shutdown(timeout_sec=2.0)
+        for thread in self._threads:
+            thread.join(timeout=5.0)
+        self.executors, self._threads = [], []
+        for node in reversed(self.nodes):
+            try:
+                node.destroy_node()
+            except Exception as exc:  # noqa: BLE001 - keep tearing down the rest
+                print(f"autotune: error while destroying {node.get_name()}: {exc}",
+                      file=sys.stderr)
+        self.nodes = []
+        rclpy.try_shutdown(context=self.context)
+
+    def _write_summary(self, result: AutotuneResult) -> None:
+        out = {"ok": result.ok, "reason": result.reason, "params_file": result.params_file,
+               "tuning": result.summary, "validation": result.validation}
+        try:
+            (Path(result.bag) / "autotune_summary.yaml").write_text(
+                yaml.safe_dump(out, sort_keys=False))
+        except OSError as exc:
+            print(f"autotune: cannot write the summary: {exc}", file=sys.stderr)
+
+
+def validation_metrics(data: np.ndarray, f_ref_max: float = 0.3) -> dict:
+    """NRMSE (3.11), HFR (3.12) and valve-limit fraction of /controller/output samples."""
+    if data.ndim != 2 or data.shape[0] < 10:
+        raise AutotuneError("validation produced too few samples")
+    t, r, y, u = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
+    Ts = float(np.median(np.diff(t)))
+    try:
+        e = nrmse(t, r, y)
+        h = hfr(u, Ts, hfr_cutoff(f_ref_max))
+    except MetricsError as exc:
+        raise AutotuneError(f"validation metrics: {exc}") from None
+    sat = float(np.mean(np.abs(data[:, 4]) >= 0.999))
+    return {"nrmse": float(e), "hfr": float(h), "saturation": sat, "samples": int(len(t)),
+            "nrmse_ok": bool(e <= NRMSE_MAX), "hfr_ok": bool(h <= HFR_MAX)}
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    ros_args = []
+    if "--ros-args" in argv:
+        i = argv.index("--ros-args")
+        argv, ros_args = argv[:i], argv[i + 1:]
+    args = build_parser().parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        def on_term(signum, frame):
+            raise KeyboardInterrupt
+        previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        result = Autotune(args, ros_args).run()
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    if not args.quiet:
+        print(f"bag: {result.bag}")
+        if result.params_file:
+            print(f"controller parameters: {result.params_file}")
+    return 0 if result.ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,306 @@
+"""100 Hz steering controller: discrete error-based ADRC with deadband compensation.
+
+The control step runs on each angle sample (sensor-triggered), not on a free-running timer: a
+100 Hz timer beating against a 100 Hz sensor would add a variable delay of up to one sample and
+skip or double samples. A timer on the node clock is only the watchdog that stops commanding when
+the angle goes stale.
+
+Every tuning parameter can be changed while running (``ros2 param set``). Values are checked by
+their descriptors (type, range) and by an on-set callback across parameters (a candidate
+`AdrcParams` must validate, stop deadbands must not exceed start deadbands); a rejected change
+keeps the old value and says why. Accepted changes are applied at the next sample boundary by a
+bumpless retune, so the valve command does not jump.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+from std_srvs.srv import SetBool
+
+from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
+from ..core.deadband import Deadband, DeadbandError, HysteresisInverse
+from ..core.reference import ReferenceSignalError, SineSweep
+from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
+                         REFERENCE_QOS, REFERENCE_TOPIC, VALVE_CMD_TOPIC, stamp_to_sec,
+                         status_message, valve_command_message)
+from .spin import spin_node
+
+__all__ = ["Controller", "OUTPUT_FIELDS", "main"]
+
+OUTPUT_FIELDS = ("t", "reference", "angle", "u_comp", "u_valve")
+"""Columns of each /controller/output sample."""
+
+
+def _fdesc(description, lo, hi):
+    return ParameterDescriptor(description=description, floating_point_range=[
+        FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+TUNING = {
+    "b0": (0.145, "ADRC critical gain b0 (K for order 1, K/tau for order 2)", 1e-4, 1e4),
+    "omega_cl": (2.0, "Closed-loop bandwidth omega_CL [rad/s]", 0.01, 50.0),
+    "k_eso": (5.0, "Observer bandwidth ratio k_ESO", 1.0, 50.0),
+    "deadband_pos": (0.0, "Deadband start half-width, positive side [normalised]", 0.0, 0.99),
+    "deadband_neg": (0.0, "Deadband start half-width, negative side [normalised]", 0.0, 0.99),
+    "deadband_stop_pos": (0.0, "Deadband stop half-width, positive side [normalised]; 0 = "
+                          "same as the start half-width", 0.0, 0.99),
+    "deadband_stop_neg": (0.0, "Deadband stop half-width, negative side [normalised]; 0 = "
+                          "same as the start half-width", 0.0, 0.99),
+    "g": (0.1, "Window half-width of the practical inverse (3.5)", 0.001, 0.99),
+    "u_min": (-1.0, "Lower limit of the controller output", -1.0, 0.0),
+    "u_max": (1.0, "Upper limit of the controller output", 0.0, 1.0),
+    "reference_min": (-0.45, "Lowest reference passed to the controller [rad]", -3.2, 0.0),
+    "reference_max": (0.45, "Highest reference passed to the controller [rad]", 0.0, 3.2),
+}
+SWEEP = {
+    "sweep_duration": (200.0, "Validation sweep length [s]", 1.0, 3600.0),
+    "sweep_f0": (0.02, "Sweep start frequency [Hz]", 1e-3, 10.0),
+    "sweep_f1": (0.3, "Sweep end frequency [Hz]", 1e-3, 10.0),
+    "sweep_amp_max": (0.45, "Sweep amplitude cap [rad]", 1e-3, 1.5),
+    "sweep_rate0_deg": (10.0, "Sweep peak rate at f0 [deg/s]", 0.01, 100.0),
+    "sweep_rate1_deg": (1.5, "Sweep peak rate at f1 [deg/s]", 0.01, 100.0),
+}
+
+
+class Controller(Node):
+    """Sensor-triggered discrete error-based ADRC with deadband compensation and anti-windup."""
+
+    def __init__(self, **kwargs):
+        super().__init__("controller", **kwargs)
+        self.declare_parameter("order", 1, ParameterDescriptor(
+            description="ADRC order N (1 or 2)",
+            integer_range=[IntegerRange(from_value=1, to_value=2, step=1)]))
+        self.declare_parameter("half_gain", True, ParameterDescriptor(
+            description="Halve the discrete controller and observer gains (2.20)"))
+        self.declare_parameter("input_delay", 0, ParameterDescriptor(
+            description="Samples by which the ESO input is delayed (transport delay)",
+            integer_range=[IntegerRange(from_value=0, to_value=200, step=1)]))
+        self.declare_parameter("hysteresis_compensation", True, ParameterDescriptor(
+            description="Use the stop deadband while the command shrinks (direction-aware "
+                        "inverse); false: the thesis's single deadband"))
+        self.declare_parameter("Ts", 0.01, ParameterDescriptor(
+            description="Controller sample time [s] (the sensor frame period)", read_only=True,
+            floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=0.1)]))
+        self.declare_parameter("angle_timeout", 0.1, _fdesc(
+            "Angle older than this: stop commanding and disarm [s]", 0.005, 5.0))
+        self.declare_parameter("reference_mode", "topic", ParameterDescriptor(
+            description="'topic': follow /steering/reference; 'sweep': run the validation "
+                        "sine sweep once from arming, then disarm"))
+        for name, (default, desc, lo, hi) in {**TUNING, **SWEEP}.items():
+            self.declare_parameter(name, default, _fdesc(desc, lo, hi))
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._accepted)
+
+        self._pending = False
+        self._armed = False
+        self._reference = 0.0
+        self._latest = None          # (stamp, t, angle)
+        self._sweep = None
+        self._sweep_t0 = 0.0
+        self._status = ("disarmed", "")
+        self._adrc = ErrorAdrc(self._params_from({}))
+        self._compensator = self._compensator_from({})
+        self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
+        self._out_pub = self.create_publisher(Float64MultiArray, CONTROLLER_OUTPUT_TOPIC,
+                                              CONTROL_QOS)
+        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS)
+        self.create_subscription(Float64, REFERENCE_TOPIC, self._on_reference, REFERENCE_QOS)
+        self.create_service(SetBool, "~/arm", self._on_arm)
+        self.create_timer(0.02, self._watchdog)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self._publish_status("disarmed")
+
+    # ---------------------------------------------------------------------------- parameters
+    def _value(self, name, overrides):
+        return overrides[name] if name in overrides else self.get_parameter(name).value
+
+    def _params_from(self, overrides) -> AdrcParams:
+        v = lambda n: self._value(n, overrides)  # noqa: E731
+        return AdrcParams(order=int(v("order")), b0=float(v("b0")),
+                          omega_cl=float(v("omega_cl")), k_eso=float(v("k_eso")),
+                          Ts=float(v("Ts")), half_gain=bool(v("half_gain")),
+                          u_min=float(v("u_min")), u_max=float(v("u_max")),
+                          input_delay=int(v("input_delay")))
+
+    def _compensator_from(self, overrides):
+        v = lambda n: float(self._value(n, overrides))  # noqa: E731
+        start = Deadband(v("deadband_pos"), v("deadband_neg"), 1.0)
+        stop = Deadband(v("deadband_stop_pos") or start.d_pos,
+                        v("deadband_stop_neg") or start.d_neg, 1.0)
+        if bool(self._value("hysteresis_compensation", overrides)):
+            return HysteresisInverse(start, stop, v("g"))
+        g = v("g")
+        return lambda u: float(start.practical_inverse(u, g))
+
+    def _validate(self, params) -> SetParametersResult:
+        overrides = {}
+        for param in params:
+            if param.type_ == Parameter.Type.DOUBLE and not math.isfinite(param.value):
+                return SetParametersResult(successful=False,
+                                           reason=f"{param.name} must be finite, got "
+                                                  f"{param.value}")
+            overrides[param.name] = param.value
+        if "reference_mode" in overrides and overrides["reference_mode"] not in ("topic",
+                                                                                  "sweep"):
+            return SetParametersResult(successful=False,
+                                       reason="reference_mode must be 'topic' or 'sweep'")
+        for a, b in (("deadband_stop_pos", "deadband_pos"), ("deadband_stop_neg",
+                                                              "deadband_neg")):
+            if float(self._value(a, overrides)) > float(self._value(b, overrides)):
+                return SetParametersResult(successful=False,
+                                           reason=f"{a} must not exceed {b}")
+        try:
+            self._params_from(overrides)
+            self._compensator_from(overrides)
+            if any(k.startswith("sweep_") for k in overrides):
+                self._sweep_from(overrides)
+        except (AdrcError, DeadbandError, ReferenceSignalError, ValueError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+
+    def _accepted(self, params) -> None:
+        """Mark the new values for the next sample boundary (bumpless retune there)."""
+        self._pending = True
+
+    def _apply_pending(self) -> None:
+        if self._pending:
+            self._pending = False
+            self._adrc.retune(self._params_from({}))
+            self._compensator = self._compensator_from({})
+
+    def _sweep_from(self, overrides) -> SineSweep:
+        v = lambda n: float(self._value(n, overrides))  # noqa: E731
+        return SineSweep(f0=v("sweep_f0"), f1=v("sweep_f1"), duration=v("sweep_duration"),
+                         rate0_deg=v("sweep_rate0_deg"), rate1_deg=v("sweep_rate1_deg"),
+                         amp_max=v("sweep_amp_max"))
+
+    # ---------------------------------------------------------------------------------- arming
+    @property
+    def armed(self) -> bool:
+        """True while the controller commands the valve."""
+        return self._armed
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_arm(self, request, response):
+        response.success, response.message = self.arm() if request.data else self.disarm(
+            "disarmed on request")
+        return response
+
+    def arm(self):
+        """Start commanding from a reset state; returns (success, message)."""
+        if self._armed:
+            return True, "already armed"
+        if self._latest is None:
+            return False, "no angle sample received yet"
+        if self._now() - self._latest[1] > self.get_parameter("angle_timeout").value:
+            return False, "angle is stale"
+        self._apply_pending()
+        self._adrc.reset()
+        if hasattr(self._compensator, "reset"):
+            self._compensator.reset()
+        stamp, t, angle = self._latest
+        if self.get_parameter("reference_mode").value == "sweep":
+            self._sweep = self._sweep_from({})
+            self._sweep_t0 = t
+        else:
+            self._sweep = None
+        self._armed = True
+        self._publish_status("armed")
+        self._control(stamp, t, angle)  # answer the newest sample at once (lockstep)
+        return True, "armed"
+
+    def disarm(self, reason: str):
+        """Stop commanding; the valve goes to zero. Returns (success, message)."""
+        if not self._armed:
+            return True, "was not armed"
+        self._armed = False
+        stamp = self._latest[0] if self._latest else self.get_clock().now().to_msg()
+        self._cmd_pub.publish(valve_command_message(stamp, 0.0))
+        self._publish_status("disarmed", reason)
+        self.get_logger().info(f"controller disarmed: {reason}")
+        return True, reason
+
+    # ------------------------------------------------------------------------------------ loop
+    def _on_reference(self, msg: Float64) -> None:
+        if math.isfinite(msg.data):
+            self._reference = msg.data
+
+    def _on_angle(self, msg: JointState) -> None:
+        if len(msg.position) != 1:
+            return
+        t = stamp_to_sec(msg.header.stamp)
+        angle = float(msg.position[0])
+        self._latest = (msg.header.stamp, t, angle)
+        if self._armed:
+            self._control(msg.header.stamp, t, angle)
+
+    def _control(self, stamp, t, angle) -> None:
+        if not math.isfinite(angle):
+            self.disarm(f"non-finite angle {angle}")
+            return
+        self._apply_pending()
+        if self._sweep is not None:
+            elapsed = t - self._sweep_t0
+            if elapsed > self._sweep.duration:
+                self.disarm("sweep complete")
+                return
+            r = float(self._sweep(max(0.0, elapsed)))
+        else:
+            r = self._reference
+        r = min(max(r, self.get_parameter("reference_min").value),
+                self.get_parameter("reference_max").value)
+        u = self._adrc.step(r, angle)
+        u_valve = float(self._compensator(u))
+        self._cmd_pub.publish(valve_command_message(stamp, u_valve))
+        out = Float64MultiArray()
+        out.layout.dim = [MultiArrayDimension(label=",".join(OUTPUT_FIELDS),
+                                              size=len(OUTPUT_FIELDS), stride=len(OUTPUT_FIELDS))]
+        out.data = [t, r, angle, u, u_valve]
+        self._out_pub.publish(out)
+
+    def _watchdog(self) -> None:
+        if self._armed and self._latest is not None:
+            age = self._now() - self._latest[1]
+            if age > self.get_parameter("angle_timeout").value:
+                self.disarm(f"angle stale for {age:.3f} s")
+
+    # ------------------------------------------------------------------------------- reporting
+    def _status_message(self):
+        state, reason = self._status
+        p = self._adrc.params
+        values = {"state": state, "reason": reason, "order": p.order, "b0": p.b0,
+                  "omega_cl": p.omega_cl, "k_eso": p.k_eso, "input_delay": p.input_delay,
+                  "mode": self.get_parameter("reference_mode").value}
+        level = DiagnosticStatus.ERROR if "stale" in reason or "non-finite" in reason else \
+            DiagnosticStatus.OK
+        return status_message("steertune/controller", level, reason or state, values)
+
+    def _publish_status(self, state: str, reason: str = "") -> None:
+        self._status = (state, reason)
+        self._status_pub.publish(self._status_message())
+
+    def _publish_diagnostics(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [self._status_message()]
+        self._diag_pub.publish(array)
+
+    def destroy_node(self):
+        self.disarm("node shutting down")
+        return super().destroy_node()
+
+
+def main(args=None):
+    return spin_node(Controller, args)

@@ -1,0 +1,250 @@
+"""Shared machinery of the experiment nodes: one sample in, one valve command out.
+
+An experiment node runs a state machine from `steertune_ros.core.experiments` on every angle
+sample, publishes the command stamped with that sample's stamp, and on success publishes the
+recorded data (latched) for the tuner. It starts only through its ``~/start`` service (the
+explicit arming), aborts to zero on ``~/abort``, on a stale or non-finite angle and on any
+bound, and reports its phase and progress on ``~/status`` and /diagnostics.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_srvs.srv import Trigger
+
+from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
+                                records_to_array)
+from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC,
+                         stamp_to_sec, status_message, valve_command_message)
+
+__all__ = ["ExperimentNode", "float_descriptor", "records_message"]
+
+
+def float_descriptor(description: str, lo: float, hi: float) -> ParameterDescriptor:
+    """Return a descriptor for a float parameter in [lo, hi]."""
+    return ParameterDescriptor(description=description, floating_point_range=[
+        FloatingPointRange(from_value=lo, to_value=hi)])
+
+
+def records_message(records) -> Float64MultiArray:
+    """Pack experiment records into a Float64MultiArray (rows = samples, columns = fields)."""
+    data = records_to_array(records)
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label="sample", size=data.shape[0], stride=data.size),
+        MultiArrayDimension(label=",".join(RECORD_FIELDS), size=data.shape[1],
+                            stride=data.shape[1]),
+    ]
+    msg.data = data.ravel().tolist()
+    return msg
+
+
+SAFETY_PARAMS = {
+    "angle_min": (-0.7, "Mechanical articulation range, lower end [rad]", -3.2, 0.0),
+    "angle_max": (0.7, "Mechanical articulation range, upper end [rad]", 0.0, 3.2),
+    "margin": (0.1, "Distance kept from the mechanical range [rad]", 0.0, 1.0),
+    "max_duration": (180.0, "Hard time limit of the experiment [s]", 1.0, 3600.0),
+    "settle_time": (1.0, "Zero-valve standstill check before each direction [s]", 0.1, 30.0),
+    "standstill_rate": (0.002, "Largest drift rate that counts as standstill [rad/s]",
+                        1e-5, 0.1),
+    "standstill_timeout": (10.0, "Longest wait for standstill [s]", 0.1, 120.0),
+    "return_tol": (0.01, "Return to the start angle ends within this distance [rad]",
+                   0.001, 0.2),
+    "return_timeout": (30.0, "Longest return to the start angle [s]", 1.0, 300.0),
+    "brake_time": (1.0, "Coast time allowed for lag and delay during a return [s]", 0.0, 5.0),
+}
+
+
+class ExperimentNode(Node):
+    """Base class of the ramp and step experiment nodes."""
+
+    #: name -> (default, description, min, max) of the experiment-specific float parameters
+    EXPERIMENT_PARAMS: dict = {}
+    DATA_TOPIC = ""
+
+    def __init__(self, name: str, **kwargs):
+        super().__init__(name, **kwargs)
+        for pname, (default, desc, lo, hi) in {**SAFETY_PARAMS, **self.EXPERIMENT_PARAMS}.items():
+            self.declare_parameter(pname, default, float_descriptor(desc, lo, hi))
+        self.declare_parameter("directions", [1, -1], ParameterDescriptor(
+            description="Directions run in order, each 1 or -1"))
+        self.declare_parameter("angle_timeout", 0.1, float_descriptor(
+            "An angle older than this aborts the experiment [s]", 0.005, 5.0))
+        self._declare_extra()
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self._experiment = None
+        self._latest = None  # (stamp msg, t, angle)
+        self._status = ("idle", "", 0.0)
+        self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
+        self._data_pub = self.create_publisher(Float64MultiArray, self.DATA_TOPIC, LATCHED_QOS)
+        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS)
+        self.create_service(Trigger, "~/start", self._on_start)
+        self.create_service(Trigger, "~/abort", self._on_abort)
+        self.create_timer(0.02, self._watchdog)
+        self.create_timer(1.0, self._publish_diagnostics)
+        self.create_timer(0.5, lambda: self.running and self._publish_status())
+        self._publish_status()
+
+    # -- to override ----------------------------------------------------------------------
+    def _declare_extra(self) -> None:
+        """Declare parameters beyond the float ones."""
+
+    def _make_experiment(self):
+        """Build the experiment from the current parameters (raises ExperimentError)."""
+        raise NotImplementedError
+
+    # -- parameters -------------------------------------------------------------------------
+    def _safety(self) -> SafetyConfig:
+        return SafetyConfig(**{k: self.get_parameter(k).value for k in SAFETY_PARAMS})
+
+    def _directions(self) -> tuple:
+        return tuple(int(d) for d in self.get_parameter("directions").value)
+
+    def _on_set_parameters(self, params):
+        for param in params:
+            if param.type_ == Parameter.Type.DOUBLE and not math.isfinite(param.value):
+                return SetParametersResult(successful=False,
+                                           reason=f"{param.name} must be finite")
+            if param.name == "directions" and (not list(param.value) or any(
+                    d not in (1, -1) for d in param.value)):
+                return SetParametersResult(successful=False,
+                                           reason="directions must be a list of 1 and -1")
+        if self.running:
+            return SetParametersResult(successful=False,
+                                       reason="cannot change parameters while running")
+        return SetParametersResult(successful=True)
+
+    # -- state ------------------------------------------------------------------------------
+    @property
+    def running(self) -> bool:
+        """True while an experiment commands the valve."""
+        return self._experiment is not None and not self._experiment.finished
+
+    @property
+    def has_angle(self) -> bool:
+        """True once an angle sample arrived."""
+        return self._latest is not None
+
+    @property
+    def experiment(self):
+        """The current (or last) experiment state machine, or None."""
+        return self._experiment
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    # -- services ---------------------------------------------------------------------------
+    def _on_start(self, request, response):
+        response.success, response.message = self.start()
+        return response
+
+    def start(self):
+        """Arm and start the experiment; returns (success, message)."""
+        if self.running:
+            return False, "already running"
+        if self._latest is None:
+            return False, "no angle sample received yet"
+        if self._now() - self._latest[1] > self.get_parameter("angle_timeout").value:
+            return False, "angle is stale"
+        try:
+            self._experiment = self._make_experiment()
+        except ExperimentError as exc:
+            return False, f"invalid configuration: {exc}"
+        self.get_logger().info(f"started {self.get_name()}")
+        # Answer the newest sample at once: in lockstep simulation the vehicle waits for it.
+        stamp, t, angle = self._latest
+        self._step(stamp, t, angle)
+        return True, "started"
+
+    def _on_abort(self, request, response):
+        was_running = self.running
+        self.abort("aborted on request")
+        response.success = True
+        response.message = "aborted" if was_running else "was not running"
+        return response
+
+    def abort(self, reason: str) -> None:
+        """Stop commanding now; the valve goes to zero."""
+        if self.running:
+            self._experiment.abort(reason)
+            stamp = self._latest[0] if self._latest else self.get_clock().now().to_msg()
+            self._cmd_pub.publish(valve_command_message(stamp, 0.0))
+            self.get_logger().warning(f"{self.get_name()} aborted: {reason}")
+            self._publish_status()
+
+    # -- the loop ---------------------------------------------------------------------------
+    def _on_angle(self, msg: JointState) -> None:
+        if len(msg.position) != 1:
+            return
+        t = stamp_to_sec(msg.header.stamp)
+        angle = float(msg.position[0])
+        self._latest = (msg.header.stamp, t, angle)
+        if self.running:
+            self._step(msg.header.stamp, t, angle)
+
+    def _step(self, stamp, t, angle) -> None:
+        exp = self._experiment
+        u = exp.update(t, angle)
+        self._cmd_pub.publish(valve_command_message(stamp, u))
+        if exp.finished:
+            if exp.done:
+                self._data_pub.publish(records_message(exp.records))
+                self.get_logger().info(f"{self.get_name()} finished; data published")
+            else:
+                self.get_logger().warning(f"{self.get_name()} aborted: {exp.reason}")
+            self._publish_status()
+        elif (exp.phase.value, exp.direction) != self._status[:2]:
+            self._publish_status()
+
+    def _watchdog(self) -> None:
+        if self.running and self._latest is not None:
+            age = self._now() - self._latest[1]
+            if age > self.get_parameter("angle_timeout").value:
+                self.abort(f"angle stale for {age:.3f} s")
+
+    # -- reporting --------------------------------------------------------------------------
+    def status(self) -> dict:
+        """Return phase, progress, direction, command and reason of the experiment."""
+        exp = self._experiment
+        if exp is None:
+            return {"phase": "idle", "progress": 0.0, "direction": 0, "command": 0.0,
+                    "reason": "", "warnings": ""}
+        return {"phase": exp.phase.value, "progress": exp.progress(),
+                "direction": exp.direction, "command": exp.command, "reason": exp.reason,
+                "warnings": "; ".join(exp.warnings)}
+
+    def _status_message(self):
+        s = self.status()
+        level = DiagnosticStatus.OK
+        if s["phase"] == Phase.ABORTED.value:
+            level = DiagnosticStatus.ERROR
+        elif s["warnings"]:
+            level = DiagnosticStatus.WARN
+        text = s["reason"] or s["phase"]
+        if self._latest is not None:
+            s["angle"] = f"{self._latest[2]:.5f}"
+        return status_message(f"steertune/{self.get_name()}", level, text, s)
+
+    def _publish_status(self) -> None:
+        s = self.status()
+        self._status = (s["phase"], s["direction"], s["progress"])
+        self._status_pub.publish(self._status_message())
+
+    def _publish_diagnostics(self) -> None:
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [self._status_message()]
+        self._diag_pub.publish(array)
+
+    def destroy_node(self):
+        self.abort("node shutting down")
+        return super().destroy_node()

@@ -1,0 +1,112 @@
+"""Topic names, QoS profiles and message helpers shared by the nodes (the ROS interface contract).
+
+Every topic uses a standard message type:
+
+- ``/steering/angle`` (sensor_msgs/JointState): ``name = ["articulation"]``,
+  ``position = [angle rad]``, ``velocity = [finite-difference rate rad/s]``,
+  ``effort = [last normalised valve command sent to the valve]``; ``header.stamp`` is the time
+  the sensor frame was taken.
+- ``/steering/valve_cmd`` (sensor_msgs/JointState): ``effort = [normalised valve command in
+  [-1, 1]]`` (valve current / V_max, after deadband compensation); ``position`` and ``velocity``
+  are NaN (not applicable); ``header.stamp`` is the stamp of the angle sample the command was
+  computed from, so the bridge can tell a fresh command from a stale one in any time base.
+- ``/steering/reference`` (std_msgs/Float64): articulation angle reference [rad].
+
+All arrays are filled (never empty): rosbags rejects the CDR that rclpy writes for messages that
+end in empty float64 arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time as TimeMsg
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from sensor_msgs.msg import JointState
+
+__all__ = [
+    "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
+    "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "JOINT_NAME",
+    "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS",
+    "angle_message", "valve_command_message", "stamp_to_sec", "sec_to_stamp",
+    "status_message", "status_values",
+]
+
+JOINT_NAME = "articulation"
+
+ANGLE_TOPIC = "/steering/angle"
+VALVE_CMD_TOPIC = "/steering/valve_cmd"
+REFERENCE_TOPIC = "/steering/reference"
+CONTROLLER_OUTPUT_TOPIC = "/controller/output"
+RAMP_DATA_TOPIC = "/ramp_experiment/data"
+STEP_DATA_TOPIC = "/step_experiment/data"
+TUNER_SUMMARY_TOPIC = "/tuner/summary"
+
+# The 100 Hz loop is event-driven (the sensor frame triggers the control step), so a lost sample
+# is a lost control step: reliable delivery, shallow history so nothing queues up behind a pause.
+CONTROL_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+
+# Results (experiment data, tuning summary, node status): the latest value reaches late joiners.
+LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+# A reference is a set point: only the newest one matters.
+REFERENCE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.VOLATILE)
+
+
+def sec_to_stamp(t: float) -> TimeMsg:
+    """Convert seconds to a builtin_interfaces/Time."""
+    ns = int(round(t * 1e9))
+    return TimeMsg(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_to_sec(stamp: TimeMsg) -> float:
+    """Convert a builtin_interfaces/Time to seconds."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def angle_message(stamp: TimeMsg, angle: float, rate: float, valve: float) -> JointState:
+    """Build the ``/steering/angle`` message."""
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = JOINT_NAME
+    msg.name = [JOINT_NAME]
+    msg.position = [float(angle)]
+    msg.velocity = [float(rate)]
+    msg.effort = [float(valve)]
+    return msg
+
+
+def valve_command_message(stamp: TimeMsg, command: float) -> JointState:
+    """Build the ``/steering/valve_cmd`` message for a normalised valve command."""
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = JOINT_NAME
+    msg.name = [JOINT_NAME]
+    msg.position = [math.nan]
+    msg.velocity = [math.nan]
+    msg.effort = [float(command)]
+    return msg
+
+
+def status_message(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:
+    """Build a DiagnosticStatus with string key/values (for ``~/status`` and /diagnostics)."""
+    status = DiagnosticStatus()
+    status.level = bytes([level]) if isinstance(level, int) else level
+    status.name = name
+    status.message = message
+    status.hardware_id = "steering"
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()] or \
+        [KeyValue(key="state", value="none")]
+    return status
+
+
+def status_values(status: DiagnosticStatus) -> dict:
+    """Return the key/values of a DiagnosticStatus as a dict of strings."""
+    return {kv.key: kv.value for kv in status.values}

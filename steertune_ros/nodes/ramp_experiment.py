@@ -1,0 +1,50 @@
+"""Ramp experiment node: slow valve ramp in each direction for the deadband (thesis 3.4.2.1)."""
+
+from __future__ import annotations
+
+from rcl_interfaces.msg import ParameterDescriptor
+
+from ..core.experiments import RampConfig, RampExperiment
+from .experiment_base import ExperimentNode
+from .spin import spin_node
+from .interfaces import RAMP_DATA_TOPIC
+
+__all__ = ["RampExperimentNode", "main"]
+
+
+class RampExperimentNode(ExperimentNode):
+    """Run `RampExperiment` on the live angle; publish its records on /ramp_experiment/data."""
+
+    DATA_TOPIC = RAMP_DATA_TOPIC
+    EXPERIMENT_PARAMS = {
+        "start": (0.3, "Normalised valve command the ramp starts from (below the deadband)",
+                  0.0, 0.95),
+        "slope": (0.01, "Ramp slope alpha [1/s, normalised valve]", 1e-4, 1.0),
+        "u_end": (1.0, "Largest normalised command; reaching it without motion aborts",
+                  0.01, 1.0),
+        "motion_threshold": (0.01, "Angle change that counts as motion [rad]", 1e-4, 0.2),
+        "active_travel": (0.08, "Travel recorded past the motion threshold [rad]", 1e-3, 1.0),
+        "rest_rate": (0.003, "Rate below which the vehicle counts as stopped on the way "
+                      "down [rad/s]", 1e-5, 0.5),
+        "rest_window": (1.0, "Window of the stop-rate estimate [s]", 0.06, 10.0),
+    }
+
+    def __init__(self, **kwargs):
+        super().__init__("ramp_experiment", **kwargs)
+
+    def _declare_extra(self) -> None:
+        self.declare_parameter("ramp_down", True, ParameterDescriptor(
+            description="Ramp back down after motion to measure the stop current "
+                        "(deadband hysteresis)"))
+
+    def _make_experiment(self) -> RampExperiment:
+        p = self.get_parameter
+        config = RampConfig(
+            directions=self._directions(), ramp_down=bool(p("ramp_down").value),
+            safety=self._safety(),
+            **{k: float(p(k).value) for k in self.EXPERIMENT_PARAMS})
+        return RampExperiment(config)
+
+
+def main(args=None):
+    return spin_node(RampExperimentNode, args)

@@ -1,0 +1,203 @@
+"""Recorder: every steering topic plus the raw CAN frames both ways into a rosbag2 MCAP bag.
+
+ROS topics are taken serialized (``raw=True``) and written as the CDR rclpy produced. The CAN
+frames are read by a listen-only bus object of the recorder's own on the same channel (like
+candump), so the bag also holds frames the bridge rejected; angle-sensor frames go to
+``/can/rx`` and valve frames to ``/can/tx`` as ``can_msgs/msg/Frame``. The bag is flushed every
+second, so a crash loses at most about a second; a bag whose writer was killed can be rescued
+with ``python -m steertune_ros.bag.reader recover <bag>/<file>.mcap <out>.mcap`` (see README).
+A write error (disk full, unwritable) is reported on /diagnostics and never stops the loop.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import can
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+
+from ..bag.writer import BagError, BagWriter
+from ..canbus.bus import BusError, open_bus
+from ..canbus.protocol import SteeringProtocol
+from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
+                         RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
+                         TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC, status_message)
+from .spin import spin_node
+
+__all__ = ["Recorder", "RECORDED_TOPICS", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
+
+CAN_RX_TOPIC = "/can/rx"
+CAN_TX_TOPIC = "/can/tx"
+
+RECORDED_TOPICS = (
+    (ANGLE_TOPIC, JointState, CONTROL_QOS),
+    (VALVE_CMD_TOPIC, JointState, CONTROL_QOS),
+    (REFERENCE_TOPIC, Float64, REFERENCE_QOS),
+    (CONTROLLER_OUTPUT_TOPIC, Float64MultiArray, CONTROL_QOS),
+    (RAMP_DATA_TOPIC, Float64MultiArray, LATCHED_QOS),
+    (STEP_DATA_TOPIC, Float64MultiArray, LATCHED_QOS),
+    (TUNER_SUMMARY_TOPIC, String, LATCHED_QOS),
+    ("/ramp_experiment/status", DiagnosticStatus, LATCHED_QOS),
+    ("/step_experiment/status", DiagnosticStatus, LATCHED_QOS),
+    ("/controller/status", DiagnosticStatus, LATCHED_QOS),
+    ("/diagnostics", DiagnosticArray, 10),
+)
+"""(topic, type, QoS) of every ROS topic the recorder writes."""
+
+
+def _type_name(msg_type) -> str:
+    module = msg_type.__module__.split(".")[0]
+    return f"{module}/msg/{msg_type.__name__}"
+
+
+def _qos_yaml(qos) -> str:
+    if isinstance(qos, int):
+        return ""
+    durability = "transient_local" if qos.durability.name.lower() == "transient_local" \
+        else "volatile"
+    return ("- history: keep_last\n"
+            f"  depth: {qos.depth}\n"
+            f"  reliability: {qos.reliability.name.lower()}\n"
+            f"  durability: {durability}\n"
+            "  deadline:\n    sec: 0\n    nsec: 0\n"
+            "  lifespan:\n    sec: 0\n    nsec: 0\n"
+            "  liveliness: automatic\n"
+            "  liveliness_lease_duration:\n    sec: 0\n    nsec: 0\n"
+            "  avoid_ros_namespace_conventions: false\n")
+
+
+class Recorder(Node):
+    """Write the run to ``<output_dir>/<bag_name>/`` (metadata.yaml + MCAP)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("recorder", **kwargs)
+        ro = dict(read_only=True)
+        self.declare_parameter("output_dir", "runs", ParameterDescriptor(
+            description="Directory that receives the bag directories", **ro))
+        self.declare_parameter("bag_name", "", ParameterDescriptor(
+            description="Bag directory name ('' = run_<UTC time>)", **ro))
+        self.declare_parameter("interface", "socketcan", ParameterDescriptor(
+            description="python-can interface to sniff raw frames on ('' = no raw frames)",
+            **ro))
+        self.declare_parameter("channel", "can0", ParameterDescriptor(
+            description="CAN channel to sniff", **ro))
+        self.declare_parameter("dbc_file", "", ParameterDescriptor(
+            description="DBC for the frame IDs ('' = the package's steering.dbc)", **ro))
+        p = self.get_parameter
+        name = p("bag_name").value or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
+        self.path = Path(p("output_dir").value) / name
+        self.errors = 0
+        self.last_error = ""
+        self._lock = threading.Lock()
+        self._writer = BagWriter(self.path)  # BagError here: cannot record, refuse to start
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        for topic, msg_type, qos in RECORDED_TOPICS:
+            self._writer.add_topic(topic, _type_name(msg_type), qos_profiles=_qos_yaml(qos))
+            self.create_subscription(msg_type, topic, self._writer_callback(topic), qos,
+                                     raw=True)
+        self._bus = None
+        self._notifier = None
+        interface = p("interface").value
+        if interface:
+            protocol = SteeringProtocol(p("dbc_file").value or None)
+            self._rx_id, self._tx_id = protocol.angle_frame_id, protocol.valve_frame_id
+            for topic in (CAN_RX_TOPIC, CAN_TX_TOPIC):
+                self._writer.add_topic(topic, "can_msgs/msg/Frame")
+            try:
+                self._bus = open_bus(interface, p("channel").value)
+            except BusError as exc:
+                self._fail(f"cannot sniff CAN frames: {exc}")
+            else:
+                self._notifier = can.Notifier(self._bus, [self._on_frame], timeout=0.05)
+        self.create_timer(1.0, self._tick)
+        self.get_logger().info(f"recording to {self.path}")
+
+    # ------------------------------------------------------------------------------ writing
+    def _writer_callback(self, topic):
+        def callback(data: bytes) -> None:
+            self._write(topic, data, self.get_clock().now().nanoseconds)
+        return callback
+
+    def _write(self, topic, data, stamp_ns) -> None:
+        with self._lock:
+            if self._writer.closed:
+                return
+            try:
+                self._writer.write(topic, data, stamp_ns)
+            except BagError as exc:
+                self._fail(str(exc))
+
+    def _on_frame(self, msg: can.Message) -> None:
+        if msg.arbitration_id == self._rx_id:
+            topic = CAN_RX_TOPIC
+        elif msg.arbitration_id == self._tx_id:
+            topic = CAN_TX_TOPIC
+        else:
+            topic = CAN_RX_TOPIC  # unknown frames are kept too: they are evidence
+        stamp_ns = int(round(msg.timestamp * 1e9))
+        with self._lock:
+            if self._writer.closed:
+                return
+            try:
+                self._writer.write_can_frame(
+                    topic, stamp_ns=stamp_ns, can_id=msg.arbitration_id, data=bytes(msg.data),
+                    is_extended=msg.is_extended_id, is_rtr=msg.is_remote_frame,
+                    is_error=msg.is_error_frame, dlc=msg.dlc, frame_id=str(msg.channel or ""))
+            except BagError as exc:
+                self._fail(str(exc))
+
+    def _fail(self, reason: str) -> None:
+        self.errors += 1
+        if reason != self.last_error:
+            self.get_logger().error(f"recording error: {reason}")
+        self.last_error = reason
+
+    @property
+    def healthy(self) -> bool:
+        """True while nothing failed to be written."""
+        return self.errors == 0
+
+    def _tick(self) -> None:
+        with self._lock:
+            if not self._writer.closed:
+                try:
+                    self._writer.flush()
+                except BagError as exc:
+                    self._fail(str(exc))
+            count = self._writer.message_count
+        level = DiagnosticStatus.OK if self.healthy else DiagnosticStatus.ERROR
+        array = DiagnosticArray()
+        array.header.stamp = self.get_clock().now().to_msg()
+        array.status = [status_message("steertune/recorder", level,
+                                       self.last_error or "recording",
+                                       {"path": str(self.path), "messages": count,
+                                        "errors": self.errors})]
+        self._diag_pub.publish(array)
+
+    def close(self) -> None:
+        """Stop sniffing and finalise the bag (idempotent)."""
+        if self._notifier is not None:
+            self._notifier.stop(timeout=0.2)
+            self._notifier = None
+        if self._bus is not None:
+            self._bus.shutdown()
+            self._bus = None
+        with self._lock:
+            try:
+                self._writer.close()
+            except BagError as exc:
+                self._fail(str(exc))
+
+    def destroy_node(self):
+        self.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    return spin_node(Recorder, args)

@@ -1,0 +1,174 @@
+"""Simulated vehicle: a synthetic steering plant that speaks the DBC frames on a CAN bus.
+
+It owns simulated time. Each sample it publishes ``/clock``, sends an angle frame stamped with
+the simulated time (the frame timestamp carries it on python-can's virtual bus), and waits for
+the valve frame that answers that sample (matched by the alive counter) before it advances the
+plant by one sample with that current. So simulation and control run in lockstep: deterministic,
+and as fast as the nodes answer. While nobody commands the valve, simulated time stands still.
+
+``lockstep_timeout > 0`` lets time advance without an answer after that much wall time, holding
+the last current like a real valve amplifier would; fault-injection tests use it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import can
+import yaml
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from ..canbus.bus import open_bus
+from ..canbus.protocol import ProtocolError, SteeringProtocol
+from ..core.plant import PlantConfig, SteeringPlant
+from .spin import spin_node
+from .interfaces import sec_to_stamp
+
+__all__ = ["SimVehicle", "load_plant_config", "main"]
+
+
+def load_plant_config(path: str, overrides: dict | None = None) -> PlantConfig:
+    """Read a simulated-vehicle YAML (key ``plant:``) into a PlantConfig."""
+    try:
+        data = yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise ValueError(f"cannot read vehicle config {path}: {exc}") from None
+    plant = dict(data.get("plant", data))
+    plant.update(overrides or {})
+    return PlantConfig.from_dict(plant)
+
+
+class SimVehicle(Node):
+    """Lockstep simulated steering plant on a CAN bus."""
+
+    def __init__(self, plant_config: PlantConfig | None = None, **kwargs):
+        super().__init__("sim_vehicle", **kwargs)
+        ro = dict(read_only=True)
+        self.declare_parameter("interface", "virtual", ParameterDescriptor(
+            description="python-can interface of the simulated bus", **ro))
+        self.declare_parameter("channel", "steertune_sim", ParameterDescriptor(
+            description="CAN channel of the simulated bus", **ro))
+        self.declare_parameter("dbc_file", "", ParameterDescriptor(
+            description="DBC file ('' = the package's steering.dbc)", **ro))
+        self.declare_parameter("vehicle_config", "", ParameterDescriptor(
+            description="YAML with the plant parameters (plant: K, tau, delay, d_pos, ...) in "
+                        "normalised valve units; '' keeps the built-in default", **ro))
+        self.declare_parameter("v_max_ma", 550.0, ParameterDescriptor(
+            description="Valve current of a normalised command of 1 [mA]", **ro,
+            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3000.0)]))
+        self.declare_parameter("seed", 0, ParameterDescriptor(
+            description="Seed of the measurement noise", **ro))
+        self.declare_parameter("lockstep_timeout", 0.0, ParameterDescriptor(
+            description="Wall time to wait for a valve frame before advancing anyway "
+                        "(0 = wait forever: strict lockstep)", **ro,
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0)]))
+        self.declare_parameter("clock_every", 1, ParameterDescriptor(
+            description="Publish /clock every this many samples (1: every sample); node "
+                        "timers then run at that granularity of simulated time", **ro,
+            integer_range=[IntegerRange(from_value=1, to_value=1000)]))
+        self.declare_parameter("start_time", 1.0, ParameterDescriptor(
+            description="Simulated time of the first sample [s]", **ro))
+        p = self.get_parameter
+        if plant_config is None:
+            path = p("vehicle_config").value
+            plant_config = load_plant_config(path) if path else PlantConfig(
+                K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54, noise_sigma=0.002)
+        self.plant_config = plant_config
+        self.plant = SteeringPlant(plant_config)
+        self.plant.reset(seed=int(p("seed").value))
+        self.protocol = SteeringProtocol(p("dbc_file").value or None)
+        self._v_max = float(p("v_max_ma").value)
+        self._timeout = float(p("lockstep_timeout").value)
+        self._Ts = plant_config.Ts
+        self._t = float(p("start_time").value)
+        self._k = 0
+        self._clock_every = int(p("clock_every").value)
+        self._current = 0.0
+        self.misses = 0
+        self.rejected = 0
+        self.inject = None  # callable(k, angle) -> angle | None (None: drop the frame); tests
+        self._stop = threading.Event()
+        self._clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self._bus = open_bus(p("interface").value, p("channel").value,
+                             preserve_timestamps=p("interface").value == "virtual")
+        self._thread = None
+
+    @property
+    def time(self) -> float:
+        """Simulated time of the newest sample [s]."""
+        return self._t
+
+    @property
+    def valve_current(self) -> float:
+        """Valve current applied over the current sample [mA]."""
+        return self._current
+
+    def start_background(self) -> None:
+        """Run the simulation loop in a background thread."""
+        self._thread = threading.Thread(target=self.run, name="sim_vehicle", daemon=True)
+        self._thread.start()
+
+    def run(self) -> None:
+        """Simulation loop until `stop` is called."""
+        angle = self.plant.measure()
+        while not self._stop.is_set():
+            counter = self._k % 256
+            if self._k % self._clock_every == 0:
+                clock = Clock()
+                clock.clock = sec_to_stamp(self._t)
+                self._clock_pub.publish(clock)
+            out = angle if self.inject is None else self.inject(self._k, angle)
+            if out is not None:
+                frame = self.protocol.encode_angle(out, counter, timestamp=self._t)
+                self._bus.send(frame)
+            if not self._await_valve(counter):
+                return
+            angle = self.plant.step(self._current / self._v_max)
+            self._k += 1
+            self._t = round(self._t + self._Ts, 9)
+
+    def _await_valve(self, counter: int) -> bool:
+        """Wait for the valve frame answering `counter`; False if stopped meanwhile."""
+        deadline = None if self._timeout <= 0 else time.monotonic() + self._timeout
+        while not self._stop.is_set():
+            wait = 0.05 if deadline is None else max(0.0, min(0.05, deadline - time.monotonic()))
+            msg = self._bus.recv(timeout=wait)
+            if msg is None:
+                if deadline is not None and time.monotonic() >= deadline:
+                    self.misses += 1
+                    return True
+                continue
+            if msg.arbitration_id != self.protocol.valve_frame_id:
+                continue
+            try:
+                fields = self.protocol.decode_valve(msg)
+            except ProtocolError:
+                self.rejected += 1
+                continue
+            if fields.counter != counter:
+                continue  # an answer to an earlier sample
+            self._current = fields.current_ma if fields.enable else 0.0
+            return True
+        return False
+
+    def stop(self) -> None:
+        """Stop the loop and release the bus (idempotent)."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+        try:
+            self._bus.shutdown()
+        except can.CanError:
+            pass
+
+    def destroy_node(self):
+        self.stop()
+        return super().destroy_node()
+
+
+def main(args=None):
+    return spin_node(SimVehicle, args)

@@ -1,0 +1,41 @@
+"""Step experiment node: deadband-compensated step and return in each direction (thesis 3.6.1)."""
+
+from __future__ import annotations
+
+
+from ..core.experiments import StepConfig, StepExperiment
+from .experiment_base import ExperimentNode
+from .spin import spin_node
+from .interfaces import STEP_DATA_TOPIC
+
+__all__ = ["StepExperimentNode", "main"]
+
+
+class StepExperimentNode(ExperimentNode):
+    """Run `StepExperiment` on the live angle; publish its records on /step_experiment/data."""
+
+    DATA_TOPIC = STEP_DATA_TOPIC
+    EXPERIMENT_PARAMS = {
+        "u_step": (0.8, "Step amplitude in normalised useful actuation", 0.01, 1.0),
+        "duration": (2.5, "Step length [s]", 0.1, 60.0),
+        "pre_time": (0.5, "Zero-valve samples kept before the onset [s]", 0.0, 10.0),
+        "post_time": (0.5, "Zero-valve hold recorded after the step [s]", 0.0, 10.0),
+        "d_pos": (0.0, "Identified deadband half-width, positive side [normalised]", 0.0, 0.99),
+        "d_neg": (0.0, "Identified deadband half-width, negative side [normalised]", 0.0, 0.99),
+        "travel_limit": (0.3, "Largest angle travel of a step [rad]", 0.01, 2.0),
+        "motion_threshold": (0.01, "A step moving less than this aborts with no motion [rad]",
+                             1e-4, 0.5),
+    }
+
+    def __init__(self, **kwargs):
+        super().__init__("step_experiment", **kwargs)
+
+    def _make_experiment(self) -> StepExperiment:
+        p = self.get_parameter
+        config = StepConfig(directions=self._directions(), safety=self._safety(),
+                            **{k: float(p(k).value) for k in self.EXPERIMENT_PARAMS})
+        return StepExperiment(config)
+
+
+def main(args=None):
+    return spin_node(StepExperimentNode, args)

@@ -1,0 +1,182 @@
+"""Tuner: fits deadband, K, tau and the delay from the experiment data and configures the controller.
+
+It listens to the latched ``/ramp_experiment/data`` and ``/step_experiment/data``. Ramp data gives
+the deadband; step data gives the plant, after which the deadband is re-fitted with the
+identified delay and the tuning rule produces the ADRC settings. A good result is set on the
+controller in one ``set_parameters_atomically`` call (so it never mixes with a concurrent user
+override into an inconsistent set), written atomically to a parameter YAML usable with
+``--params-file``, and summarised on the latched ``/tuner/summary`` (std_msgs/String holding
+YAML). A failed or implausible fit changes nothing: the previous tuning stays, and the summary
+says why.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.srv import SetParametersAtomically
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray, String
+
+from ..core.experiments import RECORD_FIELDS, ExperimentError, records_from_array
+from ..core.pipeline import RULES, PipelineError, identify_deadband, identify_plant, tune
+from .interfaces import LATCHED_QOS, RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC
+from .spin import spin_node
+
+__all__ = ["Tuner", "array_from_message", "write_params_file", "main"]
+
+
+def array_from_message(msg: Float64MultiArray) -> np.ndarray:
+    """Unpack experiment data published by an experiment node (raises ExperimentError)."""
+    dims = msg.layout.dim
+    if len(dims) != 2 or dims[1].label != ",".join(RECORD_FIELDS):
+        raise ExperimentError("experiment data layout must be [sample, "
+                              f"{','.join(RECORD_FIELDS)}]")
+    data = np.asarray(msg.data, dtype=float)
+    if data.size != dims[0].size * dims[1].size:
+        raise ExperimentError(f"experiment data holds {data.size} values, layout says "
+                              f"{dims[0].size} x {dims[1].size}")
+    return data.reshape(dims[0].size, dims[1].size)
+
+
+def write_params_file(path: str, node_name: str, params: dict) -> None:
+    """Write ``{node_name: {ros__parameters: params}}`` atomically (temp file + rename)."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    text = yaml.safe_dump({node_name: {"ros__parameters": params}}, sort_keys=True)
+    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+class Tuner(Node):
+    """Turn experiment data into controller settings (thesis pipeline with delay handling)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("tuner", **kwargs)
+        self.declare_parameter("rule", "delay_aware", ParameterDescriptor(
+            description="Tuning rule: 'delay_aware' (respects and compensates the identified "
+                        "delay) or 'thesis' (Table 3.2 on K and tau only)"))
+        self.declare_parameter("fit_delay", True, ParameterDescriptor(
+            description="Fit the transport delay in the step model (false: thesis fit 3.16)"))
+        self.declare_parameter("g", 0.1, ParameterDescriptor(
+            description="Window half-width of the practical deadband inverse (3.5)"))
+        self.declare_parameter("Ts", 0.01, ParameterDescriptor(
+            description="Controller sample time [s]", read_only=True))
+        self.declare_parameter("controller_node", "/controller", ParameterDescriptor(
+            description="Node whose parameters receive the tuning ('' = do not apply)"))
+        self.declare_parameter("params_file", "", ParameterDescriptor(
+            description="Where to write the controller parameter YAML ('' = nowhere)"))
+        self._deadband = None
+        self._ramp_records = None
+        self.report = None      # the last good TuningReport
+        self.summary = {"status": "waiting", "stage": "deadband", "reason": ""}
+        self._summary_pub = self.create_publisher(String, TUNER_SUMMARY_TOPIC, LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, RAMP_DATA_TOPIC, self._on_ramp, LATCHED_QOS)
+        self.create_subscription(Float64MultiArray, STEP_DATA_TOPIC, self._on_step, LATCHED_QOS)
+        self._client = None
+        target = self.get_parameter("controller_node").value
+        if target:
+            self._client = self.create_client(
+                SetParametersAtomically, f"{target.rstrip('/')}/set_parameters_atomically")
+        self._publish(self.summary)
+
+    # ------------------------------------------------------------------------------ stages
+    def _on_ramp(self, msg: Float64MultiArray) -> None:
+        try:
+            records = records_from_array(array_from_message(msg))
+            deadband = identify_deadband(records)
+        except (ExperimentError, PipelineError) as exc:
+            self._reject("deadband", str(exc))
+            return
+        self._ramp_records, self._deadband = records, deadband
+        self._publish({"status": "ok", "stage": "deadband", "reason": "",
+                       "deadband": deadband.as_dict()})
+
+    def _on_step(self, msg: Float64MultiArray) -> None:
+        if self._deadband is None:
+            self._reject("plant", "step data arrived before a usable ramp")
+            return
+        p = self.get_parameter
+        Ts = float(p("Ts").value)
+        rule = p("rule").value
+        if rule not in RULES:
+            self._reject("tuning", f"unknown rule {rule!r}")
+            return
+        try:
+            records = records_from_array(array_from_message(msg))
+            plant = identify_plant(records, fit_delay=bool(p("fit_delay").value), Ts=Ts)
+            shift = int(round(plant.theta / Ts))
+            deadband = identify_deadband(self._ramp_records, delay_samples=shift) if shift \
+                else self._deadband
+            report = tune(deadband, plant, rule=rule, g=float(p("g").value), Ts=Ts)
+        except (ExperimentError, PipelineError) as exc:
+            self._reject(getattr(exc, "stage", "plant"), str(exc))
+            return
+        self.report = report
+        params = report.controller_parameters()
+        path = p("params_file").value
+        if path:
+            try:
+                write_params_file(path, "controller", params)
+            except OSError as exc:
+                self.get_logger().error(f"cannot write {path}: {exc}")
+        summary = {"status": "tuned", "stage": "tuning", "reason": "", **report.as_dict()}
+        self._publish(summary)
+        self._apply(params, summary)
+
+    def _apply(self, params: dict, summary: dict) -> None:
+        """Set the tuning on the controller in one atomic call."""
+        if self._client is None:
+            return
+        if not self._client.service_is_ready():
+            self._publish({**summary, "status": "tuned_not_applied",
+                           "reason": "controller parameter service not available"})
+            return
+        request = SetParametersAtomically.Request()
+        request.parameters = [Parameter(k, value=v).to_parameter_msg() for k, v in
+                              params.items()]
+        future = self._client.call_async(request)
+
+        def done(fut):
+            try:
+                result = fut.result().result
+            except Exception as exc:  # noqa: BLE001 - report any service failure
+                self._publish({**summary, "status": "apply_failed", "reason": str(exc)})
+                return
+            if result.successful:
+                self._publish({**summary, "status": "applied"})
+            else:
+                self._publish({**summary, "status": "apply_failed", "reason": result.reason})
+        future.add_done_callback(done)
+
+    # --------------------------------------------------------------------------- reporting
+    def _reject(self, stage: str, reason: str) -> None:
+        self.get_logger().error(f"tuning rejected at {stage}: {reason}; keeping the previous "
+                                "tuning")
+        self._publish({"status": "rejected", "stage": stage, "reason": reason,
+                       "previous": self.report.as_dict() if self.report else None})
+
+    def _publish(self, summary: dict) -> None:
+        self.summary = summary
+        self._summary_pub.publish(String(data=yaml.safe_dump(summary, sort_keys=False)))
+
+
+def main(args=None):
+    return spin_node(Tuner, args)
