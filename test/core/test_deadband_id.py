@@ -1,0 +1,364 @@
+"""Tests of the ramp identification of the deadband half-width (thesis 3.4.2, Appendix B)."""
+
+import numpy as np
+import pytest
+
+from steertune_ros.core.deadband_id import (
+    DeadbandFit,
+    DeadbandIdentificationError,
+    apos_objective,
+    identify_apos,
+    identify_avel,
+    identify_deadband,
+    identify_threshold,
+)
+
+ALPHA = 0.002  # ramp slope [1/s] of thesis Section 3.4.2.1
+TS = 0.01
+
+
+def ramp_response(u, d, K=1.0, tau=0.1, alpha=ALPHA, v_max=1.0):
+    """Exact response (B.1) to u_valve = alpha t, in valve units past the deadband.
+
+    The deadband (3.3) scales the input past the edge by 1 / (V_max - d), so the LTI core sees
+    a ramp of slope alpha / (V_max - d) starting at t_d = d / alpha.
+    """
+    a = alpha / (v_max - d)
+    x = np.clip((u - d) / alpha, 0.0, None)  # t - t_d
+    return K * a / 2 * x**2 - K * a * tau * x + K * a * tau**2 * (1.0 - np.exp(-x / tau))
+
+
+def make_ramp(n, d=0.5, u0=0.0, u1=1.0, sigma=0.01, seed=0, tau=0.1, v_max=1.0, offset=0.0):
+    u = np.linspace(u0, u1, n)
+    y = ramp_response(u, d, tau=tau, v_max=v_max) + offset
+    return u, y + sigma * np.random.default_rng(seed).standard_normal(n)
+
+
+def naive_rmse(u, y, ks):
+    """Reference (B.2): one np.linalg.lstsq per candidate on [1, s H_k, s^2 H_k].
+
+    Columns are scaled to unit maximum first, so lstsq's default rcond does not mistake the
+    tiny s^2 column of a short right window for rank deficiency.
+    """
+    n = u.size
+    out = []
+    for k in ks:
+        s = u - u[k]
+        h = np.arange(n) > k
+        X = np.column_stack((np.ones(n), s * h, s * s * h))
+        scale = np.abs(X).max(axis=0)
+        X /= np.where(scale > 0, scale, 1.0)
+        beta, *_ = np.linalg.lstsq(X, y, rcond=None)
+        r = y - X @ beta
+        out.append(np.sqrt(r @ r / n))
+    return np.array(out)
+
+
+def naive_coeffs(u, y, k):
+    n = u.size
+    s = u - u[k]
+    h = np.arange(n) > k
+    X = np.column_stack((np.ones(n), s * h, s * s * h))
+    return np.linalg.lstsq(X, y, rcond=None)[0]
+
+
+def sorted_pair(u, y):
+    order = np.argsort(u, kind="stable")
+    return u[order], y[order]
+
+
+# ----------------------------------------------------------------------------- fast == naive
+
+
+@pytest.mark.parametrize("n", [50, 200, 1000, 2000])
+@pytest.mark.parametrize("sigma", [0.001, 0.01, 0.1])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_fast_objective_equals_naive_lstsq(n, sigma, seed):
+    # a faster ramp for small n so the breakpoint sits inside the data
+    u, y = make_ramp(n, sigma=sigma, seed=seed, tau=0.05)
+    k, rmse = apos_objective(u, y)
+    np.testing.assert_array_equal(k, np.arange(9, n - 10))
+    ref = naive_rmse(u, y, k)
+    np.testing.assert_allclose(rmse, ref, rtol=1e-8)
+    assert np.argmin(rmse) == np.argmin(ref)
+    fit = identify_apos(u, y) if sigma < 0.1 or n >= 1000 else None
+    if fit is not None:
+        assert fit.index == k[np.argmin(ref)]
+        np.testing.assert_allclose(fit.rmse, ref.min(), rtol=1e-8)
+        np.testing.assert_allclose(fit.coeffs, naive_coeffs(u, y, fit.index), rtol=1e-6, atol=1e-9)
+
+
+def _check_against_naive_subset(u, y, min_segment=10, n_sub=150, window=40):
+    """Naive reference on spread-out candidates plus every candidate near the fast minimum."""
+    us, ys = sorted_pair(u, y)
+    k, rmse = apos_objective(u, y, min_segment=min_segment)
+    best = int(np.argmin(rmse))
+    pick = np.unique(
+        np.concatenate(
+            (
+                np.linspace(0, k.size - 1, n_sub).astype(int),
+                np.clip(best + np.arange(-window, window + 1), 0, k.size - 1),
+            )
+        )
+    )
+    ref = naive_rmse(us, ys, k[pick])
+    np.testing.assert_allclose(rmse[pick], ref, rtol=1e-8)
+    assert pick[np.argmin(ref)] == best
+    return k, rmse
+
+
+@pytest.mark.parametrize("sigma", [1e-6, 0.001, 0.1])
+def test_fast_objective_large_n(sigma):
+    # thesis setup (a): a 62 rad angle swing against 1e-6 rad noise stresses the conditioning
+    u, y = make_ramp(20_000, sigma=sigma, seed=4, tau=0.5)
+    _check_against_naive_subset(u, y)
+
+
+@pytest.mark.parametrize("step", [1 / 200, 1 / 50])
+def test_fast_objective_with_repeated_inputs(step):
+    # quantised current: runs of equal u, right windows with one or two distinct values at the end
+    u, y = make_ramp(2000, sigma=0.001, seed=2, tau=0.05)
+    uq = np.round(u / step) * step
+    k, rmse = apos_objective(uq, y)
+    ref = naive_rmse(uq, y, k)
+    np.testing.assert_allclose(rmse, ref, rtol=1e-8)
+    assert np.argmin(rmse) == np.argmin(ref)
+
+
+def test_fast_objective_nearly_repeated_top_input():
+    # three distinct inputs in the last right windows, two of them 1e-13 apart
+    u, y = make_ramp(2000, sigma=0.001, seed=2, tau=0.05)
+    uq = np.round(u * 50) / 50
+    uq[-1] += 1e-13
+    k, rmse = apos_objective(uq, y)
+    ref = naive_rmse(uq, y, k)
+    np.testing.assert_allclose(rmse, ref, rtol=1e-8)
+    assert np.argmin(rmse) == np.argmin(ref)
+
+
+def test_fast_objective_ties_across_blocks():
+    u, y = make_ramp(9000, sigma=0.01, seed=5, tau=0.2)
+    uq = np.round(u * 400) / 400  # ~22 samples per value, groups straddle the 4096 blocks
+    _check_against_naive_subset(uq, y)
+
+
+def test_fast_objective_valve_units_offsets_and_unsorted():
+    # mA axis starting at 220 of 550 mA, angle offset, jittered (non-monotone) current
+    rng = np.random.default_rng(7)
+    u, y = make_ramp(3000, d=298.5, u0=220.0, u1=330.0, sigma=0.002, v_max=550.0, offset=0.3)
+    u_jit = u + rng.normal(0.0, 0.05, u.size)
+    assert np.any(np.diff(u_jit) < 0)
+    _check_against_naive_subset(u_jit, y)
+
+
+@pytest.mark.parametrize("min_segment", [3, 25])
+def test_fast_objective_min_segment(min_segment):
+    u, y = make_ramp(300, sigma=0.01, tau=0.05)
+    k, rmse = apos_objective(u, y, min_segment=min_segment)
+    assert k[0] == min_segment - 1 and k[-1] == u.size - 1 - min_segment
+    np.testing.assert_allclose(rmse, naive_rmse(u, y, k), rtol=1e-8)
+
+
+def test_noise_free_closed_form():
+    u, y = make_ramp(4000, sigma=0.0, tau=0.01)
+    k, rmse = apos_objective(u, y)
+    np.testing.assert_allclose(rmse, naive_rmse(u, y, k), rtol=1e-6, atol=1e-13)
+
+
+# ----------------------------------------------------------------------------- recovery (B.1 data)
+
+
+@pytest.mark.parametrize("tau", [0.01, 0.1, 0.5])
+@pytest.mark.parametrize("sigma", [0.001, 0.01, 0.1])
+def test_apos_recovers_d_thesis_setup(tau, sigma):
+    # ramp over the whole input range at alpha = 0.002 / s and Ts = 0.01 s (50 001 samples)
+    n = int(round(1.0 / (ALPHA * TS))) + 1
+    u, y = make_ramp(n, sigma=sigma, seed=11, tau=tau)
+    fit = identify_apos(u, y)
+    assert isinstance(fit, DeadbandFit)
+    assert fit.method == "apos" and fit.direction == 1 and fit.n_samples == n
+    # the lag tau shifts the breakpoint by about alpha * tau (thesis Table 3.1 bias)
+    assert abs(fit.d_hat - 0.5) <= ALPHA * tau + 0.003
+    assert fit.d_hat == u[fit.index]
+    np.testing.assert_allclose(fit.rmse, sigma, rtol=0.1)
+    # the active quadratic: a2 ~ K alpha_lti / (2 alpha^2) with alpha_lti = alpha / (1 - d)
+    np.testing.assert_allclose(fit.coeffs[2], 1.0 * (ALPHA / 0.5) / (2 * ALPHA**2), rtol=0.05)
+
+
+def test_apos_negative_direction():
+    u, y = make_ramp(5000, sigma=0.01, seed=3, tau=0.05)
+    pos = identify_apos(u, y)
+    neg = identify_apos(-u, -y)
+    assert neg.direction == -1 and pos.direction == 1
+    assert neg.index == pos.index
+    assert neg.d_hat == pos.d_hat > 0
+    # the sign of the angle response does not matter
+    flipped = identify_apos(-u, y)
+    assert flipped.d_hat == pos.d_hat
+
+
+def test_apos_nonzero_start_current_and_offset():
+    # vehicle-like: 220 mA start, d = 298.5 mA of 550 mA, stop near 330 mA, angle offset
+    d = 298.5
+    u, y = make_ramp(6000, d=d, u0=220.0, u1=330.0, sigma=0.002, tau=0.3, v_max=550.0)
+    fit = identify_apos(u, y)
+    assert abs(fit.d_hat - d) < 1.0
+    shifted = identify_apos(u, y + 0.37)
+    assert shifted.index == fit.index
+    np.testing.assert_allclose(shifted.coeffs[0], fit.coeffs[0] + 0.37, rtol=1e-9)
+    np.testing.assert_allclose(shifted.rmse, fit.rmse, rtol=1e-8)
+
+
+def test_apos_accepts_unsorted_time_order():
+    u, y = make_ramp(3000, sigma=0.01, seed=8, tau=0.05)
+    perm = np.random.default_rng(0).permutation(u.size)
+    assert identify_apos(u[perm], y[perm]).d_hat == identify_apos(u, y).d_hat
+
+
+def test_avel_recovers_d():
+    n = int(round(1.0 / (ALPHA * TS))) + 1
+    u, y = make_ramp(n, sigma=0.001, seed=12, tau=0.1)
+    fit = identify_avel(u, y, TS)
+    assert fit.method == "avel" and len(fit.coeffs) == 2
+    assert abs(fit.d_hat - 0.5) < 0.003
+    # velocity slope past the breakpoint: K alpha_lti per unit time = K / (1 - d) per unit of u
+    np.testing.assert_allclose(fit.coeffs[1], 1.0 / 0.5, rtol=0.05)
+    neg = identify_avel(-u, -y, TS)
+    assert neg.direction == -1 and neg.d_hat == fit.d_hat
+
+
+def test_threshold_recovers_d():
+    n = int(round(1.0 / (ALPHA * TS))) + 1
+    u, y = make_ramp(n, sigma=0.001, seed=13, tau=0.01)
+    fit = identify_threshold(u, y, n_consecutive=3)
+    assert fit.method == "threshold" and np.isnan(fit.rmse) and fit.coeffs == ()
+    # late by the time to leave a 4 sigma band: 0.004 = (alpha_lti / 2) x^2, x = t - t_d
+    x = np.sqrt(2 * 4 * 0.001 / (ALPHA / 0.5))
+    assert 0.5 < fit.d_hat < 0.5 + 2.5 * ALPHA * x
+
+
+def test_threshold_noise_free_triggers_right_past_d():
+    u, y = make_ramp(20_001, sigma=0.0, tau=0.01)
+    y[:200] += np.random.default_rng(1).normal(0.0, 1e-9, 200)  # a tiny baseline band
+    fit = identify_threshold(u, y)
+    assert 0.5 < fit.d_hat < 0.5 + 0.002
+
+
+def test_dispatch():
+    u, y = make_ramp(3000, sigma=0.01, seed=9, tau=0.05)
+    assert identify_deadband(u, y) == identify_apos(u, y)
+    assert identify_deadband(u, y, method="avel", dt=TS) == identify_avel(u, y, TS)
+    assert identify_deadband(u, y, method="threshold", n_base=100) == identify_threshold(
+        u, y, n_base=100
+    )
+
+
+# ----------------------------------------------------------------------------- errors
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_no_motion_raises(seed):
+    rng = np.random.default_rng(seed)
+    u = np.linspace(0.0, 0.4, 5000)
+    y = 0.2 + 0.01 * rng.standard_normal(u.size)
+    with pytest.raises(DeadbandIdentificationError, match="no motion"):
+        identify_apos(u, y)
+    with pytest.raises(DeadbandIdentificationError, match="no motion"):
+        identify_avel(u, y, TS)
+
+
+def test_constant_angle_raises():
+    u = np.linspace(0.0, 0.4, 500)
+    with pytest.raises(DeadbandIdentificationError, match="no motion"):
+        identify_apos(u, np.full(u.size, 0.1))
+    with pytest.raises(DeadbandIdentificationError, match="no motion"):
+        identify_threshold(u, np.full(u.size, 0.1) + np.r_[1e-3, -1e-3, np.zeros(u.size - 2)])
+
+
+def test_small_motion_is_detected():
+    # a rise of only ~0.05 rad over the last 5 s of the ramp against 0.01 rad noise
+    u = np.arange(25_501) * ALPHA * TS
+    y0 = ramp_response(u, 0.5, tau=0.1)
+    assert y0[-1] < 0.06
+    y = y0 + 0.01 * np.random.default_rng(0).standard_normal(u.size)
+    assert abs(identify_apos(u, y).d_hat - 0.5) < 0.005
+
+
+@pytest.mark.parametrize("fn", ["apos", "avel"])
+def test_ramp_starting_past_deadband_raises(fn):
+    u, y = make_ramp(20_000, u0=0.55, u1=1.0, sigma=0.001, tau=0.05)
+    kw = {"dt": TS} if fn == "avel" else {}
+    with pytest.raises(DeadbandIdentificationError, match="first admissible"):
+        identify_deadband(u, y, method=fn, **kw)
+
+
+def test_threshold_ramp_starting_past_deadband_raises():
+    u, y = make_ramp(20_000, u0=0.55, u1=1.0, sigma=0.001, tau=0.05)
+    y[200:] += 1.0  # the angle leaves the band right after the baseline
+    with pytest.raises(DeadbandIdentificationError, match="first sample after the baseline"):
+        identify_threshold(u, y)
+
+
+@pytest.mark.parametrize(
+    "u, y, match",
+    [
+        (np.linspace(0, 1, 100), np.zeros(99), "same length"),
+        (np.zeros((10, 10)), np.zeros((10, 10)), "1-D"),
+        (np.linspace(0, 1, 5), np.zeros(5), "too few"),
+        (np.linspace(0, 1, 11), np.zeros(11), "too few"),
+        (np.r_[np.linspace(0, 1, 99), np.nan], np.zeros(100), "NaN"),
+        (np.linspace(0, 1, 100), np.r_[np.zeros(99), np.inf], "NaN or inf"),
+        (np.full(100, 0.3), np.zeros(100), "constant"),
+        (["a"] * 100, np.zeros(100), "numeric"),
+    ],
+)
+def test_invalid_input(u, y, match):
+    for method, kw in (("apos", {}), ("avel", {"dt": TS}), ("threshold", {"n_base": 10})):
+        with pytest.raises(DeadbandIdentificationError, match=match):
+            identify_deadband(u, y, method=method, **kw)
+
+
+@pytest.mark.parametrize("min_segment", [2, 0, 3.5, True, "10"])
+def test_invalid_min_segment(min_segment):
+    u, y = make_ramp(500, tau=0.05)
+    with pytest.raises(DeadbandIdentificationError, match="min_segment"):
+        identify_apos(u, y, min_segment=min_segment)
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"dt": 0.0}, "dt"),
+        ({"dt": float("nan")}, "dt"),
+        ({"dt": TS, "cutoff_hz": 50.0}, "Nyquist"),
+        ({"dt": TS, "cutoff_hz": -1.0}, "cutoff_hz"),
+        ({"dt": TS, "order": 0}, "order"),
+    ],
+)
+def test_invalid_avel_arguments(kw, match):
+    u, y = make_ramp(500, tau=0.05)
+    with pytest.raises(DeadbandIdentificationError, match=match):
+        identify_avel(u, y, **kw)
+
+
+def test_invalid_threshold_arguments():
+    u, y = make_ramp(500, tau=0.05)
+    with pytest.raises(DeadbandIdentificationError, match="too few"):
+        identify_threshold(u, y, n_base=600)
+    with pytest.raises(DeadbandIdentificationError, match="n_base"):
+        identify_threshold(u, y, n_base=1)
+    with pytest.raises(DeadbandIdentificationError, match="k_sigma"):
+        identify_threshold(u, y, k_sigma=0.0)
+    with pytest.raises(DeadbandIdentificationError, match="n_consecutive"):
+        identify_threshold(u, y, n_consecutive=0)
+
+
+def test_dispatch_errors():
+    u, y = make_ramp(500, tau=0.05)
+    with pytest.raises(DeadbandIdentificationError, match="unknown method"):
+        identify_deadband(u, y, method="magic")
+    with pytest.raises(DeadbandIdentificationError, match="bad arguments"):
+        identify_deadband(u, y, method="avel")
+    with pytest.raises(DeadbandIdentificationError, match="bad arguments"):
+        identify_deadband(u, y, method="apos", cutoff_hz=1.0)
+    assert issubclass(DeadbandIdentificationError, ValueError)
