@@ -9,7 +9,7 @@ can_bridge:
 ramp_experiment:
   ros__parameters:
     start: 0.3
-    slope: 0.01
+    slope: 0.015
     angle_min: -0.7
     angle_max: 0.7
     margin: 0.1

@@ -21,7 +21,6 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -31,15 +30,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.signals import SignalHandlerOptions
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from .config_paths import config_file
-from .core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from .nodes.can_bridge import CanBridge
-from .nodes.controller import Controller
-from .nodes.interfaces import (CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
-                               TUNER_SUMMARY_TOPIC, status_values)
+from .nodes.controller import HFR_MAX, NRMSE_MAX, VALIDATION_TOPIC, Controller
+from .nodes.interfaces import LATCHED_QOS, TUNER_SUMMARY_TOPIC, status_values
 from .nodes.ramp_experiment import RampExperimentNode
 from .nodes.recorder import Recorder
 from .nodes.sim_vehicle import SimVehicle, load_plant_config
@@ -48,8 +45,6 @@ from .nodes.tuner import Tuner
 
 __all__ = ["AutotuneError", "AutotuneResult", "Autotune", "build_parser", "main"]
 
-NRMSE_MAX = 0.5   # thesis 3.5.2.3 acceptance anchors
-HFR_MAX = 0.01
 
 
 class AutotuneError(RuntimeError):
@@ -110,14 +105,12 @@ class _Monitor(Node):
         self.statuses = {}
         self.latest = {}
         self.summary = None
-        self.outputs = []
-        self.collect = False
+        self.validation = None
         for name in ("ramp_experiment", "step_experiment", "controller"):
             self.create_subscription(DiagnosticStatus, f"/{name}/status",
                                      lambda m, n=name: self._on_status(n, m), LATCHED_QOS)
         self.create_subscription(String, TUNER_SUMMARY_TOPIC, self._on_summary, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, CONTROLLER_OUTPUT_TOPIC, self._on_output,
-                                 CONTROL_QOS)
+        self.create_subscription(String, VALIDATION_TOPIC, self._on_validation, LATCHED_QOS)
         self.clients_ = {
             "ramp_start": self.create_client(Trigger, "/ramp_experiment/start"),
             "ramp_abort": self.create_client(Trigger, "/ramp_experiment/abort"),
@@ -137,9 +130,9 @@ class _Monitor(Node):
         with self.lock:
             self.summary = yaml.safe_load(msg.data)
 
-    def _on_output(self, msg):
-        if self.collect:
-            self.outputs.append(tuple(msg.data))
+    def _on_validation(self, msg):
+        with self.lock:
+            self.validation = yaml.safe_load(msg.data)
 
 
 class Autotune:
@@ -349,8 +342,7 @@ class Autotune:
 
     def _validate(self, duration: float) -> dict:
         self._set("controller", reference_mode="sweep", sweep_duration=float(duration))
-        self.monitor.outputs = []
-        self.monitor.collect = True
+        self.monitor.validation = None
         response = self._call("arm", SetBool.Request(data=True))
         if not response.success:
             raise AutotuneError(f"controller refused to arm: {response.message}")
@@ -360,11 +352,11 @@ class Autotune:
             s = self.monitor.statuses.get("controller", {})
             return s if s.get("state") == "disarmed" else None
         status = self._wait("controller", disarmed, self.args.phase_timeout + duration)
-        self.monitor.collect = False
         if status.get("reason") != "sweep complete":
             raise AutotuneError(f"validation stopped: {status.get('reason')}")
-        data = np.array(self.monitor.outputs)
-        validation = validation_metrics(data)
+        validation = self._wait("validation", lambda: self.monitor.validation, 10.0)
+        if "error" in validation:
+            raise AutotuneError(f"validation: {validation['error']}")
         self._say(f"validation: NRMSE {validation['nrmse']:.3f} (<= {NRMSE_MAX}: "
                   f"{'yes' if validation['nrmse_ok'] else 'no'})  HFR {validation['hfr']:.4f} "
                   f"(<= {HFR_MAX}: {'yes' if validation['hfr_ok'] else 'no'})  at valve limit "
@@ -399,22 +391,6 @@ class Autotune:
                 yaml.safe_dump(out, sort_keys=False))
         except OSError as exc:
             print(f"autotune: cannot write the summary: {exc}", file=sys.stderr)
-
-
-def validation_metrics(data: np.ndarray, f_ref_max: float = 0.3) -> dict:
-    """NRMSE (3.11), HFR (3.12) and valve-limit fraction of /controller/output samples."""
-    if data.ndim != 2 or data.shape[0] < 10:
-        raise AutotuneError("validation produced too few samples")
-    t, r, y, u = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
-    Ts = float(np.median(np.diff(t)))
-    try:
-        e = nrmse(t, r, y)
-        h = hfr(u, Ts, hfr_cutoff(f_ref_max))
-    except MetricsError as exc:
-        raise AutotuneError(f"validation metrics: {exc}") from None
-    sat = float(np.mean(np.abs(data[:, 4]) >= 0.999))
-    return {"nrmse": float(e), "hfr": float(h), "saturation": sat, "samples": int(len(t)),
-            "nrmse_ok": bool(e <= NRMSE_MAX), "hfr_ok": bool(h <= HFR_MAX)}
 
 
 def main(argv=None) -> int:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import collections
 import enum
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -133,6 +134,31 @@ def records_from_array(data) -> list:
     return records
 
 
+def _real(x) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+
+def _check_directions(directions) -> None:
+    try:
+        items = tuple(directions)
+    except TypeError:
+        raise ExperimentError(f"directions must be a sequence of +1/-1, got {directions!r}") \
+            from None
+    if not items or any(isinstance(d, bool) or not isinstance(d, (int, np.integer))
+                        or d not in (1, -1) for d in items):
+        raise ExperimentError(f"directions must be a non-empty list of +1/-1, got "
+                              f"{directions!r}")
+    if len(set(items)) != len(items):
+        raise ExperimentError(f"directions must not repeat (records are keyed by direction), "
+                              f"got {directions!r}")
+
+
+def _check_safety(safety) -> None:
+    if not isinstance(safety, SafetyConfig):
+        raise ExperimentError(f"safety must be a SafetyConfig, got {safety!r}")
+    safety.validate()
+
+
 def _check(name, value, lo=None, hi=None, lo_open=False):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ExperimentError(f"{name} must be a number, got {value!r}")
@@ -248,19 +274,19 @@ class RampConfig:
 
     directions: tuple = (1, -1)
     start: float = 0.3
-    slope: float = 0.01
+    slope: float = 0.015
     u_end: float = 1.0
     motion_threshold: float = 0.01
-    active_travel: float = 0.08
+    active_travel: float = 0.05
     ramp_down: bool = True
     rest_rate: float = 0.003
     rest_window: float = 1.0
     safety: SafetyConfig = SafetyConfig()
 
     def validate(self) -> None:
-        if not self.directions or any(d not in (1, -1) for d in self.directions):
-            raise ExperimentError(f"directions must be a non-empty list of +1/-1, got "
-                                  f"{self.directions!r}")
+        _check_directions(self.directions)
+        if not isinstance(self.ramp_down, bool):
+            raise ExperimentError(f"ramp_down must be a bool, got {self.ramp_down!r}")
         _check("start", self.start, 0.0, 1.0)
         _check("slope", self.slope, 0.0, 1.0, lo_open=True)
         _check("u_end", self.u_end, self.start, 1.0, lo_open=True)
@@ -268,7 +294,7 @@ class RampConfig:
         _check("active_travel", self.active_travel, 0.0, lo_open=True)
         _check("rest_rate", self.rest_rate, 0.0, lo_open=True)
         _check("rest_window", self.rest_window, 0.05, lo_open=True)
-        self.safety.validate()
+        _check_safety(self.safety)
 
 
 @dataclass(frozen=True)
@@ -311,9 +337,7 @@ class StepConfig:
     safety: SafetyConfig = SafetyConfig()
 
     def validate(self) -> None:
-        if not self.directions or any(d not in (1, -1) for d in self.directions):
-            raise ExperimentError(f"directions must be a non-empty list of +1/-1, got "
-                                  f"{self.directions!r}")
+        _check_directions(self.directions)
         _check("u_step", self.u_step, 0.0, 1.0, lo_open=True)
         _check("duration", self.duration, 0.0, lo_open=True)
         _check("pre_time", self.pre_time, 0.0)
@@ -322,7 +346,7 @@ class StepConfig:
         _check("d_neg", self.d_neg, 0.0, 0.99)
         _check("travel_limit", self.travel_limit, 0.0, lo_open=True)
         _check("motion_threshold", self.motion_threshold, 0.0, lo_open=True)
-        self.safety.validate()
+        _check_safety(self.safety)
 
 
 class _Experiment:
@@ -395,10 +419,13 @@ class _Experiment:
         if self.finished:
             self._u = 0.0
             return 0.0
-        if not (isinstance(t, (int, float)) and math.isfinite(t)):
+        if not _real(t) or not math.isfinite(t):
             return self.abort(f"non-finite sample time {t!r}")
+        if not _real(angle):
+            return self.abort(f"angle must be a real number, got {angle!r}")
         if not math.isfinite(angle):
             return self.abort(f"non-finite angle {angle!r}")
+        t, angle = float(t), float(angle)
         if self._last is not None and t <= self._last[0]:
             return self.abort(f"sample time went backwards ({t} after {self._last[0]})")
         low, high = self._safety.window
@@ -415,10 +442,10 @@ class _Experiment:
         u = self._advance(t, angle)
         # Never push further out of the window: only commands toward the centre pass there.
         if (angle >= high and u > 0) or (angle <= low and u < 0):
-            if self.phase not in (Phase.RETURN,):
-                u = self._on_window(t, angle)
-            else:
-                u = 0.0
+            recording = self._recording()
+            if recording is not None and recording.t and recording.t[-1] == t:
+                recording.u_valve[-1] = 0.0  # the sample is recorded with what was sent
+            u = self._on_window(t, angle) if self.phase is not Phase.RETURN else 0.0
         self._last = (t, angle)
         self._u = float(np.clip(u, -1.0, 1.0))
         return self._u
@@ -498,6 +525,10 @@ class _Experiment:
             self._enter(Phase.SETTLE, t)
         return 0.0
 
+    def _recording(self):
+        """The record the current phase appends to, if any."""
+        return None
+
     def _on_window(self, t, angle) -> float:  # pragma: no cover - overridden
         return self.abort(f"angle {angle:.4f} rad reached the window edge")
 
@@ -563,7 +594,7 @@ class RampExperiment(_Experiment):
             u = sign * mag
             self._record.append(t, u, angle)
             if self._u_motion is not None and moved > c.motion_threshold + c.active_travel:
-                return self._turn_down(t, angle)
+                return self._turn_down(t, angle, start=mag)
             return u
         if self.phase is Phase.RAMP_DOWN:
             mag = self._down_start - c.slope * (t - self._t_phase)
@@ -585,12 +616,19 @@ class RampExperiment(_Experiment):
             return self._return_step(t, angle)
         return 0.0
 
-    def _turn_down(self, t, angle) -> float:
+    def _recording(self):
+        if self.phase is Phase.RAMP_UP:
+            return self._record
+        if self.phase is Phase.RAMP_DOWN:
+            return self._down
+        return None
+
+    def _turn_down(self, t, angle, start=None) -> float:
         c = self.config
         if not c.ramp_down:
             self._start_return(t, self._u_motion, angle)
             return 0.0
-        self._down_start = abs(self._u)
+        self._down_start = abs(self._u) if start is None else start
         self._window = collections.deque()
         self._down = Record(Segment.RAMP_DOWN, self.direction)
         self.records.append(self._down)

@@ -41,9 +41,13 @@ __all__ = [
     "identify_deadband",
     "identify_plant",
     "tune",
+    "response_lag_samples",
     "run_experiment",
     "identify_offline",
 ]
+
+HYSTERESIS_TOL = 0.005
+"""Stop half-widths within this of the start half-widths count as no hysteresis [V_max]."""
 
 RULES = ("thesis", "delay_aware")
 """Names of the tuning rules `tune` accepts."""
@@ -92,9 +96,10 @@ class DeadbandResult:
 
     @property
     def hysteresis(self) -> bool:
-        """True if a stop deadband was measured and differs from the start deadband."""
-        return self.stop is not None and (self.stop.d_pos < self.start.d_pos
-                                          or self.stop.d_neg < self.start.d_neg)
+        """True if a stop deadband was measured and lies clearly below the start deadband."""
+        tol = HYSTERESIS_TOL
+        return self.stop is not None and (self.stop.d_pos < self.start.d_pos - tol
+                                          or self.stop.d_neg < self.start.d_neg - tol)
 
     def as_dict(self) -> dict:
         out = {"d_pos": self.start.d_pos, "d_neg": self.start.d_neg,
@@ -340,6 +345,16 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
     return TuningReport(deadband, plant, tuning, rule, g, Ts, tuple(warnings))
 
 
+def response_lag_samples(plant: PlantResult, Ts: float) -> int:
+    """Samples by which the angle trails a slow ramp command: delay plus lag, ``theta + tau``.
+
+    The response of ``K e^{-theta s}/(s (tau s + 1))`` to a ramp trails the ramp of the delay-
+    free integrator by ``theta + tau`` once the lag transient has decayed (Appendix B.1), so
+    shifting the command by that much removes the bias ``alpha (theta + tau)`` of A-pos.
+    """
+    return int(round((plant.theta + plant.tau) / Ts))
+
+
 # ----------------------------------------------------------------------------- offline running
 def run_experiment(plant: SteeringPlant, experiment, *, Ts: float = 0.01, t0: float = 0.0,
                    max_samples: int = 10_000_000):
@@ -380,7 +395,7 @@ def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig
                          "d_neg": deadband.start.d_neg})
     step_records = run_experiment(plant, StepExperiment(step), Ts=Ts)
     plant_result = identify_plant(step_records, fit_delay=fit_delay, Ts=Ts)
-    shift = int(round(plant_result.theta / Ts))
+    shift = response_lag_samples(plant_result, Ts)
     if shift > 0:
         deadband = identify_deadband(ramp_records, delay_samples=shift)
     return tune(deadband, plant_result, rule=rule, g=g, Ts=Ts)

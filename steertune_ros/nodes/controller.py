@@ -22,21 +22,42 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+import numpy as np
+import yaml
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool
 
 from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
 from ..core.deadband import Deadband, DeadbandError, HysteresisInverse
+from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          REFERENCE_QOS, REFERENCE_TOPIC, VALVE_CMD_TOPIC, stamp_to_sec,
                          status_message, valve_command_message)
 from .spin import spin_node
 
-__all__ = ["Controller", "OUTPUT_FIELDS", "main"]
+__all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "validation_metrics", "main"]
 
 OUTPUT_FIELDS = ("t", "reference", "angle", "u_comp", "u_valve")
 """Columns of each /controller/output sample."""
+
+VALIDATION_TOPIC = "/controller/validation"
+NRMSE_MAX = 0.5   # thesis 3.5.2.3 acceptance anchors
+HFR_MAX = 0.01
+
+
+def validation_metrics(samples, f_ref_max: float) -> dict:
+    """NRMSE (3.11), HFR (3.12) and valve-limit fraction of a sweep's (t, r, y, u, u_valve)."""
+    data = np.asarray(samples, dtype=float)
+    if data.ndim != 2 or data.shape[0] < 10:
+        raise MetricsError("the sweep produced too few samples")
+    t, r, y, u = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
+    Ts = float(np.median(np.diff(t)))
+    e = nrmse(t, r, y)
+    h = hfr(u, Ts, hfr_cutoff(f_ref_max))
+    sat = float(np.mean(np.abs(data[:, 4]) >= 0.999))
+    return {"nrmse": float(e), "hfr": float(h), "saturation": sat, "samples": int(len(t)),
+            "nrmse_ok": bool(e <= NRMSE_MAX), "hfr_ok": bool(h <= HFR_MAX)}
 
 
 def _fdesc(description, lo, hi):
@@ -105,6 +126,8 @@ class Controller(Node):
         self._latest = None          # (stamp, t, angle)
         self._sweep = None
         self._sweep_t0 = 0.0
+        self._sweep_samples = []
+        self.validation = None
         self._status = ("disarmed", "")
         self._adrc = ErrorAdrc(self._params_from({}))
         self._compensator = self._compensator_from({})
@@ -112,6 +135,7 @@ class Controller(Node):
         self._out_pub = self.create_publisher(Float64MultiArray, CONTROLLER_OUTPUT_TOPIC,
                                               CONTROL_QOS)
         self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS)
+        self._validation_pub = self.create_publisher(String, VALIDATION_TOPIC, LATCHED_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS)
         self.create_subscription(Float64, REFERENCE_TOPIC, self._on_reference, REFERENCE_QOS)
@@ -214,6 +238,7 @@ class Controller(Node):
         if self.get_parameter("reference_mode").value == "sweep":
             self._sweep = self._sweep_from({})
             self._sweep_t0 = t
+            self._sweep_samples = []
         else:
             self._sweep = None
         self._armed = True
@@ -254,6 +279,7 @@ class Controller(Node):
         if self._sweep is not None:
             elapsed = t - self._sweep_t0
             if elapsed > self._sweep.duration:
+                self._finish_sweep()
                 self.disarm("sweep complete")
                 return
             r = float(self._sweep(max(0.0, elapsed)))
@@ -269,6 +295,18 @@ class Controller(Node):
                                               size=len(OUTPUT_FIELDS), stride=len(OUTPUT_FIELDS))]
         out.data = [t, r, angle, u, u_valve]
         self._out_pub.publish(out)
+        if self._sweep is not None:
+            self._sweep_samples.append(out.data)
+
+    def _finish_sweep(self) -> None:
+        """Score the validation sweep and publish the result (latched)."""
+        try:
+            result = validation_metrics(self._sweep_samples, self._sweep.f_ref_max)
+        except MetricsError as exc:
+            result = {"error": str(exc)}
+        result["duration"] = float(self._sweep.duration)
+        self.validation = result
+        self._validation_pub.publish(String(data=yaml.safe_dump(result, sort_keys=False)))
 
     def _watchdog(self) -> None:
         if self._armed and self._latest is not None:

@@ -19,11 +19,11 @@ class RampExperimentNode(ExperimentNode):
     EXPERIMENT_PARAMS = {
         "start": (0.3, "Normalised valve command the ramp starts from (below the deadband)",
                   0.0, 0.95),
-        "slope": (0.01, "Ramp slope alpha [1/s, normalised valve]", 1e-4, 1.0),
+        "slope": (0.015, "Ramp slope alpha [1/s, normalised valve]", 1e-4, 1.0),
         "u_end": (1.0, "Largest normalised command; reaching it without motion aborts",
                   0.01, 1.0),
         "motion_threshold": (0.01, "Angle change that counts as motion [rad]", 1e-4, 0.2),
-        "active_travel": (0.08, "Travel recorded past the motion threshold [rad]", 1e-3, 1.0),
+        "active_travel": (0.05, "Travel recorded past the motion threshold [rad]", 1e-3, 1.0),
         "rest_rate": (0.003, "Rate below which the vehicle counts as stopped on the way "
                       "down [rad/s]", 1e-5, 0.5),
         "rest_window": (1.0, "Window of the stop-rate estimate [s]", 0.06, 10.0),

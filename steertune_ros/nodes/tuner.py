@@ -25,7 +25,8 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
 from ..core.experiments import RECORD_FIELDS, ExperimentError, records_from_array
-from ..core.pipeline import RULES, PipelineError, identify_deadband, identify_plant, tune
+from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_plant,
+                             response_lag_samples, tune)
 from .interfaces import LATCHED_QOS, RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC
 from .spin import spin_node
 
@@ -122,7 +123,7 @@ class Tuner(Node):
         try:
             records = records_from_array(array_from_message(msg))
             plant = identify_plant(records, fit_delay=bool(p("fit_delay").value), Ts=Ts)
-            shift = int(round(plant.theta / Ts))
+            shift = response_lag_samples(plant, Ts)
             deadband = identify_deadband(self._ramp_records, delay_samples=shift) if shift \
                 else self._deadband
             report = tune(deadband, plant, rule=rule, g=float(p("g").value), Ts=Ts)

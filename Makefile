@@ -1,0 +1,38 @@
+# Quick start on a fresh Debian machine with Python 3.11:  make demo  and  make test.
+# Both create (or reuse) .venv and install everything into it, ROS 2 Kilted wheels included.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.steertune-installed
+RUN    := PYTHONPATH=$(CURDIR) tools/netns-exec
+PYTEST_ARGS ?=
+DEMO_ARGS   ?=
+
+.PHONY: demo test test-fast bench venv clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt requirements-dev.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
+	touch $@
+
+# Autotune the built-in simulated vehicle (virtual CAN bus, simulated time).
+demo: $(STAMP)
+	$(RUN) $(BIN)/python -m steertune_ros.autotune $(DEMO_ARGS)
+
+# The whole suite: unit tests, node tests and end-to-end runs of the node stack.
+test: $(STAMP)
+	$(RUN) $(BIN)/python -m pytest $(PYTEST_ARGS)
+
+# Unit tests only (no rclpy, a few seconds).
+test-fast: $(STAMP)
+	$(RUN) $(BIN)/python -m pytest -m "not ros and not slow" $(PYTEST_ARGS)
+
+# Benchmarks and thesis reproductions (minutes; print tables).
+bench: $(STAMP)
+	for b in bench/bench_*.py; do echo "== $$b"; $(RUN) $(BIN)/python $$b --quick || exit 1; done
+
+clean:
+	rm -rf build install log runs .pytest_cache

@@ -1,0 +1,635 @@
+"""Tests for steertune_ros.core.experiments (ramp 3.4.2.1 and step 3.6.1 state machines)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from steertune_ros.core.deadband import Deadband
+from steertune_ros.core.experiments import (RECORD_FIELDS, ExperimentError, Phase, RampConfig,
+                                            RampExperiment, Record, SafetyConfig, Segment,
+                                            StepConfig, StepExperiment, records_from_array,
+                                            records_to_array)
+from steertune_ros.core.plant import PlantConfig, SteeringPlant
+
+TS = 0.01
+SIGMA = 0.002
+FAST = dict(K=1.0, tau=0.1, d_pos=0.5, d_neg=0.5, noise_sigma=SIGMA)
+THESIS = dict(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54, noise_sigma=SIGMA)
+
+
+def drive(experiment, plant, *, sign=1.0, max_samples=200_000, after=0):
+    """Run `experiment` against `plant` one sample at a time, as the node does.
+
+    The plant angle is fed as ``sign * measurement`` (sign -1 models a swapped sensor). After the
+    experiment finished, `after` more samples are fed to check the command stays zero.
+
+    Returns a dict of per-sample arrays: ``t``, ``y`` (fed angle), ``true`` and ``rate`` (plant
+    state at the sample), ``u`` (returned command), ``phase`` (after the update), ``progress``.
+    """
+    log = {k: [] for k in ("t", "y", "true", "rate", "u", "phase", "progress")}
+    y = plant.measure()
+    left = None
+    for k in range(max_samples):
+        t = k * TS
+        u = experiment.update(t, sign * y)
+        for key, val in (("t", t), ("y", sign * y), ("true", sign * plant.angle),
+                         ("rate", sign * plant.rate), ("u", u), ("phase", experiment.phase),
+                         ("progress", experiment.progress())):
+            log[key].append(val)
+        if experiment.finished and left is None:
+            left = after
+        if left is not None:
+            if left == 0:
+                break
+            left -= 1
+        y = plant.step(u)
+    out = {k: np.asarray(v) if k != "phase" else v for k, v in log.items()}
+    return out
+
+
+def make_plant(seed=3, **kw):
+    return SteeringPlant(PlantConfig(seed=seed, **kw))
+
+
+def transitions(log):
+    """Return ``[(index, old_phase, new_phase)]`` of the phase changes in a log."""
+    ph = log["phase"]
+    return [(i, ph[i - 1], ph[i]) for i in range(1, len(ph)) if ph[i] is not ph[i - 1]]
+
+
+def coast(rate, cfg):
+    """Largest angle travel after the valve closes: lag plus delay plus one sample at `rate`."""
+    return float(np.max(np.abs(rate))) * (cfg["tau"] + cfg.get("delay", 0.0) + 2 * TS)
+
+
+# ------------------------------------------------------------------------------ config validation
+BAD_RAMP = [
+    ("start", math.nan), ("start", math.inf), ("start", -0.1), ("start", 1.5), ("start", "0.3"),
+    ("start", None), ("start", True),
+    ("slope", 0.0), ("slope", -0.01), ("slope", math.nan), ("slope", math.inf), ("slope", 2.0),
+    ("slope", "fast"),
+    ("u_end", 0.3), ("u_end", 0.2), ("u_end", 1.5), ("u_end", math.nan),
+    ("motion_threshold", 0.0), ("motion_threshold", -0.01), ("motion_threshold", math.nan),
+    ("active_travel", 0.0), ("active_travel", math.inf), ("active_travel", -1.0),
+    ("rest_rate", 0.0), ("rest_rate", math.nan), ("rest_rate", -1.0),
+    ("rest_window", 0.05), ("rest_window", math.nan), ("rest_window", -1.0),
+]
+
+BAD_STEP = [
+    ("u_step", 0.0), ("u_step", -0.5), ("u_step", 1.5), ("u_step", math.nan), ("u_step", "big"),
+    ("duration", 0.0), ("duration", -1.0), ("duration", math.inf),
+    ("pre_time", -0.1), ("pre_time", math.nan),
+    ("post_time", -0.1), ("post_time", math.nan),
+    ("d_pos", -0.1), ("d_pos", 1.0), ("d_pos", math.nan), ("d_pos", math.inf),
+    ("d_neg", -0.1), ("d_neg", 0.995), ("d_neg", None),
+    ("travel_limit", 0.0), ("travel_limit", -0.1), ("travel_limit", math.nan),
+    ("motion_threshold", 0.0), ("motion_threshold", math.inf),
+]
+
+BAD_SAFETY = [
+    ("angle_min", math.nan), ("angle_min", math.inf), ("angle_min", "low"),
+    ("angle_max", math.nan), ("angle_max", -math.inf),
+    ("margin", -0.1), ("margin", math.nan),
+    ("max_duration", 0.0), ("max_duration", -5.0), ("max_duration", math.inf),
+    ("settle_time", -1.0), ("settle_time", math.nan),
+    ("standstill_rate", 0.0), ("standstill_rate", math.nan),
+    ("standstill_timeout", 0.5), ("standstill_timeout", math.inf),  # 0.5 < settle_time = 1
+    ("return_tol", 0.0), ("return_tol", -0.01),
+    ("return_timeout", 0.0), ("return_timeout", math.nan),
+    ("return_gain", 0.0), ("return_gain", -2.0),
+    ("return_slope", 0.0), ("return_slope", math.inf),
+    ("brake_time", -1.0), ("brake_time", math.nan),
+]
+
+
+@pytest.mark.parametrize("name, value", BAD_RAMP)
+def test_ramp_config_rejects_bad_field(name, value):
+    with pytest.raises(ExperimentError, match=name):
+        RampExperiment(RampConfig(**{name: value}))
+
+
+@pytest.mark.parametrize("name, value", BAD_STEP)
+def test_step_config_rejects_bad_field(name, value):
+    with pytest.raises(ExperimentError, match=name):
+        StepExperiment(StepConfig(**{name: value}))
+
+
+@pytest.mark.parametrize("name, value", BAD_SAFETY)
+@pytest.mark.parametrize("kind", ["ramp", "step"])
+def test_safety_config_rejects_bad_field(kind, name, value):
+    safety = SafetyConfig(**{name: value})
+    with pytest.raises(ExperimentError, match=name):
+        if kind == "ramp":
+            RampExperiment(RampConfig(safety=safety))
+        else:
+            StepExperiment(StepConfig(safety=safety))
+
+
+@pytest.mark.parametrize("directions", [(), (2,), (1, 0), (1, -2), None, "ab", (0.5,)])
+@pytest.mark.parametrize("cls, exp", [(RampConfig, RampExperiment), (StepConfig, StepExperiment)])
+def test_config_rejects_bad_directions(cls, exp, directions):
+    with pytest.raises(ExperimentError, match="directions"):
+        exp(cls(directions=directions))
+
+
+@pytest.mark.parametrize("amin, amax, margin", [(0.5, 0.6, 0.1), (-0.1, 0.1, 0.1),
+                                                (0.5, -0.5, 0.0)])
+def test_empty_angle_window_rejected(amin, amax, margin):
+    with pytest.raises(ExperimentError, match="window"):
+        RampExperiment(RampConfig(safety=SafetyConfig(angle_min=amin, angle_max=amax,
+                                                      margin=margin)))
+
+
+def test_boundary_values_accepted():
+    # Closed bounds are accepted; numpy scalars count as numbers.
+    RampExperiment(RampConfig(start=0, slope=1.0, u_end=1.0, directions=[-1],
+                              safety=SafetyConfig(margin=0.0, settle_time=0.0,
+                                                  standstill_timeout=0.0, brake_time=0.0)))
+    StepExperiment(StepConfig(u_step=np.float64(1.0), d_pos=0.99, d_neg=np.float32(0.0),
+                              pre_time=0, post_time=0))
+
+
+@pytest.mark.parametrize("name, value", [("directions", 1), ("directions", (1, 1)),
+                                         ("directions", (True,)), ("safety", None),
+                                         ("ramp_down", "no")])
+def test_config_rejects_wrong_types(name, value):
+    with pytest.raises(ExperimentError, match=name):
+        RampExperiment(RampConfig(**{name: value}))
+
+
+# ------------------------------------------------------------------------------ ramp on the plant
+@pytest.fixture(scope="module")
+def ramp_run():
+    cfg = RampConfig()
+    exp = RampExperiment(cfg)
+    log = drive(exp, make_plant(**FAST), after=50)
+    return exp, cfg, log
+
+
+def test_ramp_records_one_up_and_down_segment_per_direction(ramp_run):
+    exp, _, _ = ramp_run
+    assert [(r.segment, r.direction) for r in exp.records] == [
+        (Segment.RAMP_UP, 1), (Segment.RAMP_DOWN, 1), (Segment.RAMP_UP, -1),
+        (Segment.RAMP_DOWN, -1)]
+    for rec in exp.records:
+        assert math.isnan(rec.u_lti)
+        t, u, y = rec.arrays()
+        assert len(rec) == t.size == u.size == y.size > 50
+        np.testing.assert_allclose(np.diff(t), TS, rtol=1e-9)
+        assert np.all(np.sign(u) == rec.direction)
+
+
+def test_ramp_up_command_follows_start_plus_slope_t(ramp_run):
+    exp, cfg, log = ramp_run
+    for rec in exp.records:
+        t, u, _ = rec.arrays()
+        if rec.segment is Segment.RAMP_UP:
+            # The ramp starts right after the settle phase, at the start command.
+            expected = rec.direction * (cfg.start + cfg.slope * (t - t[0]))
+            np.testing.assert_allclose(u, expected, rtol=0, atol=1e-12)
+            i0 = int(np.argmin(np.abs(log["t"] - t[0])))
+            assert log["phase"][i0 - 1] is Phase.SETTLE and log["phase"][i0] is Phase.RAMP_UP
+        else:
+            slope = np.diff(u) / np.diff(t)
+            np.testing.assert_allclose(slope, -rec.direction * cfg.slope, rtol=1e-9)
+    # The commands handed out while ramping up are the recorded ones.
+    for i, ph in enumerate(log["phase"]):
+        if ph is Phase.RAMP_UP:
+            rec = next(r for r in exp.records if r.segment is Segment.RAMP_UP
+                       and r.t[0] <= log["t"][i] <= r.t[-1])
+            assert log["u"][i] == rec.u_valve[rec.t.index(log["t"][i])]
+    assert exp.records[0].t[0] == pytest.approx(cfg.safety.settle_time)
+
+
+def test_ramp_detects_start_near_deadband(ramp_run):
+    exp, cfg, _ = ramp_run
+    for rec in exp.records[::2]:
+        t, u, y = rec.arrays()
+        # Before the valve passes the true deadband (0.5) the angle stays within the noise.
+        flat = np.abs(u) < FAST["d_pos"]
+        assert flat.sum() > 1000
+        assert np.all(np.abs(y[flat] - np.mean(y[flat])) < 5 * SIGMA)
+        # Motion past the threshold plus active travel turned the ramp down.
+        assert rec.direction * (y[-1] - y[0]) > cfg.motion_threshold + cfg.active_travel - 6 * SIGMA
+
+
+def test_ramp_never_exceeds_u_end_and_stays_in_window(ramp_run):
+    exp, cfg, log = ramp_run
+    ramp = np.array([ph in (Phase.RAMP_UP, Phase.RAMP_DOWN) for ph in log["phase"]])
+    assert np.max(np.abs(log["u"][ramp])) <= cfg.u_end and np.max(np.abs(log["u"])) <= 1.0
+    low, high = cfg.safety.window
+    bound = coast(log["rate"], FAST) + 4 * SIGMA
+    assert low - bound <= np.min(log["true"]) and np.max(log["true"]) <= high + bound
+
+
+def test_ramp_turns_down_at_u_end_when_travel_is_not_reached():
+    # Motion starts at 0.5 but 0.08 rad of travel needs far more than 0.52 of V_max.
+    cfg = RampConfig(u_end=0.52, slope=0.02)
+    exp = RampExperiment(cfg)
+    log = drive(exp, make_plant(**FAST))
+    assert exp.done, exp.reason
+    # u_end bounds the ramp; the return drives with its own base + proportional command.
+    ramp = np.array([ph in (Phase.RAMP_UP, Phase.RAMP_DOWN) for ph in log["phase"]])
+    assert np.max(np.abs(log["u"][ramp])) <= cfg.u_end + 1e-12
+    assert np.max(np.abs(log["u"])) <= 1.0
+    up = [r for r in exp.records if r.segment is Segment.RAMP_UP]
+    for rec in up:
+        assert max(abs(v) for v in rec.u_valve) == pytest.approx(cfg.u_end, abs=cfg.slope * TS)
+
+
+def test_ramp_finishes_done_with_full_progress(ramp_run):
+    exp, _, log = ramp_run
+    assert exp.phase is Phase.DONE and exp.done and exp.finished and exp.reason == ""
+    assert exp.progress() == 1.0 and exp.direction == 0
+    p = log["progress"]
+    assert np.all(np.diff(p) >= 0) and p[0] < 0.1 and np.all((0 <= p) & (p <= 1))
+    assert np.all(p[:-51] < 1.0)
+    assert exp.warnings == []
+
+
+def test_ramp_returns_to_start_angle_after_each_direction(ramp_run):
+    exp, cfg, log = ramp_run
+    s = cfg.safety
+    # The start angle is the baseline of the first settle phase (mean of its samples).
+    home = exp._home
+    assert home == pytest.approx(np.mean(log["y"][:int(s.settle_time / TS) + 1]), abs=SIGMA / 5)
+    ends = [i for i, old, new in transitions(log) if old is Phase.RETURN]
+    assert len(ends) == 2 and log["phase"][ends[-1]] is Phase.DONE
+    for i in ends:
+        assert abs(log["y"][i] - home) <= s.return_tol
+    # After the valve closes the plant coasts for about lag + delay; the next settle phase (or
+    # the time after DONE) shows where it came to rest.
+    allowance = coast(log["rate"][ends], FAST) + 4 * SIGMA
+    nxt = [i for i, old, new in transitions(log) if new is Phase.RAMP_UP][1]
+    assert abs(log["true"][nxt] - home) <= s.return_tol + allowance
+    assert abs(log["true"][-1] - home) <= s.return_tol + allowance
+
+
+def test_ramp_valve_is_zero_after_finishing(ramp_run):
+    exp, _, log = ramp_run
+    done = log["phase"].index(Phase.DONE)
+    assert np.all(log["u"][done:] == 0.0) and len(log["u"]) - done == 51
+    assert all(ph is Phase.DONE for ph in log["phase"][done:])
+    assert exp.command == 0.0
+    assert exp.update(1e6, 0.3) == 0.0 and exp.phase is Phase.DONE
+    exp.abort("late")  # aborting a finished experiment changes nothing
+    assert exp.phase is Phase.DONE and exp.reason == ""
+
+
+@pytest.mark.parametrize("plant_cfg", [FAST, THESIS], ids=["fast", "thesis_delay"])
+def test_ramp_window_edge_respected(plant_cfg):
+    safety = SafetyConfig(angle_min=-0.3, angle_max=0.3, margin=0.1)
+    cfg = RampConfig(active_travel=0.5, safety=safety)  # the window ends the ramp, not travel
+    exp = RampExperiment(cfg)
+    log = drive(exp, make_plant(**plant_cfg))
+    assert exp.done, exp.reason
+    assert [r.segment for r in exp.records] == [Segment.RAMP_UP, Segment.RAMP_UP]
+    low, high = safety.window
+    # No command pushes further out once the measured angle is at the edge.
+    y, u = log["y"], log["u"]
+    assert np.all(u[y >= high] <= 0.0) and np.all(u[y <= low] >= 0.0)
+    bound = coast(log["rate"], plant_cfg) + 4 * SIGMA
+    assert np.max(log["true"]) <= high + bound and np.min(log["true"]) >= low - bound
+    assert np.max(log["true"]) > high - 4 * SIGMA  # the edge was actually reached
+
+
+def test_ramp_record_at_window_edge_holds_the_command_sent():
+    safety = SafetyConfig(angle_min=-0.3, angle_max=0.3, margin=0.1)
+    exp = RampExperiment(RampConfig(active_travel=0.5, safety=safety))
+    log = drive(exp, make_plant(**FAST))
+    sent = dict(zip(np.round(log["t"], 6), log["u"]))
+    for rec in exp.records:
+        for t, u in zip(rec.t, rec.u_valve):
+            assert u == sent[round(t, 6)], f"recorded {u} at t={t}, sent {sent[round(t, 6)]}"
+
+
+def test_ramp_record_at_turn_down_holds_the_command_sent(ramp_run):
+    exp, _, log = ramp_run
+    sent = dict(zip(np.round(log["t"], 6), log["u"]))
+    for rec in exp.records:
+        for t, u in zip(rec.t, rec.u_valve):
+            assert u == sent[round(t, 6)], f"recorded {u} at t={t}, sent {sent[round(t, 6)]}"
+
+
+# ------------------------------------------------------------------------------------ aborts
+def assert_aborted(exp, text, t_next):
+    assert exp.phase is Phase.ABORTED and exp.finished and not exp.done
+    assert text in exp.reason, exp.reason
+    reason = exp.reason
+    for k in range(5):
+        assert exp.update(t_next + k * TS, 0.0) == 0.0
+    assert exp.command == 0.0 and exp.reason == reason and exp.direction == 0
+
+
+def run_until_ramping(exp, plant, u_min=0.35):
+    """Drive until the ramp command exceeds `u_min`; return next time, measurement, last time."""
+    y = plant.measure()
+    for k in range(100_000):
+        u = exp.update(k * TS, y)
+        y = plant.step(u)
+        if exp.phase is Phase.RAMP_UP and abs(u) > u_min:
+            return (k + 1) * TS, y, k * TS
+    raise AssertionError("ramp never reached u_min")
+
+
+@pytest.mark.parametrize("bad, text", [(math.nan, "non-finite angle"),
+                                       (math.inf, "non-finite angle"),
+                                       (-math.inf, "non-finite angle"),
+                                       (0.75, "mechanical range"), (-0.71, "mechanical range")])
+def test_abort_on_bad_angle_mid_ramp(bad, text):
+    exp = RampExperiment()
+    t, _, _ = run_until_ramping(exp, make_plant(**FAST))
+    assert abs(exp.command) > 0.35
+    assert exp.update(t, bad) == 0.0
+    assert_aborted(exp, text, t + TS)
+
+
+@pytest.mark.parametrize("bad_t, text", [(math.nan, "non-finite sample time"),
+                                         (math.inf, "non-finite sample time"),
+                                         ("1.0", "non-finite sample time"),
+                                         (None, "non-finite sample time")])
+def test_abort_on_bad_time(bad_t, text):
+    exp = RampExperiment()
+    t, y, _ = run_until_ramping(exp, make_plant(**FAST))
+    assert exp.update(bad_t, y) == 0.0
+    assert_aborted(exp, text, t + TS)
+
+
+@pytest.mark.parametrize("dt", [-TS, 0.0, -100.0])
+def test_abort_when_time_goes_backwards(dt):
+    exp = RampExperiment()
+    t, y, t_last = run_until_ramping(exp, make_plant(**FAST))
+    assert exp.update(t_last + dt, y) == 0.0
+    assert_aborted(exp, "went backwards", t + 1.0)
+
+
+@pytest.mark.parametrize("t, angle", [(np.int64(0), 0.0), (np.float32(0.0), 0.0),
+                                      (0.0, "0.1"), (0.0, None)])
+def test_update_handles_numpy_time_and_rejects_non_numeric_angle(t, angle):
+    exp = RampExperiment()
+    if isinstance(angle, float):
+        assert exp.update(t, angle) == 0.0 and exp.phase is Phase.SETTLE
+    else:
+        try:
+            exp.update(t, angle)
+        except ExperimentError:
+            return
+        assert exp.phase is Phase.ABORTED
+
+
+def test_abort_when_not_at_standstill():
+    s = SafetyConfig(standstill_timeout=3.0)
+    exp = RampExperiment(RampConfig(safety=s))
+    us = []
+    for k in range(1000):
+        us.append(exp.update(k * TS, 0.02 + 0.01 * k * TS))  # drifting at 0.01 rad/s
+        if exp.finished:
+            break
+    assert np.all(np.asarray(us) == 0.0)
+    assert k * TS == pytest.approx(s.standstill_timeout, abs=2 * TS)
+    assert_aborted(exp, "not at standstill", (k + 1) * TS)
+    assert "0.0100 rad/s" in exp.reason and exp.records == []
+
+
+def test_slow_drift_below_standstill_rate_starts_the_ramp():
+    exp = RampExperiment()
+    for k in range(int(1.5 / TS)):
+        u = exp.update(k * TS, 0.0005 * k * TS)  # 0.0005 rad/s < standstill_rate 0.002
+    assert exp.phase is Phase.RAMP_UP and u == pytest.approx(0.3 + RampConfig().slope * (1.5 - TS - 1.0))
+
+
+@pytest.mark.parametrize("plant_kw, ramp_kw, text", [
+    (dict(FAST, d_pos=0.95, d_neg=0.95), dict(u_end=0.9, slope=0.05), "reached 0.900"),
+    (dict(FAST, K=1e-4), dict(slope=0.05), "reached 1.000"),
+], ids=["deadband_above_u_end", "tiny_gain"])
+def test_abort_no_motion(plant_kw, ramp_kw, text):
+    cfg = RampConfig(**ramp_kw)
+    exp = RampExperiment(cfg)
+    log = drive(exp, make_plant(**plant_kw))
+    assert_aborted(exp, "no motion", log["t"][-1] + TS)
+    assert text in exp.reason and "+1" in exp.reason
+    assert np.max(np.abs(log["u"])) <= cfg.u_end and log["u"][-1] == 0.0
+    # It aborted the first time the ramp would pass u_end.
+    t_end = cfg.safety.settle_time + (cfg.u_end - cfg.start) / cfg.slope
+    assert log["t"][-1] == pytest.approx(t_end, abs=2 * TS)
+
+
+def test_abort_when_angle_moves_against_the_command():
+    exp = RampExperiment()
+    log = drive(exp, make_plant(**FAST), sign=-1.0)  # swapped sensor sign
+    assert_aborted(exp, "against the command", log["t"][-1] + TS)
+    assert "+1" in exp.reason and "polarity" in exp.reason
+    assert abs(log["y"][-1]) < 0.05  # caught within a few motion thresholds
+
+
+def test_abort_on_time_limit():
+    cfg = RampConfig(safety=SafetyConfig(max_duration=5.0))
+    exp = RampExperiment(cfg)
+    log = drive(exp, make_plant(**FAST))
+    assert_aborted(exp, "time limit of 5.0 s", log["t"][-1] + TS)
+    assert log["t"][-1] == pytest.approx(5.0 + TS, abs=1e-9) and log["u"][-1] == 0.0
+    assert abs(log["u"][-2]) > 0.3
+
+
+def test_external_abort():
+    exp = RampExperiment()
+    t, _, _ = run_until_ramping(exp, make_plant(**FAST))
+    assert exp.abort("operator stop") == 0.0
+    assert_aborted(exp, "operator stop", t)
+    exp.abort("second")  # the first reason is kept
+    assert exp.reason == "operator stop"
+
+
+# ---------------------------------------------------------------------------------------- step
+ASYM = dict(K=1.0, tau=0.1, d_pos=0.45, d_neg=0.35, noise_sigma=SIGMA)
+
+
+@pytest.fixture(scope="module")
+def step_run():
+    cfg = StepConfig(d_pos=0.45, d_neg=0.35)
+    exp = StepExperiment(cfg)
+    log = drive(exp, make_plant(**ASYM), after=20)
+    return exp, cfg, log
+
+
+def test_step_valve_is_ideal_inverse(step_run):
+    exp, cfg, log = step_run
+    assert exp.done, exp.reason
+    inv = Deadband(0.45, 0.35, 1.0)
+    for direction, d in ((1, 0.45), (-1, 0.35)):
+        expected = direction * (d + cfg.u_step * (1.0 - d))
+        assert exp.valve_for(direction) == pytest.approx(expected, abs=1e-15)
+        assert exp.valve_for(direction) == pytest.approx(inv.ideal_inverse(direction * cfg.u_step))
+    assert [(r.segment, r.direction, r.u_lti) for r in exp.records] == [
+        (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)]
+    for rec in exp.records:
+        t, u, _ = rec.arrays()
+        np.testing.assert_array_equal(u[t > 0], exp.valve_for(rec.direction))
+    # Outside the returns every command sent is 0 or one of the two valve values.
+    sent = [u for u, ph in zip(log["u"], log["phase"]) if ph is not Phase.RETURN]
+    assert set(sent) == {0.0, exp.valve_for(1), exp.valve_for(-1)}
+
+
+def test_step_pre_onset_samples(step_run):
+    exp, cfg, _ = step_run
+    n_pre = int(round(cfg.pre_time / TS)) + 1
+    for rec in exp.records:
+        t, u, y = rec.arrays()
+        pre = t <= 0
+        assert pre.sum() == n_pre and np.all(pre[:n_pre])
+        np.testing.assert_allclose(t[:n_pre], np.arange(-n_pre + 1, 1) * TS, atol=1e-9)
+        assert np.all(u[pre] == 0.0)
+        np.testing.assert_allclose(t[n_pre:], np.arange(1, t.size - n_pre + 1) * TS, atol=1e-9)
+        # The angle before the onset is at rest.
+        assert np.ptp(y[pre]) < 8 * SIGMA
+
+
+def test_step_stops_at_travel_limit(step_run):
+    exp, cfg, log = step_run
+    onsets = [i for i, old, new in transitions(log) if new is Phase.STEP]
+    holds = [i for i, old, new in transitions(log) if new is Phase.HOLD]
+    assert len(holds) == len(onsets) == 2
+    for i0, i, rec in zip(onsets, holds, exp.records):
+        t, _, y = rec.arrays()
+        y0 = np.mean(y[t <= 0])
+        assert np.all(rec.direction * (y - y0) < cfg.travel_limit) and t[-1] < cfg.duration
+        # The sample after the last recorded one reached the limit and began the zero hold.
+        assert log["t"][i] - log["t"][i0] == pytest.approx(t[-1] + TS)
+        assert rec.direction * (log["y"][i] - y0) >= cfg.travel_limit
+        assert log["u"][i] == 0.0
+        n_hold = int(round(cfg.post_time / TS))
+        assert np.all(log["u"][i:i + n_hold] == 0.0)
+        assert log["phase"][i + n_hold] is Phase.RETURN
+
+
+def test_step_stops_at_duration():
+    cfg = StepConfig(d_pos=0.45, d_neg=0.35)
+    exp = StepExperiment(cfg)
+    drive(exp, make_plant(**dict(ASYM, K=0.1)))  # 0.1*0.8*2.5 = 0.2 rad < travel_limit 0.3
+    assert exp.done, exp.reason
+    for rec in exp.records:
+        t, _, y = rec.arrays()
+        assert t[-1] == pytest.approx(cfg.duration - TS)
+        assert rec.direction * (y[-1] - y[0]) < cfg.travel_limit
+
+
+def test_step_no_motion_abort_on_dead_plant():
+    exp = StepExperiment(StepConfig(d_pos=0.45, d_neg=0.35))
+    log = drive(exp, make_plant(**dict(ASYM, d_pos=0.95, d_neg=0.95)))
+    assert_aborted(exp, "no motion", log["t"][-1] + TS)
+    assert "direction +1" in exp.reason and "2.5 s" in exp.reason
+    assert log["t"][-1] == pytest.approx(1.0 + 2.5, abs=1e-9)
+
+
+def test_step_window_edge_respected():
+    safety = SafetyConfig(angle_min=-0.3, angle_max=0.3, margin=0.1)
+    cfg = StepConfig(d_pos=0.45, d_neg=0.35, travel_limit=0.5, safety=safety)
+    exp = StepExperiment(cfg)
+    log = drive(exp, make_plant(**ASYM))
+    assert exp.done, exp.reason
+    low, high = safety.window
+    for rec in exp.records:
+        y = np.asarray(rec.angle)
+        assert np.all(low < y) and np.all(y < high)  # recorded samples are inside
+    bound = coast(log["rate"], ASYM) + 4 * SIGMA
+    assert high - 4 * SIGMA < np.max(log["true"]) <= high + bound
+    assert low + 4 * SIGMA > np.min(log["true"]) >= low - bound
+    y, u = log["y"], log["u"]
+    assert np.all(u[y >= high] <= 0.0) and np.all(u[y <= low] >= 0.0)
+
+
+def test_step_finishes_and_returns(step_run):
+    exp, cfg, log = step_run
+    assert exp.progress() == 1.0 and np.all(np.diff(log["progress"]) >= 0)
+    ends = [i for i, old, new in transitions(log) if old is Phase.RETURN]
+    assert len(ends) == 2
+    home = log["y"][0]  # the step returns to the first angle it saw
+    for i in ends:
+        assert abs(log["y"][i] - home) <= cfg.safety.return_tol
+    assert abs(log["true"][-1] - home) <= cfg.safety.return_tol + coast(log["rate"][ends], ASYM) \
+        + 4 * SIGMA
+    assert np.all(log["u"][log["phase"].index(Phase.DONE):] == 0.0)
+
+
+# --------------------------------------------------------------------------------- data arrays
+def test_records_round_trip_exact(ramp_run, step_run):
+    records = ramp_run[0].records + step_run[0].records
+    data = records_to_array(records)
+    assert data.shape == (sum(len(r) for r in records), len(RECORD_FIELDS))
+    assert RECORD_FIELDS == ("t", "u_valve", "angle", "segment", "direction", "u_lti")
+    back = records_from_array(data)
+    assert len(back) == len(records)
+    for a, b in zip(records, back):
+        assert (a.segment, a.direction) == (b.segment, b.direction)
+        assert isinstance(b.segment, Segment)
+        np.testing.assert_array_equal(a.u_lti, b.u_lti)  # NaN == NaN for ramps
+        for x, y in zip(a.arrays(), b.arrays()):
+            np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(records_to_array(back), data)
+
+
+def test_records_empty():
+    data = records_to_array([])
+    assert data.shape == (0, 6)
+    assert records_from_array(data) == []
+
+
+def good_array():
+    rec = Record(Segment.STEP, -1, -0.8)
+    for k in range(5):
+        rec.append(k * TS, -0.9, -0.01 * k)
+    return records_to_array([rec])
+
+
+@pytest.mark.parametrize("mutate, text", [
+    (lambda a: a[:, :5], "shape"),
+    (lambda a: a[:, 0], "shape"),
+    (lambda a: a[None], "shape"),
+    (lambda a: np.c_[a, a[:, :1]], "shape"),
+    (lambda a: a.__setitem__((2, 0), np.nan) or a, "non-finite"),
+    (lambda a: a.__setitem__((2, 1), np.inf) or a, "non-finite"),
+    (lambda a: a.__setitem__((2, 2), np.nan) or a, "non-finite"),
+    (lambda a: a.__setitem__((2, 3), np.nan) or a, "non-finite"),
+    (lambda a: a.__setitem__((2, 4), np.nan) or a, "non-finite"),
+    (lambda a: a.__setitem__((0, 3), 7.0) or a, "unknown segment code 7"),
+    (lambda a: a.__setitem__((3, 3), -1.0) or a, "unknown segment code -1"),
+    (lambda a: a.__setitem__((0, 4), 0.0) or a, "direction"),
+    (lambda a: a.__setitem__((4, 4), 2.0) or a, "direction"),
+])
+def test_records_from_bad_array(mutate, text):
+    with pytest.raises(ExperimentError, match=text):
+        records_from_array(mutate(good_array()))
+
+
+def test_records_from_array_allows_nan_u_lti():
+    data = good_array()
+    data[:, 5] = np.nan
+    (rec,) = records_from_array(data)
+    assert math.isnan(rec.u_lti) and len(rec) == 5
+
+
+@pytest.mark.xfail(strict=True, reason="BUG: records_from_array merges consecutive rows with the "
+                   "same (segment, direction), so directions=(1, 1) (accepted by validate) "
+                   "round-trips two STEP records into one with non-increasing t")
+def test_records_round_trip_repeated_direction():
+    exp = StepExperiment(StepConfig(directions=(1, 1), d_pos=0.45, d_neg=0.35))
+    drive(exp, make_plant(**ASYM))
+    assert exp.done and len(exp.records) == 2
+    back = records_from_array(records_to_array(exp.records))
+    assert len(back) == 2
+
+
+# -------------------------------------------------------------------------------- determinism
+@pytest.mark.parametrize("kind", ["ramp", "step"])
+def test_same_seed_same_records(kind):
+    def run(seed):
+        exp = RampExperiment(RampConfig(slope=0.03)) if kind == "ramp" else \
+            StepExperiment(StepConfig(d_pos=0.5, d_neg=0.5))
+        drive(exp, make_plant(seed=seed, **FAST))
+        assert exp.done, exp.reason
+        return records_to_array(exp.records)
+
+    a, b, c = run(11), run(11), run(12)
+    np.testing.assert_array_equal(a, b)
+    assert a.shape != c.shape or not np.array_equal(a, c)

@@ -1,0 +1,443 @@
+"""Tests for steertune_ros.core.pipeline (ramp/step records -> deadband, plant, ADRC settings).
+
+Tolerances. The plant estimates are checked against the truth within 4 reported standard errors
+(and the standard errors are checked to be small, so the check has teeth). The deadband
+estimates are checked within 0.005 of V_max: thesis Table 3.1 gives A-pos a bias of +0.001 and a
+spread of 0.0014 at low noise for a ramp of 0.002/s; the ramp here is 5x steeper (0.01/s), which
+adds a lag bias of about ``slope * (tau + theta)`` (<= 0.003 for the plants below).
+"""
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from steertune_ros.core import tuning_rule
+from steertune_ros.core.deadband import Deadband
+from steertune_ros.core.experiments import (RampConfig, RampExperiment, Record, Segment,
+                                            StepConfig, StepExperiment)
+from steertune_ros.core.pipeline import (RULES, DeadbandResult, PipelineError, PlantResult,
+                                         TuningReport, identify_deadband, identify_offline,
+                                         identify_plant, run_experiment, tune)
+from steertune_ros.core.plant import PlantConfig, SteeringPlant
+from steertune_ros.core.plant_id import StepFit
+from steertune_ros.core.tuning_rule import thesis_rule
+
+TS = 0.01
+SIGMA = 0.002
+SEED = 0
+D_TOL = 0.005
+
+PLANTS = {
+    "fast": PlantConfig(K=1.0, tau=0.1, d_pos=0.5, d_neg=0.5, noise_sigma=SIGMA),
+    "slow": PlantConfig(K=0.3, tau=0.8, d_pos=0.4, d_neg=0.4, noise_sigma=SIGMA),
+    "asym": PlantConfig(K=1.0, tau=0.1, d_pos=0.45, d_neg=0.35, noise_sigma=SIGMA),
+    # Thesis 4.5.2: K and the decomposed lag of the real vehicle plus its 0.17 s delay.
+    "thesis": PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54,
+                          noise_sigma=SIGMA),
+    # Hysteresis of thesis 4.5.4: starts at 0.3, stops at 0.2 / 0.25. The ramp starts below the
+    # start current, and is steep enough that the ramp down (which keeps the vehicle moving
+    # until the stop current) ends before the window edge.
+    "hyst": PlantConfig(K=1.0, tau=0.1, d_pos=0.3, d_neg=0.3, d_stop_pos=0.2, d_stop_neg=0.25,
+                        noise_sigma=SIGMA),
+}
+RAMPS = {"hyst": RampConfig(start=0.1, slope=0.03)}
+
+needs_delay_aware = pytest.mark.skipif(not hasattr(tuning_rule, "delay_aware_rule"),
+                                       reason="tuning_rule.delay_aware_rule not available yet")
+
+_cache = {}
+
+
+def offline(name, fit_delay=True):
+    """identify_offline with the thesis rule, cached per (plant, fit_delay)."""
+    key = (name, fit_delay)
+    if key not in _cache:
+        _cache[key] = identify_offline(PLANTS[name], ramp=RAMPS.get(name, RampConfig()),
+                                       rule="thesis", fit_delay=fit_delay, seed=SEED)
+    return _cache[key]
+
+
+def records(name, kind, seed=SEED, **cfg):
+    """Ramp or step records of a plant (step compensated with the true deadband)."""
+    key = (name, kind, seed, tuple(sorted(cfg.items())))
+    if key not in _cache:
+        pc = PLANTS[name]
+        plant = SteeringPlant(pc)
+        plant.reset(seed=seed)
+        if kind == "ramp":
+            exp = RampExperiment(RampConfig(**cfg))
+        else:
+            exp = StepExperiment(StepConfig(**{"d_pos": pc.d_pos, "d_neg": pc.d_neg, **cfg}))
+        _cache[key] = run_experiment(plant, exp, Ts=pc.Ts)
+    return _cache[key]
+
+
+def assert_within_se(est, se, truth, n_se=4.0, max_rel_se=0.1):
+    assert math.isfinite(se) and 0 < se <= max_rel_se * abs(truth), se
+    assert abs(est - truth) <= n_se * se, f"{est} vs {truth}: {abs(est - truth) / se:.1f} SE"
+
+
+# ------------------------------------------------------------------------- offline, full chain
+def test_fast_plant_gives_first_order():
+    rep = offline("fast")
+    p, cfg = rep.plant, PLANTS["fast"]
+    assert_within_se(p.K, p.K_se, cfg.K)
+    assert_within_se(p.tau, p.tau_se, cfg.tau)
+    assert 0.0 <= p.theta <= 0.02  # no delay in the plant: at most a couple of samples
+    assert abs(rep.deadband.start.d_pos - 0.5) <= D_TOL
+    assert abs(rep.deadband.start.d_neg - 0.5) <= D_TOL
+    t = rep.tuning
+    assert (t.order, t.omega_cl, t.k_eso, t.half_gain) == (1, 2.0, 5.0, True)
+    assert t.b0 == pytest.approx(p.K)  # (3.9)
+    assert rep.rule == "thesis" and rep.warnings == ()
+
+
+def test_slow_plant_gives_second_order():
+    rep = offline("slow")
+    p, cfg = rep.plant, PLANTS["slow"]
+    assert_within_se(p.K, p.K_se, cfg.K)
+    assert_within_se(p.tau, p.tau_se, cfg.tau)
+    for d in (rep.deadband.start.d_pos, rep.deadband.start.d_neg):
+        assert abs(d - 0.4) <= D_TOL + 0.01 * cfg.tau  # + ramp-slope lag bias
+    t = rep.tuning
+    assert (t.order, t.k_eso, t.half_gain) == (2, 3.0, True)
+    assert t.b0 == pytest.approx(p.K / p.tau)  # (3.8)
+    assert t.omega_cl == pytest.approx(0.77 * p.tau ** 2 - 2.21 * p.tau + 3.23)  # (3.15)
+
+
+def test_asymmetric_deadband_recovered():
+    rep = offline("asym")
+    assert abs(rep.deadband.start.d_pos - 0.45) <= D_TOL
+    assert abs(rep.deadband.start.d_neg - 0.35) <= D_TOL
+    p = rep.plant
+    assert_within_se(p.K, p.K_se, 1.0)
+    assert_within_se(p.tau, p.tau_se, 0.1)
+    params = rep.controller_parameters()
+    assert params["deadband_pos"] == rep.deadband.start.d_pos
+    assert params["deadband_neg"] == rep.deadband.start.d_neg
+
+
+def test_hysteresis_stop_currents_recovered():
+    rep = offline("hyst")
+    db = rep.deadband
+    assert abs(db.start.d_pos - 0.3) <= D_TOL and abs(db.start.d_neg - 0.3) <= D_TOL
+    assert db.stop is not None and db.hysteresis
+    assert set(db.fits) == {"start_pos", "start_neg", "stop_pos", "stop_neg"}
+    # The vehicle coasts ~tau after the valve closes, so the stop reads up to
+    # slope * tau = 0.003 low; plus the A-pos spread.
+    assert abs(db.stop.d_pos - 0.2) <= 2 * D_TOL
+    assert abs(db.stop.d_neg - 0.25) <= 2 * D_TOL
+    params = rep.controller_parameters()
+    assert params["deadband_stop_pos"] == db.stop.d_pos
+    assert params["deadband_stop_neg"] == db.stop.d_neg
+
+
+def test_thesis_delay_plant_identified():
+    rep = offline("thesis")
+    p, cfg = rep.plant, PLANTS["thesis"]
+    assert abs(p.theta - cfg.delay) <= 0.03
+    assert abs(p.tau - cfg.tau) <= 0.25 * cfg.tau
+    assert abs(p.K - cfg.K) <= 0.03 * cfg.K
+    # The tolerances are not tighter than what the data resolve, and the errors are consistent
+    # with the reported uncertainty.
+    assert_within_se(p.theta, p.theta_se, cfg.delay, max_rel_se=0.1)
+    assert_within_se(p.tau, p.tau_se, cfg.tau, max_rel_se=0.15)
+    # theta and tau trade off against each other; their sum (the thesis's folded lag) is tighter.
+    assert abs(p.theta + p.tau - (cfg.delay + cfg.tau)) <= 0.02
+    # The ramp was re-fitted with the command shifted by the identified delay.
+    assert rep.deadband.delay_shift == int(round((p.theta + p.tau) / TS)) > 10
+    # Low gain: the angle curves away from the flat part 6.5x more slowly than on the fast
+    # plant (a2 = K / (2 slope (1 - d))), which widens the A-pos spread by ~sqrt(6.5).
+    assert abs(rep.deadband.start.d_pos - 0.54) <= 2 * D_TOL
+    assert abs(rep.deadband.start.d_neg - 0.54) <= 2 * D_TOL
+    assert any("ignores the identified delay" in w for w in rep.warnings)
+    assert rep.tuning.order == 1
+
+
+def test_thesis_delay_folded_into_tau_without_delay_fit():
+    rep = offline("thesis", fit_delay=False)
+    p, cfg = rep.plant, PLANTS["thesis"]
+    assert p.theta == 0.0 and math.isnan(p.theta_se)
+    # Like the thesis's 0.288 s: the delay ends up in tau (well above the true 0.118 s).
+    assert 0.2 < p.tau < 0.45 and p.tau > cfg.tau + 0.5 * cfg.delay
+    assert abs(p.K - cfg.K) <= 0.05 * cfg.K
+    assert rep.deadband.delay_shift == int(round(p.tau / TS)) and rep.warnings == ()
+    # The thesis rule then picks the 1st-order ADRC with b0 = K, as on the vehicle (4.2).
+    assert rep.tuning.order == 1 and rep.tuning.b0 == pytest.approx(p.K)
+
+
+def test_identify_offline_deterministic():
+    again = identify_offline(PLANTS["fast"], rule="thesis", seed=SEED)
+    assert again.as_dict() == offline("fast").as_dict()
+
+
+def test_identify_offline_rejects_unnormalised_valve():
+    with pytest.raises(PipelineError, match="v_max") as info:
+        identify_offline(PlantConfig(v_max=550.0, d_pos=270.0, d_neg=270.0), rule="thesis")
+    assert info.value.stage == "experiment"
+
+
+# ---------------------------------------------------------------------------------- deadband
+def test_deadband_delay_shift_moves_estimate_by_slope_theta():
+    recs = records("thesis", "ramp")
+    base = identify_deadband(recs)
+    assert base.delay_shift == 0
+    slope = RampConfig().slope
+    for m in (5, 17, 30):
+        shifted = identify_deadband(recs, delay_samples=m)
+        assert shifted.delay_shift == m
+        # The ramp is linear in time, so pairing the angle with the command m samples earlier
+        # lowers the breakpoint current by slope * m * Ts (to the current resolution slope*Ts).
+        for a, b in ((base.start.d_pos, shifted.start.d_pos),
+                     (base.start.d_neg, shifted.start.d_neg)):
+            assert a - b == pytest.approx(slope * m * TS, abs=2 * slope * TS)
+
+
+def test_deadband_fit_keys_and_dict():
+    db = identify_deadband(records("asym", "ramp"))
+    assert set(db.fits) == {"start_pos", "start_neg", "stop_pos", "stop_neg"}
+    assert db.fits["start_pos"].direction == 1 and db.fits["start_neg"].direction == -1
+    assert db.start.d_pos == db.fits["start_pos"].d_hat
+    assert db.start.d_neg == db.fits["start_neg"].d_hat
+    # The stop deadband is clamped to the start deadband.
+    assert db.stop.d_pos <= db.start.d_pos and db.stop.d_neg <= db.start.d_neg
+    d = db.as_dict()
+    assert {"d_pos", "d_neg", "d_stop_pos", "d_stop_neg", "delay_shift_samples", "fits"} <= set(d)
+    yaml.safe_dump(d)
+
+
+def test_deadband_single_direction_is_symmetric():
+    db = identify_deadband(records("asym", "ramp", directions=(1,), ramp_down=False))
+    assert set(db.fits) == {"start_pos"}
+    assert db.start.d_neg == db.start.d_pos and abs(db.start.d_pos - 0.45) <= D_TOL
+    assert db.stop is None and not db.hysteresis
+
+
+def test_deadband_no_ramp_records():
+    for recs in ([], records("asym", "step"),
+                 [r for r in records("asym", "ramp") if r.segment is Segment.RAMP_DOWN]):
+        with pytest.raises(PipelineError, match="no ramp-up record") as info:
+            identify_deadband(recs)
+        assert info.value.stage == "deadband"
+
+
+def test_deadband_ramp_starting_past_the_deadband():
+    plant = SteeringPlant(PLANTS["fast"])
+    recs = run_experiment(plant, RampExperiment(RampConfig(start=0.6)))
+    with pytest.raises(PipelineError) as info:
+        identify_deadband(recs)
+    err = info.value
+    assert err.stage == "deadband" and "direction +1" in err.reason
+    assert "start below the deadband" in err.reason
+    assert str(err) == f"deadband: {err.reason}"
+
+
+def test_deadband_shift_too_large():
+    with pytest.raises(PipelineError, match="too few ramp samples") as info:
+        identify_deadband(records("asym", "ramp"), delay_samples=100_000)
+    assert info.value.stage == "deadband"
+
+
+@pytest.mark.parametrize("name", ["fast", "slow"])
+def test_no_hysteresis_reported_for_plant_without_it(name):
+    # The lag makes the angle trail the ramp by tau: start reads high and stop low by slope*tau
+    # unless the command is shifted by the response lag, as the pipeline does.
+    cfg = PLANTS[name]
+    db = identify_deadband(records(name, "ramp"),
+                           delay_samples=int(round((cfg.delay + cfg.tau) / TS)))
+    assert not db.hysteresis, (db.start, db.stop)
+    assert abs(db.start.d_pos - cfg.d_pos) <= 0.005 and abs(db.stop.d_pos - cfg.d_pos) <= 0.005
+
+
+# ------------------------------------------------------------------------------------- plant
+def test_plant_rejects_uncertain_fit():
+    with pytest.raises(PipelineError, match="too uncertain") as info:
+        identify_plant(records("thesis", "step"), max_rel_se=1e-4)
+    assert info.value.stage == "plant"
+    # The default limit accepts the same data.
+    identify_plant(records("thesis", "step"))
+
+
+def test_plant_no_step_records():
+    for recs in ([], records("asym", "ramp")):
+        with pytest.raises(PipelineError, match="no step record") as info:
+            identify_plant(recs)
+        assert info.value.stage == "plant"
+
+
+def test_plant_step_without_motion():
+    rng = np.random.default_rng(1)
+    rec = Record(Segment.STEP, 1, 0.8)
+    for k in range(-50, 200):
+        rec.append(k * TS, 0.0 if k <= 0 else 0.9, SIGMA * rng.standard_normal())
+    with pytest.raises(PipelineError, match="no_motion") as info:
+        identify_plant([rec])
+    assert info.value.stage == "plant" and "direction +1" in info.value.reason
+
+
+def two_noise_levels():
+    """A +1 step on a quiet plant and a -1 step on a noisy one: unequal weights."""
+    out = []
+    for direction, sigma in ((1, 0.001), (-1, 0.004)):
+        pc = PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54,
+                         noise_sigma=sigma, seed=5)
+        exp = StepExperiment(StepConfig(directions=(direction,), d_pos=0.54, d_neg=0.54))
+        out += run_experiment(SteeringPlant(pc), exp)
+    return out
+
+
+def test_plant_inverse_variance_combination():
+    res = identify_plant(two_noise_levels(), max_rel_se=0.5)  # the noisy side is loose
+    assert set(res.fits) == {"pos", "neg"}
+    for name in ("K", "tau", "theta"):
+        v = np.array([getattr(f, name) for f in res.fits.values()])
+        se = np.array([getattr(f, name + "_se") for f in res.fits.values()])
+        w = 1.0 / se ** 2
+        np.testing.assert_allclose(getattr(res, name), np.sum(w * v) / np.sum(w), rtol=1e-12)
+        np.testing.assert_allclose(getattr(res, name + "_se"), np.sqrt(1.0 / np.sum(w)),
+                                   rtol=1e-12)
+        # The combined estimate leans toward the quieter (+1) direction.
+        assert abs(getattr(res, name) - v[0]) < abs(getattr(res, name) - v[1])
+        assert getattr(res, name + "_se") < se.min()
+    assert res.fits["pos"].K_se < res.fits["neg"].K_se
+
+
+def test_plant_single_direction_is_that_fit():
+    recs = [r for r in records("thesis", "step") if r.direction < 0]
+    res = identify_plant(recs)
+    (fit,) = res.fits.values()
+    assert set(res.fits) == {"neg"}
+    assert (res.K, res.tau, res.theta) == (fit.K, fit.tau, fit.theta)
+    assert (res.K_se, res.tau_se, res.theta_se) == (fit.K_se, fit.tau_se, fit.theta_se)
+
+
+def test_plant_without_delay_fit():
+    res = identify_plant(records("thesis", "step"), fit_delay=False)
+    assert res.theta == 0.0 and math.isnan(res.theta_se)
+    assert all(f.model == "lag" for f in res.fits.values())
+    assert yaml.safe_load(yaml.safe_dump(res.as_dict()))["K"] == res.K
+
+
+# ------------------------------------------------------------------------------------ tuning
+def fit(K, tau=0.1, theta=0.0):
+    return StepFit(K=K, tau=tau, theta=theta, K_se=0.01 * K, tau_se=0.01, theta_se=0.005,
+                   rmse=0.002, r2=0.999, n_samples=200, nfev=10, model="lag_delay")
+
+
+def plant_result(K=1.0, tau=0.1, theta=0.0, k_pos=None, k_neg=None):
+    fits = {}
+    if k_pos is not None:
+        fits["pos"] = fit(k_pos, tau, theta)
+    if k_neg is not None:
+        fits["neg"] = fit(k_neg, tau, theta)
+    return PlantResult(K, tau, theta, 0.01, 0.01, 0.005, fits)
+
+
+DB = DeadbandResult(Deadband(0.45, 0.35, 1.0), None)
+
+
+def test_tune_unknown_rule():
+    with pytest.raises(PipelineError, match="unknown rule") as info:
+        tune(DB, plant_result(), rule="ziegler")
+    assert info.value.stage == "tuning"
+    assert RULES == ("thesis", "delay_aware")
+
+
+def test_tune_rule_domain_error_is_a_pipeline_error():
+    with pytest.raises(PipelineError, match="calibrated range") as info:
+        tune(DB, plant_result(tau=3.0), rule="thesis")
+    assert info.value.stage == "tuning"
+
+
+@pytest.mark.parametrize("K, tau", [(1.0, 0.1), (0.3, 0.8), (0.145, 0.5)])
+def test_tune_thesis_rule_matches_table_3_2(K, tau):
+    rep = tune(DB, plant_result(K=K, tau=tau), rule="thesis")
+    assert rep.tuning == thesis_rule(K, tau)
+    order = 1 if tau <= 0.5 else 2
+    assert rep.tuning.order == order
+    assert rep.tuning.b0 == pytest.approx(K if order == 1 else K / tau)
+
+
+@pytest.mark.parametrize("theta, warned", [(0.0, False), (0.02, False), (0.021, True),
+                                           (0.17, True)])
+def test_tune_thesis_rule_warns_about_delay(theta, warned):
+    rep = tune(DB, plant_result(theta=theta), rule="thesis", Ts=TS)
+    assert any("ignores the identified delay" in w for w in rep.warnings) is warned
+
+
+@pytest.mark.parametrize("k_pos, k_neg, warned", [(1.0, 0.6, True), (0.6, 1.0, True),
+                                                  (1.0, 0.8, False), (1.0, 0.69, True),
+                                                  (1.0, None, False)])
+def test_tune_direction_gain_warning(k_pos, k_neg, warned):
+    rep = tune(DB, plant_result(k_pos=k_pos, k_neg=k_neg), rule="thesis")
+    assert any("gain differs by direction" in w for w in rep.warnings) is warned
+
+
+PARAM_TYPES = {"order": int, "b0": float, "omega_cl": float, "k_eso": float, "half_gain": bool,
+               "input_delay": int, "deadband_pos": float, "deadband_neg": float,
+               "deadband_stop_pos": float, "deadband_stop_neg": float, "g": float}
+
+
+@pytest.mark.parametrize("name, fit_delay", [("thesis", True), ("thesis", False), ("hyst", True)])
+def test_controller_parameters_keys_types_and_yaml(name, fit_delay):
+    rep = offline(name, fit_delay)
+    params = rep.controller_parameters()
+    assert set(params) == set(PARAM_TYPES)
+    for key, typ in PARAM_TYPES.items():
+        assert type(params[key]) is typ, (key, type(params[key]))
+    assert params["order"] == rep.tuning.order and params["b0"] == rep.tuning.b0
+    assert params["g"] == rep.g == 0.1 and params["input_delay"] == 0
+    stop = rep.deadband.stop or rep.deadband.start
+    assert params["deadband_stop_pos"] == stop.d_pos
+    d = rep.as_dict()
+    assert set(d) == {"rule", "deadband", "plant", "controller", "warnings"}
+    text = yaml.safe_dump(d)
+    back = yaml.safe_load(text)
+    assert back["controller"] == params and back["rule"] == "thesis"
+    assert back["warnings"] == list(rep.warnings)
+    np.testing.assert_equal(back["plant"], rep.plant.as_dict())  # NaN-aware for theta_se
+
+
+def test_controller_parameters_without_stop_use_start():
+    rep = tune(DB, plant_result(), rule="thesis", g=0.2)
+    p = rep.controller_parameters()
+    assert (p["deadband_stop_pos"], p["deadband_stop_neg"]) == (0.45, 0.35)
+    assert p["g"] == 0.2 and isinstance(rep, TuningReport)
+
+
+@needs_delay_aware
+def test_tune_delay_aware_rule():
+    rep = offline("thesis")
+    out = tune(rep.deadband, rep.plant, rule="delay_aware")
+    params = out.controller_parameters()
+    for key, typ in PARAM_TYPES.items():
+        assert type(params[key]) is typ, key
+    assert out.rule == "delay_aware"
+    assert not any("ignores the identified delay" in w for w in out.warnings)
+    assert params["input_delay"] >= 0
+    yaml.safe_dump(out.as_dict())
+
+
+# -------------------------------------------------------------------------------- experiment
+def test_run_experiment_carries_abort_reason():
+    plant = SteeringPlant(PlantConfig(K=1.0, tau=0.1, d_pos=0.95, d_neg=0.95, noise_sigma=SIGMA))
+    exp = RampExperiment(RampConfig(u_end=0.9, slope=0.05))
+    with pytest.raises(PipelineError) as info:
+        run_experiment(plant, exp)
+    err = info.value
+    assert err.stage == "experiment" and exp.reason.startswith("no motion")
+    assert err.reason == exp.reason and str(err) == f"experiment: {exp.reason}"
+
+
+def test_run_experiment_did_not_finish():
+    plant = SteeringPlant(PLANTS["fast"])
+    with pytest.raises(PipelineError, match="did not finish") as info:
+        run_experiment(plant, RampExperiment(), max_samples=50)
+    assert info.value.stage == "experiment"
+
+
+def test_run_experiment_returns_records():
+    recs = records("asym", "step")
+    assert [(r.segment, r.direction) for r in recs] == [(Segment.STEP, 1), (Segment.STEP, -1)]
