@@ -286,8 +286,13 @@ class TuningReport:
     warnings: tuple = ()
 
     def controller_parameters(self) -> dict:
-        """Return the controller node's parameter values (names as the node declares them)."""
-        stop = self.deadband.stop or self.deadband.start
+        """Return the controller node's parameter values (names as the node declares them).
+
+        The stop half-widths differ from the start ones only where the hysteresis is
+        significant (`DeadbandResult.hysteresis`): switching between two nearly equal maps
+        would only add high-frequency steps to the valve current.
+        """
+        stop = self.deadband.stop if self.deadband.hysteresis else self.deadband.start
         return {
             "order": int(self.tuning.order),
             "b0": float(self.tuning.b0),

@@ -1,0 +1,547 @@
+"""Closed-loop simulation of the error-based ADRC on the synthetic steering plant.
+
+The loop is the one of thesis Figures 3.1 and 3.3 with the delay of Chapter 4 inside the plant::
+
+    r(k) --> ErrorAdrc --u_comp--> compensator (3.5) --u_valve--> SteeringPlant --y(k+1)-->
+                ^                                                                  |
+                +------------------------------ y(k) <-----------------------------+
+
+:func:`simulate_closed_loop` runs one controller against one :class:`SteeringPlant`;
+:func:`batch_closed_loop` runs M candidate tunings in lockstep on vectorised copies of the same
+plant sharing one noise realisation, for tuning sweeps (thesis Section 3.5.2.3). Both follow the
+same per-sample equations, so a batch column equals the scalar run bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from numbers import Integral
+from typing import Callable, Mapping, Optional
+
+import numpy as np
+from numpy.random import PCG64, Generator
+
+from .adrc import BatchErrorAdrc, ErrorAdrc
+from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
+from .plant import PlantConfig, SteeringPlant, zoh_delay_matrices
+
+__all__ = [
+    'SATURATION_TOLERANCE',
+    'SimulationError',
+    'ClosedLoopResult',
+    'saturation_fraction',
+    'simulate_closed_loop',
+    'batch_closed_loop',
+]
+
+SATURATION_TOLERANCE = 0.999
+"""A command counts as saturated when ``|u_comp| >= SATURATION_TOLERANCE * |limit|``."""
+
+
+class SimulationError(ValueError):
+    """Invalid closed-loop simulation input."""
+
+
+def _reference(reference) -> np.ndarray:
+    try:
+        r = np.asarray(reference, dtype=float)
+    except (TypeError, ValueError):
+        raise SimulationError('reference must be a numeric array') from None
+    if r.ndim != 1:
+        raise SimulationError(f'reference must be 1-D, got shape {r.shape}')
+    if r.size < 2:
+        raise SimulationError(f'reference needs at least 2 samples, got {r.size}')
+    if not np.all(np.isfinite(r)):
+        bad = int(np.flatnonzero(~np.isfinite(r))[0])
+        raise SimulationError(f'reference contains NaN or inf (first at index {bad})')
+    return r
+
+
+def _same_ts(name: str, value: float, Ts: float) -> None:
+    if not math.isclose(value, Ts, rel_tol=1e-12, abs_tol=0.0):
+        raise SimulationError(f'{name} Ts = {value!r} differs from the simulation Ts = {Ts!r}')
+
+
+def saturation_fraction(u, u_min: float = -1.0, u_max: float = 1.0) -> np.ndarray | float:
+    """Return the fraction of samples at a command limit.
+
+    A sample counts when :math:`u \\ge u_{max} - 0.001|u_{max}|` or
+    :math:`u \\le u_{min} + 0.001|u_{min}|` (``|u| >= 0.999`` for the limits +-1).
+
+    Parameters
+    ----------
+    u : array_like, shape (N,) or (N, M)
+        Controller output; a 2-D input is scored column by column.
+    u_min, u_max : float or array_like, shape (M,)
+        Command limits; an infinite limit is never reached.
+
+    Returns
+    -------
+    float or ndarray, shape (M,)
+    """
+    u = np.asarray(u, dtype=float)
+    if u.ndim not in (1, 2) or u.shape[0] == 0:
+        raise SimulationError(f'u must be a non-empty 1-D or 2-D array, got shape {u.shape}')
+    lo = np.asarray(u_min, dtype=float)
+    hi = np.asarray(u_max, dtype=float)
+    tol = 1.0 - SATURATION_TOLERANCE
+    with np.errstate(invalid='ignore'):        # an infinite limit gives inf - inf
+        top = np.where(np.isfinite(hi), hi - tol * np.abs(hi), np.inf)
+        bottom = np.where(np.isfinite(lo), lo + tol * np.abs(lo), -np.inf)
+    at = (u >= top) | (u <= bottom)
+    frac = np.mean(at, axis=0)
+    return float(frac) if u.ndim == 1 else frac
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoopResult:
+    """Signals of one closed-loop run, all of shape (N,).
+
+    Attributes
+    ----------
+    t : ndarray
+        Sample times ``k Ts`` [s].
+    r : ndarray
+        Reference [rad].
+    y : ndarray
+        Measured (noisy) angle fed to the controller at sample k [rad].
+    angle : ndarray
+        True angle at sample k [rad].
+    u_comp : ndarray
+        Controller output :math:`u_{lim}(k)` (normalised command, before the compensator).
+    u_valve : ndarray
+        Valve command after the compensator, in the plant's valve units.
+    Ts : float
+        Sample time [s].
+    u_min, u_max : float
+        Controller command limits, for the saturation fraction.
+    """
+
+    t: np.ndarray
+    r: np.ndarray
+    y: np.ndarray
+    angle: np.ndarray
+    u_comp: np.ndarray
+    u_valve: np.ndarray
+    Ts: float = 0.01
+    u_min: float = -1.0
+    u_max: float = 1.0
+
+    def metrics(self, f_ref_max: float = 0.3) -> dict:
+        """Score the run with the thesis metrics.
+
+        ``nrmse`` is (3.11) of the true angle against the reference (the sensor noise is not
+        tracking error), ``hfr`` is (3.12) of ``u_comp`` with :math:`f_c = 2 f_{ref,max}`, and
+        ``saturation_fraction`` the share of samples with ``u_comp`` at a limit
+        (:func:`saturation_fraction`).
+
+        Parameters
+        ----------
+        f_ref_max : float
+            Highest reference frequency [Hz] (0.3 for the thesis sweep).
+
+        Returns
+        -------
+        dict
+            ``{'nrmse': float, 'hfr': float, 'saturation_fraction': float}``.
+        """
+        return {
+            'nrmse': nrmse(self.t, self.r, self.angle),
+            'hfr': hfr(self.u_comp, self.Ts, hfr_cutoff(f_ref_max)),
+            'saturation_fraction': saturation_fraction(self.u_comp, self.u_min, self.u_max),
+        }
+
+
+def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference, *,
+                         compensator: Optional[Callable[[float], float]] = None,
+                         Ts: float = 0.01) -> ClosedLoopResult:
+    """Run the controller against the plant over a sampled reference.
+
+    Per sample k, starting from the plant's current state:
+
+    .. math::
+
+        y(k) &= \\text{plant.measure() for k = 0, else the output of the last step} \\\\
+        u_{comp}(k) &= \\text{controller.step}(r(k), y(k)) \\\\
+        u_{valve}(k) &= \\text{compensator}(u_{comp}(k)) \\\\
+        y(k+1) &= \\text{plant.step}(u_{valve}(k))
+
+    The plant is stepped N-1 times for N reference samples (the last command has no further
+    measurement to act on). Neither the plant nor the controller is reset: pass fresh objects.
+
+    Parameters
+    ----------
+    plant : SteeringPlant
+        Plant, in the state the run starts from.
+    controller : ErrorAdrc
+        Controller, in the state the run starts from.
+    reference : array_like, shape (N,)
+        Reference r(k), N >= 2.
+    compensator : callable, optional
+        ``u_comp -> u_valve`` in the plant's valve units, e.g.
+        ``Deadband.symmetric(d, v_max).practical_inverse``. Default: ``u_valve = V_max u_comp``
+        (no deadband compensation).
+    Ts : float
+        Sample time [s]; must equal the plant's and the controller's.
+
+    Returns
+    -------
+    ClosedLoopResult
+
+    Raises
+    ------
+    SimulationError
+        On a bad reference, wrong argument types, mismatched sample times or a compensator that
+        returns a non-finite value.
+    """
+    if not isinstance(plant, SteeringPlant):
+        raise SimulationError(f'plant must be a SteeringPlant, got {type(plant).__name__}')
+    if not isinstance(controller, ErrorAdrc):
+        raise SimulationError(f'controller must be an ErrorAdrc, got {type(controller).__name__}')
+    if compensator is not None and not callable(compensator):
+        raise SimulationError(f'compensator must be callable, got {compensator!r}')
+    r = _reference(reference)
+    try:
+        Ts = float(Ts)
+    except (TypeError, ValueError):
+        raise SimulationError(f'Ts must be a real number, got {Ts!r}') from None
+    if not math.isfinite(Ts) or Ts <= 0.0:
+        raise SimulationError(f'Ts must be finite and > 0, got {Ts}')
+    _same_ts('plant', plant.config.Ts, Ts)
+    _same_ts('controller', controller.params.Ts, Ts)
+    v_max = float(plant.config.v_max)
+    n = r.size
+    y = np.empty(n)
+    angle = np.empty(n)
+    u_comp = np.empty(n)
+    u_valve = np.empty(n)
+    rl = r.tolist()
+    yk = plant.measure()
+    for k in range(n):
+        y[k] = yk
+        angle[k] = plant.angle
+        uk = controller.step(rl[k], yk)
+        uv = v_max * uk if compensator is None else compensator(uk)
+        try:
+            uv = float(uv)
+        except (TypeError, ValueError):
+            raise SimulationError(f'compensator returned {uv!r}, not a number') from None
+        if not math.isfinite(uv):
+            raise SimulationError(f'compensator returned {uv} for u_comp = {uk}')
+        u_comp[k] = uk
+        u_valve[k] = uv
+        if k < n - 1:
+            yk = plant.step(uv)
+    p = controller.params
+    return ClosedLoopResult(t=np.arange(n) * Ts, r=r, y=y, angle=angle, u_comp=u_comp,
+                            u_valve=u_valve, Ts=Ts, u_min=p.u_min, u_max=p.u_max)
+
+
+# --------------------------------------------------------------------------
+# batch
+# --------------------------------------------------------------------------
+
+_TUNING_KEYS = ('order', 'b0', 'omega_cl', 'k_eso', 'half_gain', 'input_delay', 'd_hat', 'g',
+                'u_min', 'u_max')
+
+
+def _tuning_arrays(tunings: Mapping) -> dict:
+    if not isinstance(tunings, Mapping):
+        raise SimulationError(f'tunings must be a mapping of arrays, got {type(tunings).__name__}')
+    unknown = sorted(set(tunings) - set(_TUNING_KEYS))
+    if unknown:
+        raise SimulationError(f'unknown tuning keys {unknown}; valid keys are {list(_TUNING_KEYS)}')
+    for key in ('order', 'b0', 'omega_cl', 'k_eso'):
+        if key not in tunings:
+            raise SimulationError(f'tunings is missing the required key {key!r}')
+    if ('g' in tunings) and ('d_hat' not in tunings):
+        raise SimulationError("tunings has 'g' but no 'd_hat': g is the window of the compensator")
+    raw = {
+        'order': np.asarray(tunings['order']),
+        'b0': np.asarray(tunings['b0'], dtype=float),
+        'omega_cl': np.asarray(tunings['omega_cl'], dtype=float),
+        'k_eso': np.asarray(tunings['k_eso'], dtype=float),
+        'half_gain': np.asarray(tunings.get('half_gain', True)),
+        'input_delay': np.asarray(tunings.get('input_delay', 0)),
+        'u_min': np.asarray(tunings.get('u_min', -1.0), dtype=float),
+        'u_max': np.asarray(tunings.get('u_max', 1.0), dtype=float),
+    }
+    compensate = 'd_hat' in tunings
+    if compensate:
+        raw['d_hat'] = np.asarray(tunings['d_hat'], dtype=float)
+        raw['g'] = np.asarray(tunings.get('g', 0.1), dtype=float)
+    for key, a in raw.items():
+        if a.ndim > 1:
+            raise SimulationError(f'tuning {key!r} must be a scalar or 1-D, got shape {a.shape}')
+    try:
+        arrays = np.broadcast_arrays(*[np.atleast_1d(a) for a in raw.values()])
+    except ValueError as exc:
+        raise SimulationError(f'tuning arrays do not broadcast to a common length: {exc}') from None
+    out = dict(zip(raw.keys(), [np.array(a) for a in arrays]))
+    order = out['order']
+    if not (np.issubdtype(order.dtype, np.integer) or np.issubdtype(order.dtype, np.floating)):
+        raise SimulationError(f'order must be integer, got dtype {order.dtype}')
+    if not np.all(np.isfinite(order)) or np.any(order != np.round(order)):
+        raise SimulationError('order must hold whole numbers')
+    out['order'] = order.astype(int)
+    if out['half_gain'].dtype != np.bool_:
+        raise SimulationError(f'half_gain must be boolean, got dtype {out["half_gain"].dtype}')
+    dl = out['input_delay']
+    if not np.issubdtype(dl.dtype, np.integer):
+        raise SimulationError(f'input_delay must be integer samples, got dtype {dl.dtype}')
+    for key in ('b0', 'omega_cl', 'k_eso', 'd_hat', 'g'):
+        if key in out and not np.all(np.isfinite(out[key])):
+            raise SimulationError(f'tuning {key!r} contains NaN or inf')
+    out['compensate'] = compensate
+    return out
+
+
+def _practical_inverse(u, d, gain, g, v_max):
+    """Vectorised symmetric eq. (3.5), same operations as ``Deadband.practical_inverse``."""
+    u = np.clip(u, -1.0, 1.0)
+    pos = d + (u - g) * gain
+    neg = -d + (u + g) * gain
+    win = (d / g) * u
+    return np.where(u > g, pos, np.where(u < -g, neg, win))
+
+
+def _windows_arrays(t: np.ndarray, r: np.ndarray):
+    """Half-period windows of the reference for the online NRMSE (3.10)."""
+    windows = half_period_windows(t, r)
+    if not windows:
+        raise SimulationError('reference has no complete half-period (needs two zero crossings)')
+    return windows
+
+
+class _BatchPlant:
+    """Vectorised copy of :class:`SteeringPlant` for M plants driven in lockstep."""
+
+    def __init__(self, cfg: PlantConfig, M: int) -> None:
+        Phi, G0, G1, m, _ = zoh_delay_matrices(cfg.K, cfg.tau, cfg.Ts, cfg.delay)
+        self.p = tuple(float(v) for v in Phi.ravel())
+        self.g0 = tuple(float(v) for v in G0)
+        self.g1 = tuple(float(v) for v in G1)
+        self.m = m
+        self.v_max = float(cfg.v_max)
+        self.d_pos, self.d_neg = float(cfg.d_pos), float(cfg.d_neg)
+        self.s_pos, self.s_neg = cfg.stop_pos, cfg.stop_neg
+        self.gain_pos = self.v_max - self.s_pos
+        self.gain_neg = self.v_max - self.s_neg
+        self.g_min, self.g_max = float(cfg.gamma_min), float(cfg.gamma_max)
+        self.x1 = np.zeros(M)
+        self.x2 = np.zeros(M)
+        self.open_pos = np.zeros(M, dtype=bool)
+        self.open_neg = np.zeros(M, dtype=bool)
+        self.hist = np.zeros((m + 2, M))      # ring: slot k mod (m+2) holds u_LTI[k]
+        self.k = 0
+
+    def advance(self, u: np.ndarray) -> None:
+        u = np.minimum(np.maximum(u, -self.v_max), self.v_max)
+        self.open_pos = (u > self.d_pos) | (self.open_pos & (u > self.s_pos))
+        self.open_neg = (u < -self.d_neg) | (self.open_neg & (u < -self.s_neg))
+        lti = np.where(self.open_pos, (u - self.s_pos) / self.gain_pos,
+                       np.where(self.open_neg, (u + self.s_neg) / self.gain_neg, 0.0))
+        L = self.m + 2
+        k = self.k
+        self.hist[k % L] = lti
+        u0 = self.hist[(k - self.m) % L]
+        u1 = self.hist[(k - self.m - 1) % L]
+        self.k = k + 1
+        p11, p12, p21, p22 = self.p
+        x1, x2 = self.x1, self.x2
+        n1 = p11 * x1 + p12 * x2 + self.g0[0] * u0 + self.g1[0] * u1
+        n2 = p21 * x1 + p22 * x2 + self.g0[1] * u0 + self.g1[1] * u1
+        hi = n1 > self.g_max
+        lo = n1 < self.g_min
+        stop = hi | lo
+        if stop.any():
+            n1 = np.where(hi, self.g_max, np.where(lo, self.g_min, n1))
+            n2 = np.where(stop, 0.0, n2)
+        self.x1, self.x2 = n1, n2
+
+
+def _run_group(cfg: PlantConfig, tun: dict, idx: np.ndarray, r: np.ndarray, noise: np.ndarray,
+               windows, f_c: float, keep_signals: bool):
+    """Simulate the tunings ``idx`` (one order) and return their metrics (and signals)."""
+    n = r.size
+    M = idx.size
+    Ts = float(cfg.Ts)
+    ctrl = BatchErrorAdrc.from_arrays(
+        int(tun['order'][idx[0]]), tun['b0'][idx], tun['omega_cl'][idx], tun['k_eso'][idx],
+        Ts, tun['half_gain'][idx], tun['u_min'][idx], tun['u_max'][idx], tun['input_delay'][idx])
+    plant = _BatchPlant(cfg, M)
+    v_max = plant.v_max
+    if tun['compensate']:
+        d = tun['d_hat'][idx]
+        g = tun['g'][idx]
+        gain = (v_max - d) / (1.0 - g)
+    sigma = float(cfg.noise_sigma)
+    U = np.empty((n, M))
+    sig = None
+    if keep_signals:
+        sig = {name: np.empty((n, M)) for name in ('y', 'angle', 'u_valve')}
+    # online NRMSE (3.10): trapezoid integral of e^2 per half-period window
+    dt = Ts
+    w_start = np.array([w[0] for w in windows])
+    w_end = np.array([w[1] for w in windows])
+    peaks = np.array([float(np.max(np.abs(r[a:b + 1]))) for a, b in windows])
+    starts_at = {int(a): j for j, a in enumerate(w_start)}
+    ends_at = {int(b): j for j, b in enumerate(w_end)}
+    acc = np.zeros(M)
+    active = False
+    total = np.zeros(M)
+    e2_prev = None
+    rl = r.tolist()
+    zl = noise.tolist()
+    for k in range(n):
+        angle = plant.x1
+        y = angle + sigma * zl[k]
+        u = ctrl.step(rl[k], y)
+        U[k] = u
+        err = rl[k] - angle
+        e2 = err * err
+        if active:
+            acc += 0.5 * (e2 + e2_prev) * dt
+        j_end = ends_at.get(k)
+        if j_end is not None and active:
+            span = (w_end[j_end] - w_start[j_end]) * dt
+            total += np.sqrt(acc / span) / peaks[j_end]
+            active = False
+        if k in starts_at:
+            acc = np.zeros(M)
+            active = True
+        e2_prev = e2
+        if tun['compensate']:
+            uv = _practical_inverse(u, d, gain, g, v_max)
+        else:
+            uv = v_max * u
+        if keep_signals:
+            sig['y'][k] = y
+            sig['angle'][k] = angle
+            sig['u_valve'][k] = uv
+        if k < n - 1:
+            plant.advance(uv)
+    out = {
+        'nrmse': total / len(windows),
+        'hfr': _batch_hfr(U, Ts, f_c),
+        'saturation': saturation_fraction(U, tun['u_min'][idx], tun['u_max'][idx]),
+    }
+    if keep_signals:
+        sig['u_comp'] = U
+        out.update(sig)
+    return out
+
+
+def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndarray:
+    """Column-wise (3.12), the same weighting as :func:`metrics.hfr`."""
+    n, M = U.shape
+    w = np.full(n // 2 + 1, 2.0)
+    w[0] = 1.0
+    if n % 2 == 0:
+        w[-1] = 1.0
+    high = np.arange(w.size) > f_c * n * Ts * (1.0 + 1e-9)
+    out = np.empty(M)
+    for a in range(0, M, cols):
+        P = np.abs(np.fft.rfft(U[:, a:a + cols], axis=0)) ** 2
+        P *= w[:, None]
+        total = P.sum(axis=0)
+        hi = P[high].sum(axis=0)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            out[a:a + cols] = np.where(total > 0.0, hi / np.where(total > 0.0, total, 1.0), 0.0)
+    return out
+
+
+def batch_closed_loop(plant_config: PlantConfig, tunings: Mapping, reference, *,
+                      seed: Optional[int] = None, f_ref_max: float = 0.3,
+                      chunk: int = 2000, return_signals: bool = False) -> dict:
+    """Simulate M candidate tunings on copies of one plant sharing one noise realisation.
+
+    Each column m is the loop of :func:`simulate_closed_loop` with
+    ``ErrorAdrc(AdrcParams(order[m], b0[m], omega_cl[m], k_eso[m], Ts, half_gain[m], u_min[m],
+    u_max[m], input_delay[m]))``, the compensator
+    ``Deadband.symmetric(d_hat[m], V_max).practical_inverse(., g[m])`` (none if ``d_hat`` is
+    absent) and a fresh ``SteeringPlant(plant_config with seed)``; the signals agree with those
+    scalar runs bit for bit. The metrics are those of :meth:`ClosedLoopResult.metrics`, computed
+    on the whole batch at once (NRMSE accumulated online per half-period window, so only the
+    command history is stored; agreement with :func:`metrics.nrmse` is to rounding).
+
+    Parameters
+    ----------
+    plant_config : PlantConfig
+        The plant (its ``Ts`` is the simulation sample time).
+    tunings : mapping
+        Arrays (or scalars) broadcast to a common length M: ``order`` (1 or 2; mixed orders are
+        run as separate groups), ``b0``, ``omega_cl``, ``k_eso``, optional ``half_gain``
+        (default True), ``input_delay`` (default 0), ``u_min``/``u_max`` (default -1/1),
+        ``d_hat`` (deadband estimate in valve units; absent: no compensator) and ``g``
+        (window of (3.5), default 0.1).
+    reference : array_like, shape (N,)
+        Reference sampled every Ts.
+    seed : int, optional
+        Noise seed; default ``plant_config.seed``.
+    f_ref_max : float
+        Highest reference frequency [Hz] for the HFR cutoff.
+    chunk : int
+        Largest number of tunings simulated at once (bounds memory: the command history takes
+        ``8 N chunk`` bytes).
+    return_signals : bool
+        Also return ``y``, ``angle``, ``u_comp``, ``u_valve`` of shape (N, M) (for small M).
+
+    Returns
+    -------
+    dict
+        ``nrmse``, ``hfr``, ``saturation``: ndarray, shape (M,), in the order of the tunings
+        (plus the signals if requested).
+
+    Raises
+    ------
+    SimulationError
+        On bad tunings, reference or seed.
+    steertune_ros.core.adrc.AdrcError
+        If a tuning is not a valid ADRC (e.g. ``b0 <= 0``).
+    """
+    if not isinstance(plant_config, PlantConfig):
+        raise SimulationError(f'plant_config must be a PlantConfig, got '
+                              f'{type(plant_config).__name__}')
+    r = _reference(reference)
+    tun = _tuning_arrays(tunings)
+    if tun['compensate']:
+        v_max = float(plant_config.v_max)
+        d, g = tun['d_hat'], tun['g']
+        if np.any(d < 0.0) or np.any(d >= v_max):
+            raise SimulationError(f'd_hat must lie in [0, v_max={v_max}), got range '
+                                  f'[{d.min()}, {d.max()}]')
+        if np.any(g <= 0.0) or np.any(g >= 1.0):
+            raise SimulationError(f'g must lie in (0, 1), got range [{g.min()}, {g.max()}]')
+    if seed is None:
+        seed = plant_config.seed
+    if isinstance(seed, bool) or not isinstance(seed, (Integral, np.integer)) or seed < 0:
+        raise SimulationError(f'seed must be a non-negative int, got {seed!r}')
+    if isinstance(chunk, bool) or not isinstance(chunk, Integral) or chunk < 1:
+        raise SimulationError(f'chunk must be a positive int, got {chunk!r}')
+    f_c = hfr_cutoff(f_ref_max)
+    Ts = float(plant_config.Ts)
+    if not f_c < 0.5 / Ts:
+        raise SimulationError(f'HFR cutoff {f_c} Hz is not below Nyquist {0.5 / Ts} Hz')
+    n = r.size
+    # One draw per measurement; the scalar plant draws them one by one in the same stream order.
+    noise = Generator(PCG64(int(seed))).standard_normal(n)
+    t = np.arange(n) * Ts
+    windows = _windows_arrays(t, r)
+    M = tun['b0'].size
+    result = {'nrmse': np.empty(M), 'hfr': np.empty(M), 'saturation': np.empty(M)}
+    if return_signals:
+        for name in ('y', 'angle', 'u_comp', 'u_valve'):
+            result[name] = np.empty((n, M))
+    for order in np.unique(tun['order']):
+        members = np.flatnonzero(tun['order'] == order)
+        for a in range(0, members.size, chunk):
+            idx = members[a:a + chunk]
+            out = _run_group(plant_config, tun, idx, r, noise, windows, f_c, return_signals)
+            for key, value in out.items():
+                if value.ndim == 1:
+                    result[key][idx] = value
+                else:
+                    result[key][:, idx] = value
+    return result
