@@ -503,3 +503,36 @@ def recover(src, dst) -> int:
             raise BagError(f"cannot write {str(dst)!r}: {exc}") from exc
         raise
     return count
+
+
+def main(argv=None) -> int:
+    """``python -m steertune_ros.bag.reader recover SRC DST`` | ``info BAG``."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog="python -m steertune_ros.bag.reader",
+                                     description="Inspect or rescue steertune bags.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    rec = sub.add_parser("recover", help="copy the readable messages of a damaged bag")
+    rec.add_argument("src", help="damaged .mcap file or bag directory")
+    rec.add_argument("dst", help="new .mcap file (must not exist)")
+    info = sub.add_parser("info", help="topics, types and message counts")
+    info.add_argument("bag", help=".mcap file or bag directory")
+    info.add_argument("--recover", action="store_true", help="read a truncated bag")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "recover":
+            print(f"rescued {recover(args.src, args.dst)} messages into {args.dst}")
+        else:
+            reader = BagReader(args.bag, recover=args.recover)
+            print(f"duration: {reader.duration / 1e9:.3f} s, messages: {reader.message_count}")
+            counts = reader.message_counts
+            for topic, type_name in sorted(reader.topics.items()):
+                print(f"  {topic:32s} {type_name:36s} {counts.get(topic, 0):8d}")
+    except BagError as exc:
+        print(f"error: {exc}")
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -42,6 +42,7 @@ __all__ = [
     "identify_plant",
     "tune",
     "response_lag_samples",
+    "significant_delay",
     "run_experiment",
     "identify_offline",
 ]
@@ -339,7 +340,11 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
                 warnings.append(f"the thesis rule ignores the identified delay of "
                                 f"{plant.theta:.3f} s")
         else:
-            tuning = tuning_rule.delay_aware_rule(plant.K, plant.tau, plant.theta, Ts=Ts)
+            theta = significant_delay(plant, Ts)
+            if theta == 0.0 and plant.theta > 0.0:
+                warnings.append(f"identified delay {plant.theta:.3f} s (standard error "
+                                f"{plant.theta_se:.3f} s) is not significant; tuned as 0")
+            tuning = tuning_rule.delay_aware_rule(plant.K, plant.tau, theta, Ts=Ts)
     except TuningError as exc:
         raise PipelineError("tuning", str(exc)) from None
     if len(plant.fits) == 2:
@@ -348,6 +353,16 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
             warnings.append(f"gain differs by direction (K+ {k_pos:.4g}, K- {k_neg:.4g}); the "
                             "ESO absorbs the difference as disturbance")
     return TuningReport(deadband, plant, tuning, rule, g, Ts, tuple(warnings))
+
+
+def significant_delay(plant: PlantResult, Ts: float) -> float:
+    """Return the identified delay, or 0 where it is within noise of zero.
+
+    A delay below one sample or below twice its standard error is indistinguishable from none;
+    compensating it would only detune a delay-free plant.
+    """
+    se = plant.theta_se if math.isfinite(plant.theta_se) else 0.0
+    return plant.theta if plant.theta >= max(Ts, 2.0 * se) else 0.0
 
 
 def response_lag_samples(plant: PlantResult, Ts: float) -> int:

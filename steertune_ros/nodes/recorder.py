@@ -19,6 +19,7 @@ import can
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
@@ -31,6 +32,8 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
 from .spin import spin_node
 
 __all__ = ["Recorder", "RECORDED_TOPICS", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
+
+RECORD_DEPTH = 5000  # samples queued per topic while the recorder is busy (50 s at 100 Hz)
 
 CAN_RX_TOPIC = "/can/rx"
 CAN_TX_TOPIC = "/can/tx"
@@ -72,6 +75,14 @@ def _qos_yaml(qos) -> str:
             "  avoid_ros_namespace_conventions: false\n")
 
 
+def _recording_qos(qos):
+    """The publisher's QoS with a deep history: a busy recorder must queue, not drop."""
+    if isinstance(qos, int):
+        return max(qos, RECORD_DEPTH)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=max(qos.depth, RECORD_DEPTH),
+                      reliability=qos.reliability, durability=qos.durability)
+
+
 class Recorder(Node):
     """Write the run to ``<output_dir>/<bag_name>/`` (metadata.yaml + MCAP)."""
 
@@ -99,8 +110,8 @@ class Recorder(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         for topic, msg_type, qos in RECORDED_TOPICS:
             self._writer.add_topic(topic, _type_name(msg_type), qos_profiles=_qos_yaml(qos))
-            self.create_subscription(msg_type, topic, self._writer_callback(topic), qos,
-                                     raw=True)
+            self.create_subscription(msg_type, topic, self._writer_callback(topic),
+                                     _recording_qos(qos), raw=True)
         self._bus = None
         self._notifier = None
         interface = p("interface").value

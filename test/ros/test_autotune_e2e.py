@@ -1,0 +1,114 @@
+"""End-to-end: `autotune` through the whole node stack against simulated vehicles.
+
+Every run goes through real rclpy nodes on one executor pair, a python-can virtual bus, the DBC,
+simulated time in lockstep and a real MCAP bag. Tolerances are a few standard errors of the
+identification at the simulated noise (sigma = 0.002 rad), see test/core/test_pipeline.py.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import yaml
+
+from steertune_ros.autotune import Autotune, build_parser
+from steertune_ros.bag.reader import BagReader
+from steertune_ros.config_paths import config_file
+from steertune_ros.core.tuning_rule import thesis_rule
+from steertune_ros.nodes.sim_vehicle import load_plant_config
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+_RUNS = {}
+
+
+def autotune(tmp_path_factory, vehicle: str, *extra: str):
+    """Run autotune once per argument set (module cache) and return (result, plant config)."""
+    key = (vehicle, extra)
+    if key not in _RUNS:
+        out = tmp_path_factory.mktemp("runs")
+        path = str(config_file(f"{vehicle}.yaml"))
+        args = build_parser().parse_args(["--vehicle-config", path, "--output-dir", str(out),
+                                          "--quiet", *extra])
+        _RUNS[key] = (Autotune(args).run(), load_plant_config(path))
+    return _RUNS[key]
+
+
+def test_fast_plant_order_1_meets_thesis_thresholds(tmp_path_factory):
+    result, plant = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
+    assert result.ok, result.reason
+    s = result.summary
+    d = s["deadband"]
+    # Low gain (K = 0.148) makes the ramp's onset flat: the breakpoint's spread is ~0.005 here.
+    assert abs(d["d_pos"] - plant.d_pos) < 0.015 and abs(d["d_neg"] - plant.d_neg) < 0.015
+    p = s["plant"]
+    assert abs(p["K"] - plant.K) < 0.03 * plant.K
+    assert abs(p["tau"] - plant.tau) < max(4 * p["tau_se"], 0.02)
+    assert p["theta"] < 0.03
+    c = s["controller"]
+    expected = thesis_rule(p["K"], p["tau"])
+    assert c["order"] == 1 and c["b0"] == pytest.approx(p["K"])
+    # The delay-aware rule on a (nearly) delay-free plant stays at the thesis's bandwidth.
+    assert c["omega_cl"] == pytest.approx(expected.omega_cl, rel=0.05)
+    v = result.validation
+    assert v["nrmse"] <= 0.5 and v["hfr"] <= 0.01, v
+    assert v["saturation"] < 0.02
+    params = yaml.safe_load(open(result.params_file))["controller"]["ros__parameters"]
+    assert params == c
+
+
+def test_slow_plant_order_2(tmp_path_factory):
+    result, plant = autotune(tmp_path_factory, "sim_slow", "--validation-duration", "60")
+    assert result.ok, result.reason
+    p, c, v = result.summary["plant"], result.summary["controller"], result.validation
+    assert abs(p["K"] - plant.K) < 0.05 * plant.K
+    assert abs(p["tau"] - plant.tau) < 0.15 * plant.tau
+    assert c["order"] == 2 and c["b0"] == pytest.approx(p["K"] / p["tau"])
+    assert c["omega_cl"] == pytest.approx(0.77 * p["tau"] ** 2 - 2.21 * p["tau"] + 3.23,
+                                          rel=1e-9)
+    # The thesis gives up NRMSE on slow plants (Appendix C.2); we report it. Its HFR <= 0.01
+    # anchor is not reproduced with this project's sweep amplitude law (HFR ~0.015-0.025 on
+    # the thesis rule for tau 0.6-0.8 s, also offline: docs/delay_aware_tuning.md), so the
+    # bound here is the measured level with margin.
+    assert v["hfr"] <= 0.06, v
+    assert math.isfinite(v["nrmse"]) and v["saturation"] < 0.02
+    print(f"order-2 plant: NRMSE {v['nrmse']:.3f}, HFR {v['hfr']:.4f}")
+
+
+def test_delayed_vehicle_delay_aware_tracks_where_thesis_rule_fails(tmp_path_factory):
+    new, plant = autotune(tmp_path_factory, "sim_vehicle", "--validation-duration", "60")
+    old, _ = autotune(tmp_path_factory, "sim_vehicle", "--validation-duration", "60",
+                      "--rule", "thesis")
+    assert new.ok and old.ok, (new.reason, old.reason)
+    p = new.summary["plant"]
+    assert abs(p["theta"] - plant.delay) < 0.03
+    assert abs(p["tau"] - plant.tau) < 0.3 * plant.tau
+    d = new.summary["deadband"]
+    assert abs(d["d_pos"] - plant.d_pos) < 0.01
+    assert abs(d["d_stop_pos"] - plant.d_stop_pos) < 0.02      # hysteresis measured
+    assert new.summary["controller"]["deadband_stop_pos"] < new.summary["controller"][
+        "deadband_pos"]
+    assert new.validation["hfr"] <= 0.01 and new.validation["saturation"] < 0.02, \
+        new.validation
+    # Thesis Chapter 4: the delay-blind rule saturates and chatters on the same vehicle.
+    assert old.validation["saturation"] > 0.1 and old.validation["hfr"] > 0.1, old.validation
+    assert new.validation["nrmse"] < old.validation["nrmse"]
+
+
+def test_same_seed_same_tuning(tmp_path_factory):
+    a, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
+    b, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "0")
+    assert a.summary["controller"] == b.summary["controller"]
+    assert a.summary["plant"] == b.summary["plant"]
+
+
+def test_bag_holds_the_run(tmp_path_factory):
+    result, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
+    reader = BagReader(result.bag)
+    counts = reader.message_counts
+    for topic in ("/steering/angle", "/steering/valve_cmd", "/can/rx", "/can/tx",
+                  "/ramp_experiment/data", "/step_experiment/data", "/tuner/summary",
+                  "/controller/output", "/diagnostics"):
+        assert counts.get(topic, 0) > 0, (topic, counts)
+    assert counts["/can/rx"] >= counts["/steering/angle"] > 10000
