@@ -238,7 +238,8 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
     Ts : float
         Sample time [s] (delay grid).
     max_rel_se : float
-        Reject a fit whose ``K`` or ``tau`` standard error exceeds this fraction of the estimate.
+        Reject a fit whose ``K`` or ``tau`` standard error exceeds this fraction of the estimate
+        (for ``tau``, or two samples if that is larger).
 
     Raises
     ------
@@ -256,8 +257,11 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         except PlantIdentificationError as exc:
             raise PipelineError("plant", f"step in direction {rec.direction:+d} "
                                 f"({exc.reason}): {exc}") from None
-        for name, val, se in (("K", fit.K, fit.K_se), ("tau", fit.tau, fit.tau_se)):
-            if not (math.isfinite(se) and se <= max_rel_se * abs(val)):
+        # tau below a few samples cannot be resolved better than about a sample, and only
+        # matters there through the order split; judge its error against a 2-sample floor.
+        for name, val, se, floor in (("K", fit.K, fit.K_se, 0.0),
+                                     ("tau", fit.tau, fit.tau_se, 2 * Ts)):
+            if not (math.isfinite(se) and se <= max(max_rel_se * abs(val), floor)):
                 raise PipelineError("plant", f"step in direction {rec.direction:+d}: {name} = "
                                     f"{val:.4g} is too uncertain (standard error {se:.3g})")
         fits[key] = fit

@@ -25,7 +25,7 @@ from ..canbus.bus import bus_state_name, open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol, counter_delta
 from .spin import spin_node
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, VALVE_CMD_TOPIC, angle_message,
-                         sec_to_stamp, stamp_to_sec, status_message)
+                         diagnostics_message, sec_to_stamp, stamp_to_sec, status_message)
 
 __all__ = ["CanBridge", "main"]
 
@@ -233,10 +233,8 @@ class CanBridge(Node):
             level, message = DiagnosticStatus.ERROR, f"CAN bus {self._bus_state}"
         values = {"bus_state": self._bus_state, "last_command": f"{self._last_cmd:.4f}"}
         values.update({k: v for k, v in sorted(self._counts.items())})
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [status_message("steertune/can_bridge", level, message, values)]
-        self._diag_pub.publish(array)
+        self._diag_pub.publish(diagnostics_message(
+            self, status_message("steertune/can_bridge", level, message, values)))
 
     def close(self) -> None:
         """Send zero current and release the bus (idempotent)."""

@@ -33,7 +33,8 @@ from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          REFERENCE_QOS, REFERENCE_TOPIC, VALVE_CMD_TOPIC, stamp_to_sec,
-                         status_message, valve_command_message)
+                         diagnostics_message, status_message,
+                         valve_command_message)
 from .spin import spin_node
 
 __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "validation_metrics", "main"]
@@ -330,10 +331,7 @@ class Controller(Node):
         self._status_pub.publish(self._status_message())
 
     def _publish_diagnostics(self) -> None:
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [self._status_message()]
-        self._diag_pub.publish(array)
+        self._diag_pub.publish(diagnostics_message(self, self._status_message()))
 
     def destroy_node(self):
         self.disarm("node shutting down")

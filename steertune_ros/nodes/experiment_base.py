@@ -22,7 +22,8 @@ from std_srvs.srv import Trigger
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC,
-                         stamp_to_sec, status_message, valve_command_message)
+                         diagnostics_message, stamp_to_sec, status_message,
+                         valve_command_message)
 
 __all__ = ["ExperimentNode", "float_descriptor", "records_message"]
 
@@ -240,10 +241,7 @@ class ExperimentNode(Node):
         self._status_pub.publish(self._status_message())
 
     def _publish_diagnostics(self) -> None:
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [self._status_message()]
-        self._diag_pub.publish(array)
+        self._diag_pub.publish(diagnostics_message(self, self._status_message()))
 
     def destroy_node(self):
         self.abort("node shutting down")

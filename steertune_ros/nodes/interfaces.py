@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time as TimeMsg
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 
@@ -30,7 +30,7 @@ __all__ = [
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "JOINT_NAME",
     "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS",
     "angle_message", "valve_command_message", "stamp_to_sec", "sec_to_stamp",
-    "status_message", "status_values",
+    "status_message", "status_values", "diagnostics_message",
 ]
 
 JOINT_NAME = "articulation"
@@ -105,6 +105,14 @@ def status_message(name: str, level: int, message: str, values: dict) -> Diagnos
     status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()] or \
         [KeyValue(key="state", value="none")]
     return status
+
+
+def diagnostics_message(node, *statuses: DiagnosticStatus) -> DiagnosticArray:
+    """Wrap statuses in a /diagnostics DiagnosticArray stamped with the node clock."""
+    array = DiagnosticArray()
+    array.header.stamp = node.get_clock().now().to_msg()
+    array.status = list(statuses)
+    return array
 
 
 def status_values(status: DiagnosticStatus) -> dict:

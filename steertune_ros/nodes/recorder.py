@@ -28,7 +28,8 @@ from ..canbus.bus import BusError, open_bus
 from ..canbus.protocol import SteeringProtocol
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
-                         TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC, status_message)
+                         TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC, diagnostics_message,
+                         status_message)
 from .spin import spin_node
 
 __all__ = ["Recorder", "RECORDED_TOPICS", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
@@ -183,13 +184,9 @@ class Recorder(Node):
                     self._fail(str(exc))
             count = self._writer.message_count
         level = DiagnosticStatus.OK if self.healthy else DiagnosticStatus.ERROR
-        array = DiagnosticArray()
-        array.header.stamp = self.get_clock().now().to_msg()
-        array.status = [status_message("steertune/recorder", level,
-                                       self.last_error or "recording",
-                                       {"path": str(self.path), "messages": count,
-                                        "errors": self.errors})]
-        self._diag_pub.publish(array)
+        self._diag_pub.publish(diagnostics_message(self, status_message(
+            "steertune/recorder", level, self.last_error or "recording",
+            {"path": str(self.path), "messages": count, "errors": self.errors})))
 
     def close(self) -> None:
         """Stop sniffing and finalise the bag (idempotent)."""
