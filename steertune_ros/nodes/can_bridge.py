@@ -203,6 +203,8 @@ class CanBridge(Node):
 
     def _watchdog(self) -> None:
         """Send zero while the command is stale or the sensor is silent (node clock)."""
+        if self._closed:
+            return
         now = self._now()
         with self._lock:
             silent = (self._last_angle is not None and

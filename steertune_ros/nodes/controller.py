@@ -43,6 +43,8 @@ OUTPUT_FIELDS = ("t", "reference", "angle", "u_comp", "u_valve")
 """Columns of each /controller/output sample."""
 
 VALIDATION_TOPIC = "/controller/validation"
+G_MIN = 1e-3     # narrowest practical-inverse window (for a deadband of about zero)
+SWEEP_BLEND = 2.0  # s: the sweep starts from the angle at arming and blends to zero this fast
 NRMSE_MAX = 0.5   # thesis 3.5.2.3 acceptance anchors
 HFR_MAX = 0.01
 
@@ -127,6 +129,7 @@ class Controller(Node):
         self._latest = None          # (stamp, t, angle)
         self._sweep = None
         self._sweep_t0 = 0.0
+        self._sweep_offset = 0.0
         self._sweep_samples = []
         self.validation = None
         self._status = ("disarmed", "")
@@ -162,9 +165,11 @@ class Controller(Node):
         start = Deadband(v("deadband_pos"), v("deadband_neg"), 1.0)
         stop = Deadband(v("deadband_stop_pos") or start.d_pos,
                         v("deadband_stop_neg") or start.d_neg, 1.0)
+        # (3.5) with a window wider than the deadband adds a deadband of its own (at d = 0 it
+        # maps |u| <= g to zero); narrowing the window to the deadband keeps the map linear.
+        g = min(v("g"), max(min(start.d_pos, start.d_neg), G_MIN))
         if bool(self._value("hysteresis_compensation", overrides)):
-            return HysteresisInverse(start, stop, v("g"))
-        g = v("g")
+            return HysteresisInverse(start, stop, g)
         return lambda u: float(start.practical_inverse(u, g))
 
     def _validate(self, params) -> SetParametersResult:
@@ -232,16 +237,20 @@ class Controller(Node):
         if self._now() - self._latest[1] > self.get_parameter("angle_timeout").value:
             return False, "angle is stale"
         self._apply_pending()
-        self._adrc.reset()
         if hasattr(self._compensator, "reset"):
             self._compensator.reset()
         stamp, t, angle = self._latest
         if self.get_parameter("reference_mode").value == "sweep":
             self._sweep = self._sweep_from({})
             self._sweep_t0 = t
+            self._sweep_offset = angle
             self._sweep_samples = []
         else:
             self._sweep = None
+        # Start the observer on the measured error so that arming does not kick the ESO.
+        x0 = [0.0] * (self._adrc.order + 1)
+        x0[0] = self._reference_at(t) - angle
+        self._adrc.reset(x0=x0)
         self._armed = True
         self._publish_status("armed")
         self._control(stamp, t, angle)  # answer the newest sample at once (lockstep)
@@ -277,17 +286,11 @@ class Controller(Node):
             self.disarm(f"non-finite angle {angle}")
             return
         self._apply_pending()
-        if self._sweep is not None:
-            elapsed = t - self._sweep_t0
-            if elapsed > self._sweep.duration:
-                self._finish_sweep()
-                self.disarm("sweep complete")
-                return
-            r = float(self._sweep(max(0.0, elapsed)))
-        else:
-            r = self._reference
-        r = min(max(r, self.get_parameter("reference_min").value),
-                self.get_parameter("reference_max").value)
+        if self._sweep is not None and t - self._sweep_t0 > self._sweep.duration:
+            self._finish_sweep()
+            self.disarm("sweep complete")
+            return
+        r = self._reference_at(t)
         u = self._adrc.step(r, angle)
         u_valve = float(self._compensator(u))
         self._cmd_pub.publish(valve_command_message(stamp, u_valve))
@@ -298,6 +301,21 @@ class Controller(Node):
         self._out_pub.publish(out)
         if self._sweep is not None:
             self._sweep_samples.append(out.data)
+
+    def _reference_at(self, t: float) -> float:
+        """Reference for the sample at `t`, limited to [reference_min, reference_max].
+
+        The validation sweep starts from the angle at arming and blends into the sweep around
+        zero with time constant SWEEP_BLEND, so the loop starts without a step in the error.
+        """
+        if self._sweep is not None:
+            elapsed = max(0.0, t - self._sweep_t0)
+            r = float(self._sweep(min(elapsed, self._sweep.duration))) + \
+                self._sweep_offset * math.exp(-elapsed / SWEEP_BLEND)
+        else:
+            r = self._reference
+        return min(max(r, self.get_parameter("reference_min").value),
+                   self.get_parameter("reference_max").value)
 
     def _finish_sweep(self) -> None:
         """Score the validation sweep and publish the result (latched)."""
