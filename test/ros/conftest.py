@@ -1,0 +1,153 @@
+"""Fixtures for the rclpy tests: a private context per test, background executors, CAN channels.
+
+Every test in this directory is marked ``ros`` (it starts rclpy), so ``-m "not ros"`` runs the
+plain-Python suite alone. Run these inside a private network namespace, e.g.
+``/work/shared/tools/netns-run .venv/bin/python -m pytest test/ros``.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+_HERE = Path(__file__).resolve().parent
+
+
+def pytest_collection_modifyitems(config, items):
+    """Mark the tests of this directory (and only those) with ``ros``."""
+    for item in items:
+        path = Path(str(getattr(item, "path", item.fspath))).resolve()
+        if _HERE == path.parent or _HERE in path.parents:
+            item.add_marker(pytest.mark.ros)
+
+
+class Spinner:
+    """A SingleThreadedExecutor spinning some nodes in a daemon thread."""
+
+    def __init__(self, context: Context, nodes):
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self.error = None
+        self._thread = threading.Thread(target=self._run, name="test-executor", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+        except Exception as exc:  # noqa: BLE001 - surfaced by RosHarness.wait_for
+            self.error = exc
+
+    def stop(self) -> None:
+        """Stop spinning and join the thread (idempotent)."""
+        self.executor.shutdown(timeout_sec=2.0)
+        self._thread.join(timeout=5.0)
+        assert not self._thread.is_alive(), "executor thread did not stop"
+
+
+class RosHarness:
+    """Build nodes in one private context, spin them, wait for conditions, tear down in order."""
+
+    def __init__(self, context: Context):
+        self.context = context
+        self.nodes = []
+        self.spinners = []
+
+    def node(self, cls, *args, params=None, **kwargs):
+        """Build ``cls(*args, context=..., parameter_overrides=[Parameter(k, value=v), ...])``."""
+        from rclpy.parameter import Parameter
+
+        overrides = [Parameter(k, value=v) for k, v in (params or {}).items()]
+        node = cls(*args, context=self.context, parameter_overrides=overrides, **kwargs)
+        self.nodes.append(node)
+        return node
+
+    def plain_node(self, name: str):
+        """Build a bare rclpy Node (publishers, subscriptions and clients of the test)."""
+        from rclpy.node import Node
+
+        node = Node(name, context=self.context)
+        self.nodes.append(node)
+        return node
+
+    def spin(self, *nodes) -> Spinner:
+        """Spin `nodes` on a SingleThreadedExecutor in a background thread."""
+        spinner = Spinner(self.context, nodes)
+        self.spinners.append(spinner)
+        return spinner
+
+    def check(self) -> None:
+        """Raise if a background executor died."""
+        for spinner in self.spinners:
+            if spinner.error is not None:
+                raise AssertionError(f"executor raised {spinner.error!r}") from spinner.error
+
+    def wait_for(self, predicate, what: str, timeout: float = 10.0, interval: float = 0.005):
+        """Poll `predicate` until it returns a truthy value; fail saying `what` was awaited."""
+        return wait_for(predicate, what, timeout, interval, check=self.check)
+
+    def call(self, client, request, timeout: float = 10.0):
+        """Call a service from the test thread (the client's node must be spinning)."""
+        self.wait_for(lambda: client.service_is_ready(), f"service {client.srv_name}", timeout)
+        future = client.call_async(request)
+        self.wait_for(future.done, f"response of {client.srv_name}", timeout)
+        return future.result()
+
+    def close(self) -> None:
+        for spinner in self.spinners:
+            spinner.stop()
+        self.spinners = []
+        for node in reversed(self.nodes):
+            node.destroy_node()
+        self.nodes = []
+
+
+def wait_for(predicate, what: str, timeout: float = 10.0, interval: float = 0.005, check=None):
+    """Poll `predicate` (wall clock, generous timeout) until truthy and return its value."""
+    deadline = time.monotonic() + timeout
+    while True:
+        if check is not None:
+            check()
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+        time.sleep(interval)
+
+
+@pytest.fixture
+def ros_context():
+    """A private rclpy Context, initialised for this test and shut down after it."""
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        yield context
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture
+def ros(ros_context):
+    """A RosHarness on the test's private context (executors stopped, nodes destroyed after)."""
+    harness = RosHarness(ros_context)
+    try:
+        yield harness
+    finally:
+        harness.close()
+
+
+@pytest.fixture
+def can_channel():
+    """A python-can 'virtual' channel name no other test uses."""
+    return f"steertune_test_{uuid.uuid4().hex[:12]}"

@@ -1,0 +1,384 @@
+"""CanBridge against a test-side sensor and valve on a python-can virtual bus, and the Recorder.
+
+The test plays the angle sensor (frames built with `SteeringProtocol.encode_angle`, sent on a
+``preserve_timestamps`` virtual bus so the frame timestamp reaches the bridge) and the valve
+amplifier (valve frames received and decoded with `decode_valve`). Frames the bridge must drop
+are followed by a valid sentinel frame: the notifier handles frames in order, so once the
+sentinel is published every earlier frame has been handled, and no sleep is needed to show that
+nothing else was published. The bag the Recorder writes is read back with the package's
+BagReader, with mcap + mcap_ros2 directly, and with rosbags, and all three must agree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import can
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from sensor_msgs.msg import JointState
+
+from steertune_ros.bag.msgdefs import message_definition
+from steertune_ros.bag.reader import BagReader
+from steertune_ros.canbus.bus import open_bus
+from steertune_ros.canbus.protocol import SteeringProtocol
+from steertune_ros.nodes.can_bridge import CanBridge
+from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CONTROL_QOS, JOINT_NAME,
+                                            VALVE_CMD_TOPIC, valve_command_message)
+from steertune_ros.nodes.recorder import CAN_RX_TOPIC, CAN_TX_TOPIC, Recorder
+
+V_MAX_MA = 550.0
+# Watchdog limits far above any scheduling hiccup: these tests never rely on wall-clock timing.
+BRIDGE_PARAMS = {"interface": "virtual", "v_max_ma": V_MAX_MA, "cmd_timeout": 5.0,
+                 "sensor_timeout": 5.0}
+PROTOCOL = SteeringProtocol()
+
+
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _stamp(t: float) -> Time:
+    sec, nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+class Rig:
+    """Bridge + test node (angle subscriber, command publisher) + sensor/valve bus."""
+
+    def __init__(self, ros, channel, extra_nodes=(), n_subscribers=1, n_cmd_subscribers=1):
+        self.ros = ros
+        self.bridge = ros.node(CanBridge, params={**BRIDGE_PARAMS, "channel": channel})
+        self.node = ros.plain_node("test_vehicle")
+        self.angles = []
+        self.node.create_subscription(JointState, ANGLE_TOPIC, self.angles.append, CONTROL_QOS)
+        self.cmd_pub = self.node.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
+        self.bus = open_bus("virtual", channel, preserve_timestamps=True)
+        self.counter = 0
+        self.t = time.time()   # frame time base = node clock (system time), as on socketcan
+        ros.spin(self.bridge, self.node, *extra_nodes)
+        ros.wait_for(lambda: self.bridge._angle_pub.get_subscription_count() >= n_subscribers
+                     and self.cmd_pub.get_subscription_count() >= n_cmd_subscribers,
+                     "bridge topics to match")
+
+    def close(self):
+        self.bus.shutdown()
+
+    # ------------------------------------------------------------------ sensor side
+    def angle_frame(self, angle, counter=None) -> can.Message:
+        self.t += 0.01
+        counter = self.counter if counter is None else counter
+        return PROTOCOL.encode_angle(angle, counter, timestamp=self.t)
+
+    def send(self, frame: can.Message) -> None:
+        self.bus.send(frame)
+
+    def send_angle(self, angle, counter=None) -> can.Message:
+        """Send one valid angle frame (next counter by default); return it."""
+        frame = self.angle_frame(angle, counter)
+        if counter is None:
+            self.counter = (self.counter + 1) % 256
+        self.send(frame)
+        return frame
+
+    def wait_angles(self, n: int, what: str = "angle messages"):
+        self.ros.wait_for(lambda: len(self.angles) >= n, f"{n} {what}")
+        return self.angles[:n]
+
+    # ------------------------------------------------------------------ valve side
+    def command(self, u: float, stamp=None) -> None:
+        stamp = stamp if stamp is not None else self.angles[-1].header.stamp
+        self.cmd_pub.publish(valve_command_message(stamp, u))
+
+    def recv_valve(self, timeout: float = 10.0):
+        """Return (frame, decoded fields) of the next valve frame on the bus."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.ros.check()
+            frame = self.bus.recv(timeout=0.05)
+            if frame is not None and frame.arbitration_id == PROTOCOL.valve_frame_id:
+                return frame, PROTOCOL.decode_valve(frame)
+        raise AssertionError(f"no valve frame within {timeout:.0f} s")
+
+
+def _decoded_angle(frame: can.Message) -> float:
+    return PROTOCOL.decode_angle(frame).angle
+
+
+def test_bridge_angle_frames_commands_faults_and_close(ros, can_channel):
+    rig = Rig(ros, can_channel)
+    bridge = rig.bridge
+    try:
+        # Angle frames become /steering/angle with the frame's value and timestamp.
+        frames = [rig.send_angle(a) for a in (0.10, 0.11, 0.125, -0.2, 0.4)]
+        msgs = rig.wait_angles(len(frames))
+        for i, (frame, msg) in enumerate(zip(frames, msgs)):
+            assert list(msg.name) == [JOINT_NAME]
+            assert msg.position[0] == _decoded_angle(frame)
+            assert abs(msg.position[0] - [0.10, 0.11, 0.125, -0.2, 0.4][i]) \
+                <= PROTOCOL.angle_resolution
+            assert _ns(msg.header.stamp) == int(round(frame.timestamp * 1e9))
+            assert msg.effort[0] == 0.0   # no command sent yet
+            if i:
+                rate = (_decoded_angle(frame) - _decoded_angle(frames[i - 1])) / (
+                    frame.timestamp - frames[i - 1].timestamp)
+                assert msg.velocity[0] == pytest.approx(rate, rel=1e-6)
+            else:
+                assert msg.velocity[0] == 0.0
+        assert bridge.counts()["angle_frames"] == 5
+
+        # A command becomes a valve frame: current = u * V_max, counter of the latest angle.
+        last_counter = PROTOCOL.decode_angle(frames[-1]).counter
+        for u, current, enable in ((0.5, 275.0, True), (-0.25, -137.5, True),
+                                   (1.5, V_MAX_MA, True), (0.0, 0.0, False)):
+            rig.command(u)
+            frame, valve = rig.recv_valve()
+            assert valve.current_ma == pytest.approx(current, abs=PROTOCOL.current_resolution)
+            assert valve.enable is enable
+            assert valve.counter == last_counter
+        assert bridge.counts()["clipped_command"] == 1
+        rig.command(0.3)
+        assert rig.recv_valve()[1].current_ma == pytest.approx(165.0, abs=0.1)
+        # The next angle message reports the command last sent.
+        frames.append(rig.send_angle(0.0))
+        assert rig.wait_angles(6)[-1].effort[0] == pytest.approx(0.3)
+
+        # A NaN command sends zero current.
+        rig.command(math.nan)
+        _, valve = rig.recv_valve()
+        assert (valve.current_ma, valve.enable) == (0.0, False)
+        assert valve.counter == PROTOCOL.decode_angle(frames[-1]).counter
+        assert bridge.counts()["rejected_command_nan"] == 1
+
+        # Malformed frames are counted and not published.
+        good = rig.angle_frame(0.2)
+        bad_crc = bytearray(good.data)
+        bad_crc[0] ^= 0x01
+        malformed = [
+            can.Message(arbitration_id=good.arbitration_id, is_extended_id=False,
+                        data=bytes(bad_crc), timestamp=good.timestamp),
+            can.Message(arbitration_id=good.arbitration_id, is_extended_id=False,
+                        data=bytes(good.data[:7]), dlc=7, timestamp=good.timestamp),
+            can.Message(arbitration_id=0x123, is_extended_id=False, data=bytes(good.data),
+                        timestamp=good.timestamp),
+        ]
+        for frame in malformed:
+            rig.send(frame)
+        sentinel = rig.send_angle(0.2)          # same counter as `good`: it was never accepted
+        msgs = rig.wait_angles(7)
+        assert len(rig.angles) == 7, "a malformed frame was published"
+        assert _ns(msgs[-1].header.stamp) == int(round(sentinel.timestamp * 1e9))
+        counts = bridge.counts()
+        assert counts["rejected_bad_crc"] == 1
+        assert counts["rejected_bad_dlc"] == 1
+        assert counts["unknown_id"] == 1
+
+        # A repeated counter is dropped; so is a frame from the past (out of order).
+        sentinel_counter = PROTOCOL.decode_angle(sentinel).counter
+        rig.send(rig.angle_frame(0.3, counter=sentinel_counter))
+        rig.send(rig.angle_frame(0.35, counter=(sentinel_counter - 3) % 256))
+        last = rig.send_angle(-0.05)
+        rig.wait_angles(8)
+        assert len(rig.angles) == 8, "a duplicate or out-of-order frame was published"
+        assert rig.angles[-1].position[0] == _decoded_angle(last)
+        counts = bridge.counts()
+        assert counts["duplicate"] == 1
+        assert counts["out_of_order"] == 1
+        assert counts["angle_frames"] == 8
+
+        rig.command(0.1)
+        _, valve = rig.recv_valve()
+        assert valve.counter == PROTOCOL.decode_angle(last).counter
+
+        # Closing the bridge sends zero current.
+        sent = bridge.counts()["valve_frames"]
+        bridge.close()
+        _, valve = rig.recv_valve()
+        assert (valve.current_ma, valve.enable) == (0.0, False)
+        assert valve.counter == PROTOCOL.decode_angle(last).counter
+        assert bridge.counts()["valve_frames"] == sent + 1
+    finally:
+        rig.close()
+
+
+# ---------------------------------------------------------------------------- recording
+def _plain(value):
+    """Reduce a decoded message of any of the readers to lists, dicts and scalars."""
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    if isinstance(value, (bytes, bytearray, memoryview)):
+        return list(bytes(value))
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if dataclasses.is_dataclass(value):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
+                if not f.name.startswith("__")}  # rosbags' __msgtype__
+    slots = getattr(type(value), "__slots__", None)
+    if slots:
+        return {name: _plain(getattr(value, name)) for name in slots}
+    raise TypeError(f"cannot reduce {type(value).__name__}")
+
+
+def _same(a, b) -> bool:
+    """Equal in value and type, NaN equal to NaN."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return type(a) is type(b) and a == b
+
+
+def _by_topic(records):
+    """topic -> [(log_time_ns, plain message)] in log-time order."""
+    out = {}
+    for topic, log_time, msg in records:
+        out.setdefault(topic, []).append((log_time, _plain(msg)))
+    return {t: sorted(v, key=lambda item: item[0]) for t, v in out.items()}
+
+
+def _read_bag_reader(path):
+    reader = BagReader(path)
+    return reader, [(m.topic, m.log_time_ns, obj) for m, obj in reader.decoded()]
+
+
+def _read_mcap(path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    records = []
+    (mcap_file,) = sorted(path.glob("*.mcap"))
+    with open(mcap_file, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            records.append((channel.topic, message.log_time, decoded))
+    return records
+
+
+def _typestore():
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = getattr(Stores, "ROS2_KILTED", None) or max(
+        (s for s in Stores if s.name.startswith("ROS2_")), key=lambda s: s.name)
+    typestore = get_typestore(store)
+    typestore.register(get_types_from_msg(message_definition("can_msgs/msg/Frame"),
+                                          "can_msgs/msg/Frame"))
+    return typestore
+
+
+def _read_rosbags(path):
+    from rosbags.rosbag2 import Reader
+
+    typestore = _typestore()
+    records = []
+    with Reader(path) as reader:
+        topics = {c.topic: c.msgtype for c in reader.connections}
+        for connection, timestamp, raw in reader.messages():
+            records.append((connection.topic, timestamp,
+                            typestore.deserialize_cdr(raw, connection.msgtype)))
+    return topics, records
+
+
+def test_recorder_bag_is_read_alike_by_bag_reader_mcap_and_rosbags(ros, can_channel, tmp_path):
+    recorder = ros.node(Recorder, params={"output_dir": str(tmp_path), "bag_name": "bag",
+                                          "interface": "virtual", "channel": can_channel})
+    rig = Rig(ros, can_channel, extra_nodes=(recorder,), n_subscribers=2, n_cmd_subscribers=2)
+    n = 20
+    sent, valve_frames, commands = [], [], []
+    try:
+        for k in range(n):
+            sent.append(rig.send_angle(0.3 * math.sin(0.2 * k)))
+            msg = rig.wait_angles(k + 1)[-1]
+            u = 0.04 * k - 0.4
+            commands.append(u)
+            rig.command(u, msg.header.stamp)
+            valve_frames.append(rig.recv_valve()[0])
+
+        def recorded(topic):
+            return recorder._writer._topics[topic].count
+        for topic in (ANGLE_TOPIC, VALVE_CMD_TOPIC, CAN_RX_TOPIC, CAN_TX_TOPIC):
+            ros.wait_for(lambda: recorded(topic) >= n, f"{n} messages on {topic} recorded")
+        recorder.close()
+        assert recorder.healthy, recorder.last_error
+    finally:
+        rig.close()
+
+    bag = tmp_path / "bag"
+    assert (bag / "metadata.yaml").is_file()
+    reader, ours = _read_bag_reader(bag)
+    expected_types = {ANGLE_TOPIC: "sensor_msgs/msg/JointState",
+                      VALVE_CMD_TOPIC: "sensor_msgs/msg/JointState",
+                      CAN_RX_TOPIC: "can_msgs/msg/Frame", CAN_TX_TOPIC: "can_msgs/msg/Frame"}
+    for topic, type_name in expected_types.items():
+        assert reader.topics[topic] == type_name
+        assert reader.message_counts[topic] == n, (topic, reader.message_counts)
+
+    ours = _by_topic(ours)
+    direct = _by_topic(_read_mcap(bag))
+    rb_topics, rb_records = _read_rosbags(bag)
+    rosbags = _by_topic(rb_records)
+    for topic, type_name in expected_types.items():
+        assert rb_topics[topic] == type_name
+    assert set(ours) == set(direct) == set(rosbags)
+    assert set(expected_types) <= set(ours)
+    for topic in ours:
+        assert len(ours[topic]) == len(direct[topic]) == len(rosbags[topic]), topic
+        for (t1, m1), (t2, m2), (t3, m3) in zip(ours[topic], direct[topic], rosbags[topic]):
+            assert t1 == t2 == t3, topic
+            assert _same(m1, m2), (topic, m1, m2)
+            assert _same(m1, m3), (topic, m1, m3)
+
+    # And the values are the ones that were exchanged.
+    angles = [m for _, m in ours[ANGLE_TOPIC]]
+    assert [m["position"][0] for m in angles] == [_decoded_angle(f) for f in sent]
+    assert [_ns(_stamp(f.timestamp)) for f in sent] == [
+        m["header"]["stamp"]["sec"] * 1_000_000_000 + m["header"]["stamp"]["nanosec"]
+        for m in angles]
+    cmds = [m for _, m in ours[VALVE_CMD_TOPIC]]
+    assert [m["effort"][0] for m in cmds] == pytest.approx(commands)
+    assert all(math.isnan(m["position"][0]) for m in cmds)
+    rx = [m for _, m in ours[CAN_RX_TOPIC]]
+    assert [(m["id"], m["dlc"], m["data"]) for m in rx] == [
+        (PROTOCOL.angle_frame_id, 8, list(f.data)) for f in sent]
+    tx = [m for _, m in ours[CAN_TX_TOPIC]]
+    assert [(m["id"], m["dlc"], m["data"]) for m in tx] == [
+        (PROTOCOL.valve_frame_id, 8, list(f.data)) for f in valve_frames]
+    # Virtual buses opened with preserve_timestamps carry the sender's time to every receiver.
+    for stored, frames in ((rx, sent), (tx, valve_frames)):
+        assert [m["header"]["stamp"]["sec"] * 1_000_000_000 + m["header"]["stamp"]["nanosec"]
+                for m in stored] == [int(round(f.timestamp * 1e9)) for f in frames]
+
+
+def test_recorder_keeps_a_burst_deeper_than_the_control_queue(ros, can_channel, tmp_path):
+    recorder = ros.node(Recorder, params={"output_dir": str(tmp_path), "bag_name": "bag",
+                                          "interface": "virtual", "channel": can_channel})
+    rig = Rig(ros, can_channel, extra_nodes=(recorder,), n_subscribers=2, n_cmd_subscribers=2)
+    # Regression: the recorder once subscribed with the depth-10 control QoS and lost
+    # messages whenever its executor fell behind; a burst shows it deterministically.
+    n = 200       # a 2 s stall of the recorder's executor at 100 Hz
+    try:
+        for k in range(n):
+            rig.send_angle(0.001 * k)
+        ros.wait_for(lambda: recorder._writer._topics[CAN_RX_TOPIC].count >= n
+                     and rig.bridge.counts().get("angle_frames", 0) >= n,
+                     f"{n} frames through the bridge and on /can/rx")
+        # Done when all are recorded; give up only after the count stopped moving for 3 s.
+        progress = {"count": -1, "since": time.monotonic()}
+
+        def settled():
+            count = recorder._writer._topics[ANGLE_TOPIC].count
+            if count != progress["count"]:
+                progress.update(count=count, since=time.monotonic())
+            return count >= n or time.monotonic() - progress["since"] > 3.0
+        ros.wait_for(settled, "the recorder to take the burst", timeout=30.0)
+        assert recorder._writer._topics[ANGLE_TOPIC].count == n
+    finally:
+        rig.close()
