@@ -30,9 +30,9 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(RUN) $(BIN)/python -m pytest -m "not ros and not slow" $(PYTEST_ARGS)
 
-# Benchmarks and thesis reproductions (minutes; print tables).
+# Benchmarks and thesis reproductions (print tables; about half an hour in all).
 bench: $(STAMP)
-	for b in bench/bench_*.py; do echo "== $$b"; $(RUN) $(BIN)/python $$b --quick || exit 1; done
+	for b in bench/bench_*.py; do echo "== $$b"; $(RUN) $(BIN)/python $$b || exit 1; done
 
 clean:
 	rm -rf build install log runs .pytest_cache

@@ -47,6 +47,9 @@ __all__ = ["AutotuneError", "AutotuneResult", "Autotune", "build_parser", "main"
 
 
 
+SATURATION_MAX = 0.02   # largest fraction of validation samples at the valve limit
+
+
 class AutotuneError(RuntimeError):
     """The run stopped before producing a tuning; the message says where and why."""
 
@@ -55,7 +58,8 @@ class AutotuneError(RuntimeError):
 class AutotuneResult:
     """What a run produced."""
 
-    ok: bool = False
+    ok: bool = False           # tuned and applied to the controller
+    validated: bool = False    # the validation sweep met HFR <= 0.01 and < 2 % at the valve limit
     reason: str = ""
     bag: str = ""
     params_file: str = ""
@@ -312,9 +316,11 @@ class Autotune:
                 raise AutotuneError(f"tuning {summary['status']}: {summary['reason']}")
             result.params_file = self.params_file
             self._report_tuning(summary)
+            result.ok = True
             if self.args.validation_duration > 0:
                 result.validation = self._validate(self.args.validation_duration)
-            result.ok = True
+                result.validated = result.validation["hfr_ok"] and \
+                    result.validation["saturation"] < SATURATION_MAX
         except AutotuneError as exc:
             result.reason = str(exc)
             self._say(f"autotune stopped: {exc}")
@@ -384,7 +390,8 @@ class Autotune:
         rclpy.try_shutdown(context=self.context)
 
     def _write_summary(self, result: AutotuneResult) -> None:
-        out = {"ok": result.ok, "reason": result.reason, "params_file": result.params_file,
+        out = {"ok": result.ok, "validated": result.validated, "reason": result.reason,
+               "params_file": result.params_file,
                "tuning": result.summary, "validation": result.validation}
         try:
             (Path(result.bag) / "autotune_summary.yaml").write_text(
@@ -414,7 +421,13 @@ def main(argv=None) -> int:
         print(f"bag: {result.bag}")
         if result.params_file:
             print(f"controller parameters: {result.params_file}")
-    return 0 if result.ok else 1
+    if not result.ok:
+        return 1
+    if args.validation_duration > 0 and not result.validated:
+        print("autotune: tuned, but the validation sweep missed HFR <= 0.01 or < 2 % at the "
+              "valve limit (exit status 2)")
+        return 2
+    return 0
 
 
 if __name__ == "__main__":

@@ -10,9 +10,9 @@ shutdown. All timing is on the node clock, so ``use_sim_time`` works.
 
 from __future__ import annotations
 
+import collections
 import math
 import threading
-from collections import Counter
 
 import can
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -30,6 +30,7 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, VALVE_CMD_TOPIC, angle_messag
 __all__ = ["CanBridge", "main"]
 
 RESYNC_AFTER = 3  # consecutive out-of-order frames after which the sender is taken to have reset
+COUNTER_MEMORY = 64  # recent angle frames whose counters a late command can still be matched to
 
 
 def _float_param(description, lo, hi, step=0.0):
@@ -77,8 +78,9 @@ class CanBridge(Node):
             raise ValueError("stamp_source must be 'frame' or 'receive'")
         self._protocol = SteeringProtocol(dbc)
         self._lock = threading.Lock()
-        self._counts = Counter()
+        self._counts = collections.Counter()
         self._last_counter = None
+        self._counters = collections.OrderedDict()  # stamp ns -> counter of recent frames
         self._out_of_order_run = 0
         self._last_angle = None          # (t, angle)
         self._last_cmd_stamp = None      # stamp seconds of the newest command
@@ -150,6 +152,9 @@ class CanBridge(Node):
             if self._last_angle is not None and t > self._last_angle[0]:
                 rate = (sample.angle - self._last_angle[1]) / (t - self._last_angle[0])
             self._last_angle = (t, sample.angle)
+            self._counters[int(round(t * 1e9))] = sample.counter
+            while len(self._counters) > COUNTER_MEMORY:
+                self._counters.popitem(last=False)
             self._counts["angle_frames"] += 1
             valve = self._last_cmd
             stale = self._command_stale(t)
@@ -169,21 +174,25 @@ class CanBridge(Node):
             self._counts["rejected_command_shape"] += 1
             return
         u = float(msg.effort[0])
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         with self._lock:
             self._last_cmd_stamp = stamp_to_sec(msg.header.stamp)
+            answering = self._counters.get(stamp_ns)
         if not math.isfinite(u):
             self._counts["rejected_command_nan"] += 1
-            self._send(0.0)
+            self._send(0.0, answering)
             return
         if abs(u) > 1.0:
             self._counts["clipped_command"] += 1
             u = max(-1.0, min(1.0, u))
         self._sent_zero_for_stale = False
-        self._send(u)
+        self._send(u, answering)
 
-    def _send(self, u: float) -> None:
+    def _send(self, u: float, counter=None) -> None:
+        """Send a valve frame; its counter names the angle frame it answers (default: latest)."""
         with self._lock:
-            counter = self._last_counter if self._last_counter is not None else 0
+            if counter is None:
+                counter = self._last_counter if self._last_counter is not None else 0
             self._last_cmd = u
         frame = self._protocol.encode_valve(u * self._v_max, counter, enable=u != 0.0,
                                             timestamp=self._now())
