@@ -194,6 +194,9 @@ class Recorder(Node):
             self._notifier.stop(timeout=0.2)
             self._notifier = None
         if self._bus is not None:
+            # Frames still queued (the bridge's last zero-current frame among them) go in too.
+            while (msg := self._bus.recv(timeout=0.0)) is not None:
+                self._on_frame(msg)
             self._bus.shutdown()
             self._bus = None
         with self._lock:

@@ -1,0 +1,67 @@
+"""Ctrl-C and SIGTERM in the middle of a run: valve to zero, bag finalised and readable."""
+
+from __future__ import annotations
+
+import os
+import selectors
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from steertune_ros.bag.reader import BagReader
+from steertune_ros.canbus.protocol import SteeringProtocol
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _read_until(proc, text: str, timeout: float) -> str:
+    """Read the child's stdout until a line contains `text` (fails after `timeout` s)."""
+    seen = []
+    sel = selectors.DefaultSelector()
+    sel.register(proc.stdout, selectors.EVENT_READ)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if sel.select(timeout=0.5):
+            line = proc.stdout.readline()
+            if not line:
+                break
+            seen.append(line)
+            if text in line:
+                return "".join(seen)
+    pytest.fail(f"{text!r} not seen within {timeout} s; output so far:\n{''.join(seen)}")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_signal_mid_experiment_zeroes_valve_and_finalises_bag(tmp_path, signum):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "steertune_ros.autotune", "--output-dir", str(tmp_path),
+         "--validation-duration", "0"],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env, cwd=ROOT)
+    try:
+        _read_until(proc, "[ramp_experiment] ramp_up", 60.0)   # the valve is open now
+        proc.send_signal(signum)
+        out, _ = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1
+    assert "interrupted" in out
+    bags = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert len(bags) == 1
+    reader = BagReader(bags[0])              # strict: finalised, no recovery needed
+    counts = reader.message_counts
+    assert counts["/steering/angle"] > 100 and counts["/can/tx"] > 100
+    protocol = SteeringProtocol()
+    currents = [protocol.decode_valve(can.Message(
+        arbitration_id=frame.id, data=bytes(frame.data)[:frame.dlc],
+        is_extended_id=frame.is_extended)).current_ma
+        for _, frame in reader.decoded(["/can/tx"])]
+    assert max(abs(c) for c in currents) > 100.0       # the ramp was driving the valve
+    assert currents[-1] == 0.0                          # and the last word was zero current
