@@ -33,7 +33,11 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from .bag.writer import BagError
+from .canbus.bus import BusError
+from .canbus.protocol import ProtocolError
 from .config_paths import config_file
+from .core.plant import PlantError
 from .nodes.can_bridge import CanBridge
 from .nodes.controller import HFR_MAX, NRMSE_MAX, VALIDATION_TOPIC, Controller
 from .nodes.interfaces import LATCHED_QOS, TUNER_SUMMARY_TOPIC, status_values
@@ -293,7 +297,11 @@ class Autotune:
     def run(self) -> AutotuneResult:
         result = AutotuneResult()
         try:
-            self._start()
+            try:
+                self._start()
+            except (BagError, BusError, ProtocolError, PlantError, ValueError) as exc:
+                # e.g. an unwritable output directory: nothing may move that cannot be recorded
+                raise AutotuneError(f"cannot start: {exc}") from None
             result.bag = str(self.recorder.path)
             self._wait("angle", self._angle_seen, 20.0)
             if not self.simulated and not self.args.yes:

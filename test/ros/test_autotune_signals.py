@@ -65,3 +65,13 @@ def test_signal_mid_experiment_zeroes_valve_and_finalises_bag(tmp_path, signum):
         for _, frame in reader.decoded(["/can/tx"])]
     assert max(abs(c) for c in currents) > 100.0       # the ramp was driving the valve
     assert currents[-1] == 0.0                          # and the last word was zero current
+
+
+def test_unwritable_output_refuses_to_start(tmp_path, capsys):
+    from steertune_ros.autotune import main
+    blocker = tmp_path / "not_a_directory"
+    blocker.write_text("")
+    assert main(["--output-dir", str(blocker / "runs"), "--validation-duration", "0"]) == 1
+    out = capsys.readouterr().out
+    assert "cannot start" in out and "bag directory" in out
+    assert "ramp_experiment: started" not in out
