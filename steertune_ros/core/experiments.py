@@ -109,7 +109,8 @@ def records_to_array(records) -> np.ndarray:
 def records_from_array(data) -> list:
     """Split an ``(N, 6)`` array with columns `RECORD_FIELDS` back into records.
 
-    Consecutive rows with the same segment and direction form one record.
+    Consecutive rows with the same segment and direction form one record; time running
+    backwards also starts a new one (two records of the same kind back to back).
     """
     data = np.asarray(data, dtype=float)
     if data.ndim != 2 or data.shape[1] != len(RECORD_FIELDS):
@@ -121,7 +122,8 @@ def records_from_array(data) -> list:
     current = None
     for row in data:
         key = (int(row[3]), int(row[4]))
-        if current is None or key != (int(current.segment), current.direction):
+        if (current is None or key != (int(current.segment), current.direction)
+                or row[0] <= current.t[-1]):
             try:
                 segment = Segment(key[0])
             except ValueError:

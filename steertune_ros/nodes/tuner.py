@@ -106,6 +106,9 @@ class Tuner(Node):
         except (ExperimentError, PipelineError) as exc:
             self._reject("deadband", str(exc))
             return
+        except Exception as exc:  # noqa: BLE001 - a fit must never take the tuner down
+            self._reject("deadband", f"unexpected error: {exc!r}")
+            return
         self._ramp_records, self._deadband = records, deadband
         self._publish({"status": "ok", "stage": "deadband", "reason": "",
                        "deadband": deadband.as_dict()})
@@ -129,6 +132,9 @@ class Tuner(Node):
             report = tune(deadband, plant, rule=rule, g=float(p("g").value), Ts=Ts)
         except (ExperimentError, PipelineError) as exc:
             self._reject(getattr(exc, "stage", "plant"), str(exc))
+            return
+        except Exception as exc:  # noqa: BLE001 - a fit must never take the tuner down
+            self._reject("plant", f"unexpected error: {exc!r}")
             return
         self.report = report
         params = report.controller_parameters()

@@ -609,15 +609,15 @@ def test_records_from_array_allows_nan_u_lti():
     assert math.isnan(rec.u_lti) and len(rec) == 5
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: records_from_array merges consecutive rows with the "
-                   "same (segment, direction), so directions=(1, 1) (accepted by validate) "
-                   "round-trips two STEP records into one with non-increasing t")
-def test_records_round_trip_repeated_direction():
-    exp = StepExperiment(StepConfig(directions=(1, 1), d_pos=0.45, d_neg=0.35))
+def test_records_of_the_same_kind_back_to_back_stay_apart():
+    exp = StepExperiment(StepConfig(directions=(1,), d_pos=0.45, d_neg=0.35))
     drive(exp, make_plant(**ASYM))
-    assert exp.done and len(exp.records) == 2
-    back = records_from_array(records_to_array(exp.records))
+    assert exp.done and len(exp.records) == 1
+    twice = np.vstack([records_to_array(exp.records)] * 2)
+    back = records_from_array(twice)
     assert len(back) == 2
+    for rec in back:
+        assert np.array_equal(rec.arrays()[0], exp.records[0].arrays()[0])
 
 
 # -------------------------------------------------------------------------------- determinism
