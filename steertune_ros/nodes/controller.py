@@ -32,9 +32,8 @@ from ..core.deadband import Deadband, DeadbandError, HysteresisInverse
 from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
-                         REFERENCE_QOS, REFERENCE_TOPIC, VALVE_CMD_TOPIC, stamp_to_sec,
-                         diagnostics_message, status_message,
-                         valve_command_message)
+                         REFERENCE_QOS, REFERENCE_TOPIC, VALVE_CMD_TOPIC, LatestAngle,
+                         diagnostics_message, status_message, valve_command_message)
 from .spin import spin_node
 
 __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "validation_metrics", "main"]
@@ -126,7 +125,7 @@ class Controller(Node):
         self._pending = False
         self._armed = False
         self._reference = 0.0
-        self._latest = None          # (stamp, t, angle)
+        self._angle = LatestAngle()
         self._sweep = None
         self._sweep_t0 = 0.0
         self._sweep_offset = 0.0
@@ -232,14 +231,13 @@ class Controller(Node):
         """Start commanding from a reset state; returns (success, message)."""
         if self._armed:
             return True, "already armed"
-        if self._latest is None:
-            return False, "no angle sample received yet"
-        if self._now() - self._latest[1] > self.get_parameter("angle_timeout").value:
-            return False, "angle is stale"
+        problem = self._angle.problem(self._now(), self.get_parameter("angle_timeout").value)
+        if problem:
+            return False, problem
         self._apply_pending()
         if hasattr(self._compensator, "reset"):
             self._compensator.reset()
-        stamp, t, angle = self._latest
+        stamp, t, angle = self._angle.sample
         if self.get_parameter("reference_mode").value == "sweep":
             self._sweep = self._sweep_from({})
             self._sweep_t0 = t
@@ -261,7 +259,8 @@ class Controller(Node):
         if not self._armed:
             return True, "was not armed"
         self._armed = False
-        stamp = self._latest[0] if self._latest else self.get_clock().now().to_msg()
+        sample = self._angle.sample
+        stamp = sample[0] if sample else self.get_clock().now().to_msg()
         self._cmd_pub.publish(valve_command_message(stamp, 0.0))
         self._publish_status("disarmed", reason)
         self.get_logger().info(f"controller disarmed: {reason}")
@@ -273,13 +272,9 @@ class Controller(Node):
             self._reference = msg.data
 
     def _on_angle(self, msg: JointState) -> None:
-        if len(msg.position) != 1:
-            return
-        t = stamp_to_sec(msg.header.stamp)
-        angle = float(msg.position[0])
-        self._latest = (msg.header.stamp, t, angle)
-        if self._armed:
-            self._control(msg.header.stamp, t, angle)
+        sample = self._angle.update(msg)
+        if sample is not None and self._armed:
+            self._control(*sample)
 
     def _control(self, stamp, t, angle) -> None:
         if not math.isfinite(angle):
@@ -328,8 +323,8 @@ class Controller(Node):
         self._validation_pub.publish(String(data=yaml.safe_dump(result, sort_keys=False)))
 
     def _watchdog(self) -> None:
-        if self._armed and self._latest is not None:
-            age = self._now() - self._latest[1]
+        age = self._angle.age(self._now())
+        if self._armed and age is not None:
             if age > self.get_parameter("angle_timeout").value:
                 self.disarm(f"angle stale for {age:.3f} s")
 

@@ -21,9 +21,8 @@ from std_srvs.srv import Trigger
 
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
-from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC,
-                         diagnostics_message, stamp_to_sec, status_message,
-                         valve_command_message)
+from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC, LatestAngle,
+                         diagnostics_message, status_message, valve_command_message)
 
 __all__ = ["ExperimentNode", "float_descriptor", "records_message"]
 
@@ -81,7 +80,7 @@ class ExperimentNode(Node):
         self._declare_extra()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._experiment = None
-        self._latest = None  # (stamp msg, t, angle)
+        self._angle = LatestAngle()
         self._status = ("idle", "", 0.0)
         self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
         self._data_pub = self.create_publisher(Float64MultiArray, self.DATA_TOPIC, LATCHED_QOS)
@@ -133,7 +132,7 @@ class ExperimentNode(Node):
     @property
     def has_angle(self) -> bool:
         """True once an angle sample arrived."""
-        return self._latest is not None
+        return self._angle.sample is not None
 
     @property
     def experiment(self):
@@ -152,18 +151,16 @@ class ExperimentNode(Node):
         """Arm and start the experiment; returns (success, message)."""
         if self.running:
             return False, "already running"
-        if self._latest is None:
-            return False, "no angle sample received yet"
-        if self._now() - self._latest[1] > self.get_parameter("angle_timeout").value:
-            return False, "angle is stale"
+        problem = self._angle.problem(self._now(), self.get_parameter("angle_timeout").value)
+        if problem:
+            return False, problem
         try:
             self._experiment = self._make_experiment()
         except ExperimentError as exc:
             return False, f"invalid configuration: {exc}"
         self.get_logger().info(f"started {self.get_name()}")
         # Answer the newest sample at once: in lockstep simulation the vehicle waits for it.
-        stamp, t, angle = self._latest
-        self._step(stamp, t, angle)
+        self._step(*self._angle.sample)
         return True, "started"
 
     def _on_abort(self, request, response):
@@ -177,20 +174,17 @@ class ExperimentNode(Node):
         """Stop commanding now; the valve goes to zero."""
         if self.running:
             self._experiment.abort(reason)
-            stamp = self._latest[0] if self._latest else self.get_clock().now().to_msg()
+            sample = self._angle.sample
+            stamp = sample[0] if sample else self.get_clock().now().to_msg()
             self._cmd_pub.publish(valve_command_message(stamp, 0.0))
             self.get_logger().warning(f"{self.get_name()} aborted: {reason}")
             self._publish_status()
 
     # -- the loop ---------------------------------------------------------------------------
     def _on_angle(self, msg: JointState) -> None:
-        if len(msg.position) != 1:
-            return
-        t = stamp_to_sec(msg.header.stamp)
-        angle = float(msg.position[0])
-        self._latest = (msg.header.stamp, t, angle)
-        if self.running:
-            self._step(msg.header.stamp, t, angle)
+        sample = self._angle.update(msg)
+        if sample is not None and self.running:
+            self._step(*sample)
 
     def _step(self, stamp, t, angle) -> None:
         exp = self._experiment
@@ -207,8 +201,8 @@ class ExperimentNode(Node):
             self._publish_status()
 
     def _watchdog(self) -> None:
-        if self.running and self._latest is not None:
-            age = self._now() - self._latest[1]
+        age = self._angle.age(self._now())
+        if self.running and age is not None:
             if age > self.get_parameter("angle_timeout").value:
                 self.abort(f"angle stale for {age:.3f} s")
 
@@ -231,8 +225,8 @@ class ExperimentNode(Node):
         elif s["warnings"]:
             level = DiagnosticStatus.WARN
         text = s["reason"] or s["phase"]
-        if self._latest is not None:
-            s["angle"] = f"{self._latest[2]:.5f}"
+        if self._angle.sample is not None:
+            s["angle"] = f"{self._angle.sample[2]:.5f}"
         return status_message(f"steertune/{self.get_name()}", level, text, s)
 
     def _publish_status(self) -> None:

@@ -29,7 +29,7 @@ __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "JOINT_NAME",
     "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS",
-    "angle_message", "valve_command_message", "stamp_to_sec", "sec_to_stamp",
+    "LatestAngle", "angle_message", "valve_command_message", "stamp_to_sec", "sec_to_stamp",
     "status_message", "status_values", "diagnostics_message",
 ]
 
@@ -58,6 +58,36 @@ LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 REFERENCE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
+
+
+class LatestAngle:
+    """The newest ``/steering/angle`` sample a commanding node has seen.
+
+    ``sample`` is ``(stamp, t, angle)`` or None; its age is measured against the sample's own
+    stamp, so a coarse simulated clock never makes a fresh sample look old.
+    """
+
+    def __init__(self):
+        self.sample = None
+
+    def update(self, msg: JointState):
+        """Take a message; return the new sample, or None for a malformed one."""
+        if len(msg.position) != 1:
+            return None
+        self.sample = (msg.header.stamp, stamp_to_sec(msg.header.stamp), float(msg.position[0]))
+        return self.sample
+
+    def age(self, now: float):
+        """Seconds since the newest sample was taken, or None before the first one."""
+        return None if self.sample is None else now - self.sample[1]
+
+    def problem(self, now: float, timeout: float) -> str:
+        """Why the newest sample cannot start a commander ('' if it can)."""
+        if self.sample is None:
+            return "no angle sample received yet"
+        if self.age(now) > timeout:
+            return "angle is stale"
+        return ""
 
 
 def sec_to_stamp(t: float) -> TimeMsg:

@@ -108,8 +108,8 @@ class ControllerClient:
     def start(self) -> float:
         """Give the controller an angle, arm it; return the command it answers at once."""
         stamp = self.publish()
-        self.ros.wait_for(lambda: self.controller._latest is not None and
-                          self.controller._latest[0] == stamp, "first angle sample")
+        self.ros.wait_for(lambda: self.controller._angle.sample is not None and
+                          self.controller._angle.sample[0] == stamp, "first angle sample")
         self.arm()
         key = (stamp.sec, stamp.nanosec)
         self.ros.wait_for(lambda: key in self.commands, "command answering the arming sample")
