@@ -200,10 +200,11 @@ class Autotune:
         self.monitor = self._node(_Monitor)
         # The 100 Hz path (bridge, experiments, controller) gets an executor of its own so its
         # wait set stays small; recording, tuning and monitoring run beside it.
-        hot = (self.bridge, self.ramp, self.step, self.controller)
-        self.executors = [SingleThreadedExecutor(context=self.context) for _ in range(2)]
+        own = [self.bridge, self.ramp, self.step, self.controller, self.recorder]
+        self.executors = [SingleThreadedExecutor(context=self.context) for _ in own] + \
+            [SingleThreadedExecutor(context=self.context)]
         for node in self.nodes:
-            self.executors[0 if node in hot else 1].add_node(node)
+            self.executors[own.index(node) if node in own else -1].add_node(node)
         self._threads = [threading.Thread(target=self._spin, args=(ex,), name=f"executor{i}",
                                           daemon=True) for i, ex in enumerate(self.executors)]
         for thread in self._threads:

@@ -64,6 +64,9 @@ class Segment(enum.IntEnum):
     STEP = 3
 
 
+RETURN_BASE_MAX = 0.95
+"""Largest base command of a return; reaching it without motion aborts."""
+
 RECORD_FIELDS = ("t", "u_valve", "angle", "segment", "direction", "u_lti")
 """Columns of the flat experiment data array (one row per recorded sample)."""
 
@@ -205,6 +208,11 @@ class SafetyConfig:
     brake_time : float
         The return closes the valve while the angle would coast to the target within this time
         at its current rate; an upper bound of lag plus delay [s].
+    max_rate : float
+        Largest angle rate the vehicle can physically make [rad/s].
+    jump_margin : float
+        Sensor-noise allowance on top of ``max_rate * dt``: an angle change between two samples
+        larger than both together is a sensor fault and aborts the experiment [rad].
     """
 
     angle_min: float = -0.7
@@ -219,6 +227,8 @@ class SafetyConfig:
     return_gain: float = 2.0
     return_slope: float = 0.05
     brake_time: float = 1.0
+    max_rate: float = 1.0
+    jump_margin: float = 0.05
 
     def validate(self) -> None:
         _check("angle_min", self.angle_min)
@@ -237,6 +247,8 @@ class SafetyConfig:
         _check("return_gain", self.return_gain, 0.0, lo_open=True)
         _check("return_slope", self.return_slope, 0.0, lo_open=True)
         _check("brake_time", self.brake_time, 0.0)
+        _check("max_rate", self.max_rate, 0.0, lo_open=True)
+        _check("jump_margin", self.jump_margin, 0.0)
 
     @property
     def window(self):
@@ -434,6 +446,13 @@ class _Experiment:
         if not (self._safety.angle_min <= angle <= self._safety.angle_max):
             return self.abort(f"angle {angle:.4f} rad outside the mechanical range "
                               f"[{self._safety.angle_min}, {self._safety.angle_max}]")
+        if self._last is not None:
+            jump = abs(angle - self._last[1])
+            limit = self._safety.max_rate * (t - self._last[0]) + self._safety.jump_margin
+            if jump > limit:
+                return self.abort(f"implausible angle jump from {self._last[1]:.4f} to "
+                                  f"{angle:.4f} rad in {t - self._last[0]:.3f} s (more than "
+                                  f"{limit:.4f} rad): sensor fault")
         if self._t0 is None:
             self._t0 = t
             self._home = angle
@@ -483,7 +502,7 @@ class _Experiment:
 
     def _start_return(self, t: float, base: float, angle: float) -> None:
         """Begin driving back to the start angle from a base command just past the deadband."""
-        self._return_base = min(abs(base), 0.95)
+        self._return_base = min(abs(base), RETURN_BASE_MAX)
         self._return_best = abs(self._home - angle)
         self._enter(Phase.RETURN, t)
 
@@ -507,8 +526,11 @@ class _Experiment:
         if toward * s.brake_time >= abs(error):
             return 0.0
         if toward < s.return_tol / max(s.brake_time, 1e-6):
+            if self._return_base >= RETURN_BASE_MAX:
+                return self.abort(f"return: the angle does not move toward {self._home:.3f} rad "
+                                  f"at {RETURN_BASE_MAX} of V_max (valve or sensor fault)")
             dt = t - self._last[0]
-            self._return_base = min(0.95, self._return_base + s.return_slope * dt)
+            self._return_base = min(RETURN_BASE_MAX, self._return_base + s.return_slope * dt)
         push = float(np.clip(s.return_gain * abs(error), 0.05, 0.5))
         return math.copysign(self._return_base + push * (1.0 - self._return_base), error)
 

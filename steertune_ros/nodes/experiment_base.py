@@ -59,6 +59,9 @@ SAFETY_PARAMS = {
                    0.001, 0.2),
     "return_timeout": (30.0, "Longest return to the start angle [s]", 1.0, 300.0),
     "brake_time": (1.0, "Coast time allowed for lag and delay during a return [s]", 0.0, 5.0),
+    "max_rate": (1.0, "Largest physical angle rate [rad/s]", 0.01, 100.0),
+    "jump_margin": (0.05, "Noise allowance on max_rate*dt; a larger jump between two samples is "
+                    "a sensor fault [rad]", 0.0, 1.0),
 }
 
 

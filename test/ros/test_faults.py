@@ -1,0 +1,338 @@
+"""Fault injection on the simulated vehicle: every fault must bring the valve to zero current.
+
+Each test runs the lockstep SimVehicle (``lockstep_timeout`` lets simulated time advance when
+nobody answers), the CanBridge and a commanding node (Controller or RampExperimentNode) on sim
+time, plus a test-side virtual bus that logs every angle and valve frame with its sender
+timestamp. Times are simulated time: angle frames carry the sample time, valve frames the
+bridge's node clock. The time to zero is measured from the fault (the first affected sample) to
+the first zero-current valve frame, and bounded by the relevant timeout plus two samples.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from steertune_ros.canbus.bus import open_bus
+from steertune_ros.canbus.protocol import ProtocolError, SteeringProtocol
+from steertune_ros.core.plant import PlantConfig
+from steertune_ros.nodes.can_bridge import CanBridge
+from steertune_ros.nodes.controller import Controller
+from steertune_ros.nodes.interfaces import (LATCHED_QOS, REFERENCE_QOS, REFERENCE_TOPIC,
+                                            status_values)
+from steertune_ros.nodes.ramp_experiment import RampExperimentNode
+from steertune_ros.nodes.sim_vehicle import SimVehicle
+
+TS = 0.01
+CMD_TIMEOUT = 0.05
+SENSOR_TIMEOUT = 0.05
+ANGLE_TIMEOUT = 0.05
+REFERENCE = 0.1
+GOAL = 0.05          # the issue's goal for the time to zero [s]
+EPS = 1e-6           # float slack on simulated-time sums
+PLANT = PlantConfig(K=0.145, tau=0.118, delay=0.0, d_pos=0.54, d_neg=0.54, noise_sigma=0.002)
+CONTROLLER_PARAMS = {"use_sim_time": True, "angle_timeout": ANGLE_TIMEOUT, "b0": 0.145,
+                     "omega_cl": 1.0, "k_eso": 3.0, "deadband_pos": 0.54,
+                     "deadband_neg": 0.54}
+PROTOCOL = SteeringProtocol()
+
+
+class BusLog:
+    """Test-side virtual bus: log every angle and valve frame in bus order (own thread)."""
+
+    def __init__(self, channel: str):
+        self.bus = open_bus("virtual", channel, preserve_timestamps=True)
+        self.entries = []   # ("angle", t, counter, angle) | ("valve", t, counter, current_ma)
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="bus-log", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            msg = self.bus.recv(timeout=0.02)
+            if msg is None:
+                continue
+            try:
+                if msg.arbitration_id == PROTOCOL.angle_frame_id:
+                    s = PROTOCOL.decode_angle(msg)
+                    entry = ("angle", msg.timestamp, s.counter, s.angle)
+                elif msg.arbitration_id == PROTOCOL.valve_frame_id:
+                    v = PROTOCOL.decode_valve(msg)
+                    entry = ("valve", msg.timestamp, v.counter,
+                             v.current_ma if v.enable else 0.0)
+                else:
+                    continue
+            except ProtocolError:
+                continue
+            with self._lock:
+                self.entries.append(entry)
+
+    def snapshot(self) -> list:
+        with self._lock:
+            return list(self.entries)
+
+    def valves(self, start: int = 0) -> list:
+        return [e for e in self.snapshot()[start:] if e[0] == "valve"]
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self.bus.shutdown()
+
+
+class Rig:
+    """SimVehicle + CanBridge (+ commanding nodes) + bus log on one virtual channel."""
+
+    def __init__(self, ros, channel):
+        self.ros = ros
+        self.sim = ros.node(SimVehicle, PLANT, params={
+            "interface": "virtual", "channel": channel, "seed": 3, "clock_every": 1,
+            "lockstep_timeout": 0.02})
+        self.bridge = ros.node(CanBridge, params={
+            "use_sim_time": True, "interface": "virtual", "channel": channel,
+            "cmd_timeout": CMD_TIMEOUT, "sensor_timeout": SENSOR_TIMEOUT})
+        self.client = ros.plain_node("fault_test_client")
+        self.ref_pub = self.client.create_publisher(Float64, REFERENCE_TOPIC, REFERENCE_QOS)
+        self.log = BusLog(channel)
+        ros.spin(self.sim, self.bridge, self.client)
+        self.sim.start_background()
+        ros.wait_for(lambda: self.bridge._now() > 0.0, "bridge on simulated time")
+
+    def close(self) -> None:
+        self.sim.stop()
+        self.log.close()
+
+    # ----------------------------------------------------------------- faults
+    def inject_from_now(self, fault):
+        """Apply ``fault(k, angle)`` from the next sample on; return [(k0, t0)] once it hit."""
+        hit = []
+
+        def inject(k, angle):
+            if not hit:
+                hit.append((k, self.sim.time))
+            return fault(k, angle)
+
+        self.sim.inject = inject
+        self.ros.wait_for(lambda: hit, "the fault to be injected")
+        return hit[0]
+
+    def wait_sim(self, t: float, what: str) -> None:
+        self.ros.wait_for(lambda: self.sim.time >= t, what, timeout=20.0)
+
+    # ----------------------------------------------------------------- controller
+    def add_controller(self, params=None):
+        controller = self.ros.node(Controller, params={**CONTROLLER_PARAMS, **(params or {})})
+        spinner = self.ros.spin(controller)
+        self.ros.wait_for(lambda: controller._cmd_pub.get_subscription_count() >= 1 and
+                          self.bridge._angle_pub.get_subscription_count() >= 1 and
+                          self.ref_pub.get_subscription_count() >= 1 and
+                          controller._angle.sample is not None, "controller topics to match")
+        return controller, spinner
+
+    def arm(self, controller, attempts: int = 1) -> int:
+        """Set the reference, arm through /controller/arm; return the log index at arming."""
+        self.ref_pub.publish(Float64(data=REFERENCE))
+        self.ros.wait_for(lambda: controller._reference == REFERENCE, "reference received")
+        arm = self.client.create_client(SetBool, "/controller/arm")
+        for attempt in range(attempts):
+            start = len(self.log.snapshot())
+            response = self.ros.call(arm, SetBool.Request(data=True))
+            if response.success:
+                break
+        self.client.destroy_client(arm)
+        assert response.success, f"{response.message} ({attempts} attempts)"
+        self.arm_attempts = attempt + 1
+        return start
+
+    def wait_valves(self, start: int, n: int, what: str) -> list:
+        return self.ros.wait_for(lambda: (v := self.log.valves(start)) and len(v) >= n and v,
+                                 what, timeout=20.0)
+
+
+@pytest.fixture
+def rig(ros, can_channel):
+    r = Rig(ros, can_channel)
+    try:
+        yield r
+    finally:
+        r.close()
+
+
+def _bus_times(entries):
+    """Valve frames as (i, t_bus, counter, current): t_bus = simulated time on the bus.
+
+    The frame stamp is the bridge's node clock, which can lag the sample the vehicle is at by
+    one /clock message; the newest angle frame before it on the bus bounds the time from below.
+    """
+    t_angle = -math.inf
+    valves = []
+    for e in entries:
+        if e[0] == "angle":
+            t_angle = e[1]
+        else:
+            valves.append(("valve", max(e[1], t_angle), e[2], e[3]))
+    return valves
+
+
+def _first_zero_after(valves, t_from):
+    """The first zero-current valve frame; all frames before it must be non-zero."""
+    for i, (_, t, counter, current) in enumerate(valves):
+        if current == 0.0:
+            assert t >= t_from - TS - EPS, f"valve went to zero at {t} before the fault at {t_from}"
+            return i, t, counter
+    raise AssertionError("no zero-current valve frame")
+
+
+def test_sensor_silence_zeroes_valve_and_disarms(rig):
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 20, "20 valve frames of the armed controller")
+    assert controller.armed
+
+    k0, t0 = rig.inject_from_now(lambda k, angle: None)
+    rig.wait_sim(t0 + 0.3, "0.3 s of simulated sensor silence")
+    valves = _bus_times(rig.log.snapshot()[start:])
+    i, t_zero, _ = _first_zero_after(valves, t0)
+    dt = t_zero - t0
+    print(f"\nsensor silence from k={k0} t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms "
+          f"(sim time)")
+    assert dt <= SENSOR_TIMEOUT + 2 * TS + EPS
+    after = valves[i:]
+    assert len(after) >= 10, "the bridge watchdog must keep sending zero while silent"
+    assert all(current == 0.0 for *_, current in after)
+    assert rig.bridge.counts().get("sensor_silent_zero", 0) >= 1
+    rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
+    state, reason = controller._status
+    assert state == "disarmed" and "stale" in reason, controller._status
+
+
+def test_controller_crash_stale_command_then_new_controller_waits_for_arming(rig):
+    ros = rig.ros
+    controller, spinner = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 20, "20 valve frames of the armed controller")
+
+    # Crash: the controller stops answering (its executor dies), then the node goes away.
+    spinner.stop()
+    t_stop = rig.sim.time
+    rig.wait_sim(t_stop + 0.3, "0.3 s of simulated time without commands")
+    entries = rig.log.snapshot()[start:]
+    valves = _bus_times(entries)
+    last_live = max(i for i, e in enumerate(entries) if e[0] == "valve" and e[3] != 0.0)
+    answered = entries[last_live][2]
+    t_answered = max(e[1] for e in entries[:last_live] if e[0] == "angle" and e[2] == answered)
+    t0 = t_answered + TS   # the first sample left unanswered
+    i, t_zero, _ = _first_zero_after(valves, t0)
+    dt = t_zero - t0
+    print(f"\ncontroller crash, first unanswered sample t={t0:.3f}: valve zero after "
+          f"{dt * 1e3:.1f} ms (sim time)")
+    assert dt <= CMD_TIMEOUT + 2 * TS + EPS
+    assert all(current == 0.0 for *_, current in valves[i:])
+    assert rig.bridge.counts().get("stale_command_zero", 0) >= 1
+    ros.spinners.remove(spinner)
+    ros.nodes.remove(controller)
+    controller.destroy_node()
+
+    # A new controller starts disarmed: nothing but zero current until it is armed.
+    mark = len(rig.log.snapshot())
+    fresh, _ = rig.add_controller()
+    assert not fresh.armed
+    t_new = rig.sim.time
+    rig.wait_sim(t_new + 0.3, "0.3 s with the new, unarmed controller")
+    assert all(current == 0.0 for *_, current in rig.log.valves(mark))
+    before_arm = rig.arm(fresh, attempts=50)
+    print(f"new controller armed after {rig.arm_attempts} attempt(s)")
+    live = rig.wait_valves(before_arm, 5, "valve frames after arming the new controller")
+    assert any(current != 0.0 for *_, current in live)
+
+
+def _ramp_until_out_of_window_angle(rig, fault_angle=0.69):
+    """Run the ramp into RAMP_UP, hold the angle at `fault_angle` from then on for 0.3 s.
+
+    Returns the ramp node, the fault sample (k0, t0), and the valve frames before the fault
+    and from the fault on.
+    """
+    ros = rig.ros
+    ramp = ros.node(RampExperimentNode, params={
+        "use_sim_time": True, "angle_min": -0.7, "angle_max": 0.7, "angle_timeout": 0.05,
+        "start": 0.35})
+    ros.spin(ramp)
+    ros.wait_for(lambda: ramp._cmd_pub.get_subscription_count() >= 1 and ramp.has_angle,
+                 "ramp experiment topics to match")
+    ramp.test_statuses = []
+    rig.client.create_subscription(DiagnosticStatus, "/ramp_experiment/status",
+                                   ramp.test_statuses.append, LATCHED_QOS)
+    start_client = rig.client.create_client(Trigger, "/ramp_experiment/start")
+    response = ros.call(start_client, Trigger.Request())
+    assert response.success, response.message
+    start = len(rig.log.snapshot())
+    ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start", timeout=20.0)
+    rig.wait_valves(start, 120, "valve frames of the ramp")
+    assert ramp.running
+    _, high = ramp.experiment._safety.window
+    assert high < fault_angle < 0.7   # outside the window, inside the mechanical and DBC range
+
+    k0, t0 = rig.inject_from_now(lambda k, angle: fault_angle)
+    rig.wait_sim(t0 + 0.3, "0.3 s of the out-of-window angle")
+    entries = rig.log.snapshot()[start:]
+    fault_index = next(i for i, e in enumerate(entries)
+                       if e[0] == "angle" and e[2] == k0 % 256 and abs(e[1] - t0) < EPS)
+    before = [e for e in entries[:fault_index] if e[0] == "valve"]
+    after = [e for e in entries[fault_index:] if e[0] == "valve"]
+    return ramp, (k0, t0), before, after
+
+
+def test_ramp_experiment_stops_pushing_out_of_window(rig):
+    ramp, (k0, t0), before, after = _ramp_until_out_of_window_angle(rig)
+    assert before and before[-1][3] > 0.0, "the ramp must command the valve before the fault"
+    answer = after[0]
+    dt = answer[1] - t0
+    print(f"\nangle 0.69 rad at k={k0} t={t0:.3f}: answer {answer[3]} mA after "
+          f"{dt * 1e3:.1f} ms (sim time); then phase {ramp.status()['phase']}, currents "
+          f"{min(e[3] for e in after):.1f}..{max(e[3] for e in after):.1f} mA")
+    assert answer[2] == k0 % 256 and answer[3] == 0.0
+    assert dt <= 2 * TS + EPS
+    # Window handling: nothing pushes further out (only commands toward the centre pass).
+    assert all(current <= 0.0 for *_, current in after)
+    assert ramp.status()["phase"] in ("aborted", "return")
+    rig.ros.wait_for(lambda: ramp.test_statuses and status_values(
+        ramp.test_statuses[-1])["phase"] == ramp.status()["phase"],
+        "~/status to report the window handling")
+
+
+def test_ramp_experiment_aborts_on_implausible_angle_jump(rig):
+    ramp, (k0, t0), before, after = _ramp_until_out_of_window_angle(rig)
+    assert all(current == 0.0 for *_, current in after)
+    assert ramp.status()["phase"] == "aborted"
+    assert "implausible angle jump" in ramp.status()["reason"]
+
+
+@pytest.mark.parametrize("value", [math.nan, 1e9], ids=["nan", "1e9"])
+def test_bad_omega_cl_rejected_while_armed(rig, value):
+    ros = rig.ros
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 10, "10 valve frames of the armed controller")
+    set_client = rig.client.create_client(SetParameters, "/controller/set_parameters")
+    request = SetParameters.Request(
+        parameters=[Parameter("omega_cl", value=value).to_parameter_msg()])
+    result = ros.call(set_client, request).results[0]
+    assert not result.successful and result.reason
+    print(f"\nomega_cl={value} rejected: {result.reason}")
+    assert controller.get_parameter("omega_cl").value == 1.0
+    mark = len(rig.log.snapshot())
+    t_set = rig.sim.time
+    rig.wait_sim(t_set + 0.2, "0.2 s of simulated time after the rejected change")
+    later = rig.log.valves(mark)
+    assert len(later) >= 15
+    assert all(current != 0.0 for *_, current in later)
+    assert controller.armed
+    assert controller._adrc.params.omega_cl == 1.0
