@@ -27,6 +27,7 @@ __all__ = [
     "Phase",
     "Segment",
     "Record",
+    "SafetyConfig",
     "RampConfig",
     "StepConfig",
     "RampExperiment",
@@ -34,6 +35,7 @@ __all__ = [
     "records_to_array",
     "records_from_array",
     "RECORD_FIELDS",
+    "RETURN_BASE_MAX",
 ]
 
 
@@ -328,7 +330,7 @@ class StepConfig:
     pre_time : float
         Zero-valve samples kept before the onset for the initial angle [s].
     post_time : float
-        Zero-valve hold recorded after the step [s].
+        Zero-valve hold after the step, before the return (not part of the record) [s].
     d_pos, d_neg : float
         Identified deadband half-widths in normalised valve units.
     travel_limit : float
@@ -379,10 +381,9 @@ class _Experiment:
         self._home = 0.0
         self._settle = []
         self._return_base = 0.0
-        self._return_best = 0.0
-        self._last = None
+        self._last = None  # (t, angle) of the previous sample
         self._recent_samples = collections.deque(maxlen=20)
-        self.warnings: list = []  # (t, angle) of the previous sample
+        self.warnings: list = []
 
     # -- public API -------------------------------------------------------------------------
     @property
@@ -503,7 +504,6 @@ class _Experiment:
     def _start_return(self, t: float, base: float, angle: float) -> None:
         """Begin driving back to the start angle from a base command just past the deadband."""
         self._return_base = min(abs(base), RETURN_BASE_MAX)
-        self._return_best = abs(self._home - angle)
         self._enter(Phase.RETURN, t)
 
     def _return_step(self, t, angle) -> float:
