@@ -385,9 +385,11 @@ class Autotune:
         if self.sim is not None:
             self.sim.stop()
         for executor in self.executors:
-            executor.shutdown(timeout_sec=2.0)
+            executor.shutdown(timeout_sec=10.0)
         for thread in self._threads:
-            thread.join(timeout=5.0)
+            thread.join(timeout=10.0)
+            if thread.is_alive():
+                print(f"autotune: {thread.name} did not stop", file=sys.stderr)
         self.executors, self._threads = [], []
         for node in reversed(self.nodes):
             try:

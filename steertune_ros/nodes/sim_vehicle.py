@@ -159,7 +159,7 @@ class SimVehicle(Node):
         """Stop the loop and release the bus (idempotent)."""
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
-            self._thread.join(timeout=2.0)
+            self._thread.join(timeout=10.0)
         try:
             self._bus.shutdown()
         except can.CanError:

@@ -40,10 +40,11 @@ def _read_until(proc, text: str, timeout: float) -> str:
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_signal_mid_experiment_zeroes_valve_and_finalises_bag(tmp_path, signum):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    errlog = open(tmp_path.parent / f"{tmp_path.name}.stderr", "w+")
     proc = subprocess.Popen(
         [sys.executable, "-m", "steertune_ros.autotune", "--output-dir", str(tmp_path),
          "--validation-duration", "0"],
-        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env, cwd=ROOT)
+        stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT)
     try:
         _read_until(proc, "[ramp_experiment] ramp_up", 60.0)   # the valve is open now
         proc.send_signal(signum)
@@ -51,7 +52,8 @@ def test_signal_mid_experiment_zeroes_valve_and_finalises_bag(tmp_path, signum):
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 1
+    errlog.seek(0)
+    assert proc.returncode == 1, (proc.returncode, out[-2000:], errlog.read()[-3000:])
     assert "interrupted" in out
     bags = [p for p in tmp_path.iterdir() if p.is_dir()]
     assert len(bags) == 1
