@@ -88,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
                         help="YAML of the simulated vehicle (default config/sim_vehicle.yaml)")
     parser.add_argument("--seed", type=int, default=0, help="noise seed of the simulation")
     parser.add_argument("--output-dir", default="runs", help="where the run's bag goes")
+    parser.add_argument("--bag-name", default="",
+                        help="name of the bag directory (default run_<UTC time>)")
     parser.add_argument("--rule", choices=("delay_aware", "thesis"), default="delay_aware",
                         help="tuning rule")
     parser.add_argument("--validation-duration", type=float, default=60.0,
@@ -188,7 +190,8 @@ class Autotune:
                 Parameter("v_max_ma", value=a.v_max_ma)])
             self.nodes.append(self.sim)
         self.recorder = self._node(Recorder, *self._bus_params(),
-                                   Parameter("output_dir", value=a.output_dir))
+                                   Parameter("output_dir", value=a.output_dir),
+                                   Parameter("bag_name", value=a.bag_name))
         self.bridge = self._node(CanBridge, *self._bus_params(),
                                  Parameter("v_max_ma", value=a.v_max_ma))
         self.ramp = self._node(RampExperimentNode)

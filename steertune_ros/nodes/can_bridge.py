@@ -20,12 +20,14 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from ..canbus.bus import bus_state_name, open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol, counter_delta
 from .spin import spin_node
-from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, VALVE_CMD_TOPIC, angle_message,
-                         diagnostics_message, sec_to_stamp, stamp_to_sec, status_message)
+from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC,
+                         angle_message, config_message, diagnostics_message, sec_to_stamp,
+                         stamp_to_sec, status_message)
 
 __all__ = ["CanBridge", "main"]
 
@@ -91,6 +93,8 @@ class CanBridge(Node):
 
         self._angle_pub = self.create_publisher(JointState, ANGLE_TOPIC, CONTROL_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS)
+        self._config_pub.publish(config_message(self))
         self.create_subscription(JointState, VALVE_CMD_TOPIC, self._on_command, CONTROL_QOS)
 
         interface = p("interface").value

@@ -32,7 +32,8 @@ from ..core.deadband import Deadband, DeadbandError, HysteresisInverse
 from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
-                         REFERENCE_QOS, REFERENCE_TOPIC, VALVE_CMD_TOPIC, LatestAngle,
+                         REFERENCE_QOS, REFERENCE_TOPIC, VALIDATION_TOPIC, VALVE_CMD_TOPIC,
+                         LatestAngle,
                          diagnostics_message, status_message, valve_command_message)
 from .spin import spin_node
 
@@ -41,7 +42,6 @@ __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "validation_metric
 OUTPUT_FIELDS = ("t", "reference", "angle", "u_comp", "u_valve")
 """Columns of each /controller/output sample."""
 
-VALIDATION_TOPIC = "/controller/validation"
 G_MIN = 1e-3     # narrowest practical-inverse window (for a deadband of about zero)
 SWEEP_BLEND = 2.0  # s: the sweep starts from the angle at arming and blends to zero this fast
 NRMSE_MAX = 0.5   # thesis 3.5.2.3 acceptance anchors

@@ -2,7 +2,8 @@
 
 An experiment node runs a state machine from `steertune_ros.core.experiments` on every angle
 sample, publishes the command stamped with that sample's stamp, and on success publishes the
-recorded data (latched) for the tuner. It starts only through its ``~/start`` service (the
+recorded data (latched) for the tuner. At each start it publishes its parameters and the stamp
+of the sample it starts on (latched ``~/config``), so a recording can be replayed. It starts only through its ``~/start`` service (the
 explicit arming), aborts to zero on ``~/abort``, on a stale or non-finite angle and on any
 bound, and reports its phase and progress on ``~/status`` and /diagnostics.
 """
@@ -16,13 +17,14 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParam
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
-from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC, LatestAngle,
-                         diagnostics_message, status_message, valve_command_message)
+from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC,
+                         LatestAngle, config_message, diagnostics_message, status_message,
+                         valve_command_message)
 
 __all__ = ["ExperimentNode", "float_descriptor", "records_message"]
 
@@ -88,6 +90,7 @@ class ExperimentNode(Node):
         self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
         self._data_pub = self.create_publisher(Float64MultiArray, self.DATA_TOPIC, LATCHED_QOS)
         self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS)
+        self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS)
         self.create_service(Trigger, "~/start", self._on_start)
@@ -138,6 +141,12 @@ class ExperimentNode(Node):
         return self._angle.sample is not None
 
     @property
+    def angle_time(self):
+        """Stamp of the newest angle sample [s], or None before the first one."""
+        sample = self._angle.sample
+        return None if sample is None else sample[1]
+
+    @property
     def experiment(self):
         """The current (or last) experiment state machine, or None."""
         return self._experiment
@@ -162,6 +171,8 @@ class ExperimentNode(Node):
         except ExperimentError as exc:
             return False, f"invalid configuration: {exc}"
         self.get_logger().info(f"started {self.get_name()}")
+        # What the bag needs to run this experiment again identically (see replay).
+        self._config_pub.publish(config_message(self, start_stamp=self._angle.sample[1]))
         # Answer the newest sample at once: in lockstep simulation the vehicle waits for it.
         self._step(*self._angle.sample)
         return True, "started"

@@ -11,6 +11,10 @@ Every topic uses a standard message type:
   are NaN (not applicable); ``header.stamp`` is the stamp of the angle sample the command was
   computed from, so the bridge can tell a fresh command from a stale one in any time base.
 - ``/steering/reference`` (std_msgs/Float64): articulation angle reference [rad].
+- ``~/config`` of the bridge and the experiment nodes (std_msgs/String, latched): YAML
+  ``{node, parameters}`` (plus ``start_stamp`` [s], the stamp of the angle sample an experiment
+  started on, published at each start), so a bag says how its experiments were run and
+  ``replay`` can run them again identically.
 
 All arrays are filled (never empty): rosbags rejects the CDR that rclpy writes for messages that
 end in empty float64 arrays.
@@ -20,17 +24,21 @@ from __future__ import annotations
 
 import math
 
+import yaml
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
-    "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "JOINT_NAME",
+    "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
+    "JOINT_NAME",
     "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS",
     "LatestAngle", "angle_message", "valve_command_message", "stamp_to_sec", "sec_to_stamp",
-    "status_message", "status_values", "diagnostics_message",
+    "status_message", "status_values", "diagnostics_message", "CONFIG_TOPIC",
+    "parameter_values", "config_message",
 ]
 
 JOINT_NAME = "articulation"
@@ -42,6 +50,8 @@ CONTROLLER_OUTPUT_TOPIC = "/controller/output"
 RAMP_DATA_TOPIC = "/ramp_experiment/data"
 STEP_DATA_TOPIC = "/step_experiment/data"
 TUNER_SUMMARY_TOPIC = "/tuner/summary"
+VALIDATION_TOPIC = "/controller/validation"
+CONFIG_TOPIC = "~/config"
 
 # The 100 Hz loop is event-driven (the sensor frame triggers the control step), so a lost sample
 # is a lost control step: reliable delivery, shallow history so nothing queues up behind a pause.
@@ -148,3 +158,20 @@ def diagnostics_message(node, *statuses: DiagnosticStatus) -> DiagnosticArray:
 def status_values(status: DiagnosticStatus) -> dict:
     """Return the key/values of a DiagnosticStatus as a dict of strings."""
     return {kv.key: kv.value for kv in status.values}
+
+
+def parameter_values(node) -> dict:
+    """Return every parameter of `node` as plain Python values (arrays as lists)."""
+    names = node.list_parameters([], 0).names
+    out = {}
+    for param in node.get_parameters(sorted(names)):
+        value = param.value
+        out[param.name] = value if value is None or isinstance(value, (bool, int, float, str)) \
+            else list(value)
+    return out
+
+
+def config_message(node, **extra) -> String:
+    """Build the ``~/config`` message: ``{node, parameters, **extra}`` as YAML."""
+    return String(data=yaml.safe_dump({"node": node.get_name(), **extra,
+                                       "parameters": parameter_values(node)}, sort_keys=False))

@@ -28,7 +28,8 @@ from ..canbus.bus import BusError, open_bus
 from ..canbus.protocol import SteeringProtocol
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
-                         TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC, diagnostics_message,
+                         TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC, VALVE_CMD_TOPIC,
+                         diagnostics_message,
                          status_message)
 from .spin import spin_node
 
@@ -47,9 +48,13 @@ RECORDED_TOPICS = (
     (RAMP_DATA_TOPIC, Float64MultiArray, LATCHED_QOS),
     (STEP_DATA_TOPIC, Float64MultiArray, LATCHED_QOS),
     (TUNER_SUMMARY_TOPIC, String, LATCHED_QOS),
+    (VALIDATION_TOPIC, String, LATCHED_QOS),
     ("/ramp_experiment/status", DiagnosticStatus, LATCHED_QOS),
     ("/step_experiment/status", DiagnosticStatus, LATCHED_QOS),
     ("/controller/status", DiagnosticStatus, LATCHED_QOS),
+    ("/can_bridge/config", String, LATCHED_QOS),
+    ("/ramp_experiment/config", String, LATCHED_QOS),
+    ("/step_experiment/config", String, LATCHED_QOS),
     ("/diagnostics", DiagnosticArray, 10),
 )
 """(topic, type, QoS) of every ROS topic the recorder writes."""

@@ -30,7 +30,10 @@ from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_p
 from .interfaces import LATCHED_QOS, RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC
 from .spin import spin_node
 
-__all__ = ["Tuner", "array_from_message", "write_params_file", "main"]
+__all__ = ["Tuner", "TUNING_PARAMETERS", "array_from_message", "write_params_file", "main"]
+
+TUNING_PARAMETERS = ("rule", "fit_delay", "g", "Ts")
+"""The tuner parameters a result depends on; a tuned summary carries them (for replay)."""
 
 
 def array_from_message(msg: Float64MultiArray) -> np.ndarray:
@@ -144,7 +147,8 @@ class Tuner(Node):
                 write_params_file(path, "controller", params)
             except OSError as exc:
                 self.get_logger().error(f"cannot write {path}: {exc}")
-        summary = {"status": "tuned", "stage": "tuning", "reason": "", **report.as_dict()}
+        summary = {"status": "tuned", "stage": "tuning", "reason": "", **report.as_dict(),
+                   "tuner_parameters": {k: p(k).value for k in TUNING_PARAMETERS}}
         self._publish(summary)
         self._apply(params, summary)
 
