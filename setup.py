@@ -30,6 +30,8 @@ setup(
             'recorder = steertune_ros.nodes.recorder:main',
             'sim_vehicle = steertune_ros.nodes.sim_vehicle:main',
             'autotune = steertune_ros.autotune:main',
+            'replay = steertune_ros.replay.replay:main',
+            'inspect = steertune_ros.replay.inspect_bag:main',
         ],
     },
 )

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = "steertune_ros"
 PACKAGE_PATHS = ("package.xml", "setup.py", "setup.cfg", "resource", "steertune_ros", "config")
 EXECUTABLES = {"can_bridge", "ramp_experiment", "step_experiment", "tuner", "controller",
-               "recorder", "sim_vehicle", "autotune"}
+               "recorder", "sim_vehicle", "autotune", "replay", "inspect"}
 PY = f"python{sys.version_info.major}.{sys.version_info.minor}"
 
 
@@ -145,3 +145,12 @@ def test_installed_autotune_runs_the_simulated_pipeline(workspace, tmp_path):
     assert summary["ok"] is True, summary["reason"]
     assert summary["tuning"]["status"] == "applied"
     assert Path(summary["params_file"]).is_file()
+
+    # The installed replay and inspect read that bag like CI reads the golden ones.
+    for exe, args, expect in (("replay", ["--mode", "tuner"], "PASS"),
+                              ("inspect", [], "replayable: yes")):
+        done = subprocess.run([str(ws.prefix / "lib" / PACKAGE / exe), *args, str(bag)],
+                              cwd=tmp_path, env=ws.env(), capture_output=True, text=True,
+                              timeout=300)
+        assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
+        assert expect in done.stdout, done.stdout

@@ -1,0 +1,1 @@
+"""Replay of recorded standstill runs: the bag contract, comparison, and the replay runner."""
