@@ -310,8 +310,7 @@ class Autotune:
             self._wait("angle", self._angle_seen, 20.0)
             if not self.simulated and not self.args.yes:
                 raise AutotuneError("refusing to move a real vehicle without --yes")
-            if not self.recorder.healthy:
-                raise AutotuneError(f"cannot record: {self.recorder.last_error}")
+            self._require_recording()
             self._say(f"autotune on {self.args.interface}:{self.channel}"
                       f"{' (simulated vehicle)' if self.simulated else ''}; bag {result.bag}")
             self._experiment("ramp_experiment")
@@ -321,6 +320,7 @@ class Autotune:
             d = deadband["deadband"]
             self._say(f"deadband: d+ {d['d_pos']:.4f}  d- {d['d_neg']:.4f} of V_max")
             self._set("step_experiment", d_pos=float(d["d_pos"]), d_neg=float(d["d_neg"]))
+            self._require_recording()
             self._experiment("step_experiment")
             summary = self._summary(("applied", "apply_failed", "rejected", "tuned_not_applied"))
             result.summary = summary
@@ -330,6 +330,7 @@ class Autotune:
             self._report_tuning(summary)
             result.ok = True
             if self.args.validation_duration > 0:
+                self._require_recording()
                 result.validation = self._validate(self.args.validation_duration)
                 result.validated = result.validation["hfr_ok"] and \
                     result.validation["saturation"] < SATURATION_MAX
@@ -344,6 +345,11 @@ class Autotune:
         if result.bag:
             self._write_summary(result)
         return result
+
+    def _require_recording(self) -> None:
+        """Refuse to move the vehicle for anything that cannot be recorded (disk full, ...)."""
+        if not self.recorder.healthy:
+            raise AutotuneError(f"cannot record: {self.recorder.last_error}")
 
     def _angle_seen(self) -> bool:
         return self.ramp.status().get("phase") is not None and self.ramp.has_angle

@@ -14,6 +14,7 @@ import can
 import pytest
 
 from steertune_ros.bag.reader import BagReader
+from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import SteeringProtocol
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -77,3 +78,51 @@ def test_unwritable_output_refuses_to_start(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "cannot start" in out and "bag directory" in out
     assert "ramp_experiment: started" not in out
+
+
+def test_disk_full_mid_run_keeps_the_loop_safe_reports_and_refuses_the_next_experiment(
+        tmp_path, monkeypatch, capsys):
+    """The disk fills up during the ramp: the ramp finishes safely (nothing stops the loop), the
+    recorder says so on /diagnostics, autotune starts no further experiment, the valve ends at
+    zero, and what was written before the failure stays readable."""
+    from steertune_ros.autotune import main
+    from steertune_ros.bag import writer as writer_module
+
+    real_write = writer_module.BagWriter.write
+    written = {"n": 0}
+    full_after = 3000          # messages: well inside the ramp
+
+    def write(self, topic, cdr, log_time_ns, publish_time_ns=None):
+        written["n"] += 1
+        if written["n"] > full_after:
+            raise writer_module.BagError(f"cannot write bag {str(self.path)!r}: "
+                                         "[Errno 28] No space left on device")
+        return real_write(self, topic, cdr, log_time_ns, publish_time_ns)
+
+    monkeypatch.setattr(writer_module.BagWriter, "write", write)
+    out_dir = tmp_path / "runs"
+    channel = f"disk_full_{os.getpid()}"
+    tap = open_bus("virtual", channel)                   # sees every frame on the bus
+    try:
+        assert main(["--output-dir", str(out_dir), "--validation-duration", "0",
+                     "--channel", channel]) == 1
+        frames = []
+        while (msg := tap.recv(timeout=0.0)) is not None:
+            frames.append(msg)
+    finally:
+        tap.shutdown()
+    protocol = SteeringProtocol()
+    valve = [protocol.decode_valve(m).current_ma for m in frames
+             if m.arbitration_id == protocol.valve_frame_id]
+    assert max(abs(c) for c in valve) > 100.0 and valve[-1] == 0.0
+    out = capsys.readouterr().out
+    assert "ramp_experiment: done" in out                 # the loop kept running safely
+    assert "autotune stopped: cannot record:" in out and "No space left on device" in out
+    assert "step_experiment: started" not in out          # nothing that cannot be recorded
+    (bag,) = out_dir.iterdir()
+    reader = BagReader(bag)                                # finalised and readable
+    assert 0.9 * full_after <= reader.message_count <= full_after
+    diagnostics = [s for _, msg in reader.decoded(["/diagnostics"]) for s in msg.status
+                   if s.name == "steertune/recorder"]
+    assert diagnostics and diagnostics[0].level == 0      # healthy before the failure
+    assert reader.message_counts["/can/tx"] > 100        # the ramp's frames up to the failure
