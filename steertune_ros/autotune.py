@@ -40,7 +40,8 @@ from .config_paths import config_file
 from .core.plant import PlantError
 from .nodes.can_bridge import CanBridge
 from .nodes.controller import HFR_MAX, NRMSE_MAX, VALIDATION_TOPIC, Controller
-from .nodes.interfaces import LATCHED_QOS, TUNER_SUMMARY_TOPIC, status_values
+from .nodes.interfaces import (LATCHED_QOS, NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC,
+                               status_values)
 from .nodes.ramp_experiment import RampExperimentNode
 from .nodes.recorder import Recorder
 from .nodes.sim_vehicle import SimVehicle, load_plant_config
@@ -118,9 +119,12 @@ class _Monitor(Node):
         self.validation = None
         for name in ("ramp_experiment", "step_experiment", "controller"):
             self.create_subscription(DiagnosticStatus, f"/{name}/status",
-                                     lambda m, n=name: self._on_status(n, m), LATCHED_QOS)
-        self.create_subscription(String, TUNER_SUMMARY_TOPIC, self._on_summary, LATCHED_QOS)
-        self.create_subscription(String, VALIDATION_TOPIC, self._on_validation, LATCHED_QOS)
+                                     lambda m, n=name: self._on_status(n, m), LATCHED_QOS,
+                                     event_callbacks=NO_QOS_EVENTS_SUB)
+        self.create_subscription(String, TUNER_SUMMARY_TOPIC, self._on_summary, LATCHED_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
+        self.create_subscription(String, VALIDATION_TOPIC, self._on_validation, LATCHED_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
         self.clients_ = {
             "ramp_start": self.create_client(Trigger, "/ramp_experiment/start"),
             "ramp_abort": self.create_client(Trigger, "/ramp_experiment/abort"),

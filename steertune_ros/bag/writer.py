@@ -46,6 +46,9 @@ BAG_VERSION = 9
 CAN_FRAME_TYPE = "can_msgs/msg/Frame"
 _TOPIC_RE = re.compile(r"^(/[A-Za-z_][A-Za-z0-9_]*)+$")
 _UINT64 = 2**64
+# metadata.yaml is rewritten on every flush (once a second while recording): libyaml's dumper
+# where PyYAML has it, the same safe representation either way.
+_YAML_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 _QOS_ENUMS = {
     "history": ("system_default", "keep_last", "keep_all", "unknown"),
@@ -572,7 +575,8 @@ class BagWriter:
     def _write_metadata(self) -> None:
         target = self.path / "metadata.yaml"
         tmp = self.path / ".metadata.yaml.tmp"
-        text = yaml.safe_dump(self._metadata(), sort_keys=False, default_flow_style=False)
+        text = yaml.dump(self._metadata(), Dumper=_YAML_DUMPER, sort_keys=False,
+                         default_flow_style=False)
         try:
             with open(tmp, "w", encoding="utf-8") as f:
                 f.write(text)

@@ -32,9 +32,9 @@ from ..core.deadband import Deadband, DeadbandError, HysteresisInverse
 from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
-                         REFERENCE_QOS, REFERENCE_TOPIC, VALIDATION_TOPIC, VALVE_CMD_TOPIC,
-                         LatestAngle,
-                         diagnostics_message, status_message, valve_command_message)
+                         NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, REFERENCE_QOS, REFERENCE_TOPIC,
+                         VALIDATION_TOPIC, VALVE_CMD_TOPIC, LatestAngle, diagnostics_message,
+                         status_message, valve_command_message)
 from .spin import spin_node
 
 __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "validation_metrics", "main"]
@@ -134,14 +134,20 @@ class Controller(Node):
         self._status = ("disarmed", "")
         self._adrc = ErrorAdrc(self._params_from({}))
         self._compensator = self._compensator_from({})
-        self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
+        self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS,
+                                              event_callbacks=NO_QOS_EVENTS_PUB)
         self._out_pub = self.create_publisher(Float64MultiArray, CONTROLLER_OUTPUT_TOPIC,
-                                              CONTROL_QOS)
-        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS)
-        self._validation_pub = self.create_publisher(String, VALIDATION_TOPIC, LATCHED_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS)
-        self.create_subscription(Float64, REFERENCE_TOPIC, self._on_reference, REFERENCE_QOS)
+                                              CONTROL_QOS, event_callbacks=NO_QOS_EVENTS_PUB)
+        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS,
+                                                 event_callbacks=NO_QOS_EVENTS_PUB)
+        self._validation_pub = self.create_publisher(String, VALIDATION_TOPIC, LATCHED_QOS,
+                                                     event_callbacks=NO_QOS_EVENTS_PUB)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10,
+                                               event_callbacks=NO_QOS_EVENTS_PUB)
+        self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
+        self.create_subscription(Float64, REFERENCE_TOPIC, self._on_reference, REFERENCE_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
         self.create_service(SetBool, "~/arm", self._on_arm)
         self.create_timer(0.02, self._watchdog)
         self.create_timer(1.0, self._publish_diagnostics)

@@ -22,8 +22,8 @@ from std_srvs.srv import Trigger
 
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
-from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC,
-                         LatestAngle, config_message, diagnostics_message, status_message,
+from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
+                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, LatestAngle, config_message, diagnostics_message, status_message,
                          valve_command_message)
 
 __all__ = ["ExperimentNode", "float_descriptor", "records_message"]
@@ -87,12 +87,18 @@ class ExperimentNode(Node):
         self._experiment = None
         self._angle = LatestAngle()
         self._status = ("idle", "", 0.0)
-        self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
-        self._data_pub = self.create_publisher(Float64MultiArray, self.DATA_TOPIC, LATCHED_QOS)
-        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS)
-        self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS)
+        self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS,
+                                              event_callbacks=NO_QOS_EVENTS_PUB)
+        self._data_pub = self.create_publisher(Float64MultiArray, self.DATA_TOPIC, LATCHED_QOS,
+                                               event_callbacks=NO_QOS_EVENTS_PUB)
+        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS,
+                                                 event_callbacks=NO_QOS_EVENTS_PUB)
+        self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS,
+                                                 event_callbacks=NO_QOS_EVENTS_PUB)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10,
+                                               event_callbacks=NO_QOS_EVENTS_PUB)
+        self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
         self.create_service(Trigger, "~/start", self._on_start)
         self.create_service(Trigger, "~/abort", self._on_abort)
         self.create_timer(0.02, self._watchdog)

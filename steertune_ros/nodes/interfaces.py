@@ -27,6 +27,7 @@ import math
 import yaml
 from builtin_interfaces.msg import Time as TimeMsg
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -35,7 +36,7 @@ __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
     "JOINT_NAME",
-    "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS",
+    "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS", "NO_QOS_EVENTS_PUB", "NO_QOS_EVENTS_SUB",
     "LatestAngle", "angle_message", "valve_command_message", "stamp_to_sec", "sec_to_stamp",
     "status_message", "status_values", "diagnostics_message", "CONFIG_TOPIC",
     "parameter_values", "config_message",
@@ -68,6 +69,14 @@ LATCHED_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
 REFERENCE_QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.VOLATILE)
+
+# rclpy gives every publisher and subscription a default QoS event handler (it logs an
+# incompatible-QoS warning), and a wait-set based executor adds each one to the wait set on every
+# wake. On the 100 Hz path those handlers were a fifth of a simulated run's CPU time, so the
+# nodes of this package create their endpoints without them: all their QoS profiles are the
+# fixed ones above, and `ros2 topic info -v` shows offered and requested QoS of any mismatch.
+NO_QOS_EVENTS_PUB = PublisherEventCallbacks(use_default_callbacks=False)
+NO_QOS_EVENTS_SUB = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 class LatestAngle:

@@ -26,7 +26,7 @@ from ..canbus.bus import open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..core.plant import PlantConfig, SteeringPlant
 from .spin import spin_node
-from .interfaces import sec_to_stamp
+from .interfaces import NO_QOS_EVENTS_PUB, sec_to_stamp
 
 __all__ = ["SimVehicle", "load_plant_config", "main"]
 
@@ -92,7 +92,8 @@ class SimVehicle(Node):
         self.rejected = 0
         self.inject = None  # callable(k, angle) -> angle | None (None: drop the frame); tests
         self._stop = threading.Event()
-        self._clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self._clock_pub = self.create_publisher(Clock, "/clock", 10,
+                                                event_callbacks=NO_QOS_EVENTS_PUB)
         self._bus = open_bus(p("interface").value, p("channel").value,
                              preserve_timestamps=p("interface").value == "virtual")
         self._thread = None

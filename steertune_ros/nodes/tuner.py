@@ -27,7 +27,8 @@ from std_msgs.msg import Float64MultiArray, String
 from ..core.experiments import RECORD_FIELDS, ExperimentError, records_from_array
 from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_plant,
                              response_lag_samples, tune)
-from .interfaces import LATCHED_QOS, RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC
+from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
+                         STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC)
 from .spin import spin_node
 
 __all__ = ["Tuner", "TUNING_PARAMETERS", "array_from_message", "write_params_file", "main"]
@@ -91,9 +92,12 @@ class Tuner(Node):
         self._ramp_records = None
         self.report = None      # the last good TuningReport
         self.summary = {"status": "waiting", "stage": "deadband", "reason": ""}
-        self._summary_pub = self.create_publisher(String, TUNER_SUMMARY_TOPIC, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, RAMP_DATA_TOPIC, self._on_ramp, LATCHED_QOS)
-        self.create_subscription(Float64MultiArray, STEP_DATA_TOPIC, self._on_step, LATCHED_QOS)
+        self._summary_pub = self.create_publisher(String, TUNER_SUMMARY_TOPIC, LATCHED_QOS,
+                                                  event_callbacks=NO_QOS_EVENTS_PUB)
+        self.create_subscription(Float64MultiArray, RAMP_DATA_TOPIC, self._on_ramp, LATCHED_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
+        self.create_subscription(Float64MultiArray, STEP_DATA_TOPIC, self._on_step, LATCHED_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
         self._client = None
         target = self.get_parameter("controller_node").value
         if target:

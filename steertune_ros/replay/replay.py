@@ -51,8 +51,9 @@ from ..canbus.bus import open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..nodes.can_bridge import CanBridge
 from ..nodes.experiment_base import records_message
-from ..nodes.interfaces import (ANGLE_TOPIC, LATCHED_QOS, RAMP_DATA_TOPIC, STEP_DATA_TOPIC,
-                                TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC, sec_to_stamp)
+from ..nodes.interfaces import (ANGLE_TOPIC, LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB,
+                                RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC,
+                                VALVE_CMD_TOPIC, sec_to_stamp)
 from ..nodes.ramp_experiment import RampExperimentNode
 from ..nodes.step_experiment import StepExperimentNode
 from ..nodes.tuner import TUNING_PARAMETERS, Tuner
@@ -92,14 +93,17 @@ class _Player(Node):
         super().__init__("replay", **kwargs)
         self.lock = threading.Lock()
         self.summary = None
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.clock_pub = self.create_publisher(Clock, "/clock", 10,
+                                               event_callbacks=NO_QOS_EVENTS_PUB)
         self.data_pubs = {  # tuner mode: the recorded experiment data, as the nodes sent it
-            name: self.create_publisher(Float64MultiArray, topic, LATCHED_QOS)
+            name: self.create_publisher(Float64MultiArray, topic, LATCHED_QOS,
+                                        event_callbacks=NO_QOS_EVENTS_PUB)
             for name, topic in (("ramp_experiment", RAMP_DATA_TOPIC),
                                 ("step_experiment", STEP_DATA_TOPIC))}
         self.start_clients = {name: self.create_client(Trigger, f"/{name}/start")
                               for name in ("ramp_experiment", "step_experiment")}
-        self.create_subscription(String, TUNER_SUMMARY_TOPIC, self._on_summary, LATCHED_QOS)
+        self.create_subscription(String, TUNER_SUMMARY_TOPIC, self._on_summary, LATCHED_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
 
     def _on_summary(self, msg):
         with self.lock:
