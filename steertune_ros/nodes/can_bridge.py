@@ -6,6 +6,12 @@ publishes every valid angle frame on ``/steering/angle`` and forwards each comma
 the newest command is older than ``cmd_timeout`` (checked on every angle frame and by a watchdog
 timer), when no angle frame arrived for ``sensor_timeout``, on a non-finite command, and on
 shutdown. All timing is on the node clock, so ``use_sim_time`` works.
+
+A bus that fails (receive raises, e.g. the interface went down or bus-off; or ``SEND_FAILURES``
+sends in a row fail) is reported on /diagnostics as an ERROR with the cause; the bridge tries
+to send zero current and re-opens the bus every ``reconnect_period`` until it works again. No
+command is forwarded while the bus is down, and after it is back the commanders, which saw the
+angle go stale, have stopped and must be started or armed again.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from __future__ import annotations
 import collections
 import math
 import threading
+import time
 
 import can
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -25,12 +32,13 @@ from std_msgs.msg import String
 from ..canbus.bus import bus_state_name, open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol, counter_delta
 from .spin import spin_node
-from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, VALVE_CMD_TOPIC,
-                         angle_message, config_message, diagnostics_message, sec_to_stamp,
+from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
+                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, angle_message, config_message, diagnostics_message, sec_to_stamp,
                          stamp_to_sec, status_message)
 
 __all__ = ["CanBridge", "main"]
 
+SEND_FAILURES = 3  # consecutive failed sends after which the bus counts as failed
 RESYNC_AFTER = 3  # consecutive out-of-order frames after which the sender is taken to have reset
 COUNTER_MEMORY = 64  # recent angle frames whose counters a late command can still be matched to
 
@@ -66,6 +74,8 @@ class CanBridge(Node):
         self.declare_parameter("watchdog_period", 0.01, ParameterDescriptor(
             description="Period of the zero-current watchdog [s]", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1.0)]))
+        self.declare_parameter("reconnect_period", 1.0, _float_param(
+            "Interval of re-open attempts while the bus is failed [s]", 0.05, 60.0))
         self.declare_parameter("stamp_source", "frame", ParameterDescriptor(
             description="Angle stamps from the CAN frame timestamp ('frame': kernel receive "
                         "time on socketcan, recorded/simulated time in replay and simulation) "
@@ -89,25 +99,89 @@ class CanBridge(Node):
         self._last_cmd = 0.0
         self._sent_zero_for_stale = False
         self._bus_state = "UNKNOWN"
+        self._bus_failure = ""           # why the bus is down ('' while it works)
+        self._send_failures = 0          # consecutive failed sends
+        self._next_reconnect = None      # node-clock time of the next re-open attempt
         self._closed = False
 
-        self._angle_pub = self.create_publisher(JointState, ANGLE_TOPIC, CONTROL_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS)
+        self._angle_pub = self.create_publisher(JointState, ANGLE_TOPIC, CONTROL_QOS,
+                                                event_callbacks=NO_QOS_EVENTS_PUB)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10,
+                                               event_callbacks=NO_QOS_EVENTS_PUB)
+        self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS,
+                                                 event_callbacks=NO_QOS_EVENTS_PUB)
         self._config_pub.publish(config_message(self))
-        self.create_subscription(JointState, VALVE_CMD_TOPIC, self._on_command, CONTROL_QOS)
+        self.create_subscription(JointState, VALVE_CMD_TOPIC, self._on_command, CONTROL_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
 
         interface = p("interface").value
         channel = p("channel").value
-        bitrate = p("bitrate").value or None
-        self._bus = open_bus(interface, channel, bitrate,
-                             preserve_timestamps=interface == "virtual")
-        self._notifier = can.Notifier(self._bus, [self._on_frame], timeout=0.05)
+        self._bus_args = (interface, channel, p("bitrate").value or None)
+        self._bus = None
+        self._notifier = None
+        self._open()
         self.create_timer(p("watchdog_period").value, self._watchdog)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"bridge on {interface}:{channel}, V_max {self._v_max} mA, "
                                f"angle frame 0x{self._protocol.angle_frame_id:X}, valve frame "
                                f"0x{self._protocol.valve_frame_id:X}")
+
+    # ------------------------------------------------------------------------------- bus
+    def _open(self) -> None:
+        """Open the bus and start receiving (raises BusError)."""
+        interface, channel, bitrate = self._bus_args
+        self._bus = open_bus(interface, channel, bitrate,
+                             preserve_timestamps=interface == "virtual")
+        self._notifier = can.Notifier(self._bus, [_Receiver(self)], timeout=0.05)
+
+    def _release(self) -> None:
+        notifier, bus = self._notifier, self._bus
+        self._notifier = None
+        with self._lock:
+            self._bus = None
+        if notifier is not None:
+            notifier.stop(timeout=0.2)
+        if bus is not None:
+            try:
+                bus.shutdown()
+            except Exception:  # noqa: BLE001 - a broken bus may fail to shut down too
+                pass
+
+    def _bus_failed(self, reason: str) -> None:
+        """Mark the bus as down (any thread); the watchdog re-opens it."""
+        with self._lock:
+            if self._bus_failure:
+                return
+            self._bus_failure = reason
+            self._counts["bus_failures"] += 1
+        self.get_logger().error(f"CAN bus failed: {reason}; zero current, reconnecting every "
+                                f"{self.get_parameter('reconnect_period').value} s")
+
+    def _reconnect(self, now: float) -> None:
+        """Try once to re-open a failed bus (watchdog, executor thread)."""
+        if self._next_reconnect is not None and now < self._next_reconnect:
+            return
+        self._next_reconnect = now + self.get_parameter("reconnect_period").value
+        try:
+            self._send(0.0, force=True)   # if the bus still takes frames, the valve closes
+        except Exception:  # noqa: BLE001 - the bus is down; best effort only
+            pass
+        self._release()
+        self._counts["reconnect_attempts"] += 1
+        try:
+            self._open()
+        except Exception as exc:  # noqa: BLE001 - BusError, OSError, CanError: try again later
+            self.get_logger().warning(f"CAN bus re-open failed: {exc}",
+                                      throttle_duration_sec=5.0)
+            return
+        with self._lock:
+            self._bus_failure = ""
+            self._send_failures = 0
+            self._last_angle = None      # the sensor must prove itself alive again
+            self._last_counter = None
+        self._next_reconnect = None
+        self._counts["reconnects"] += 1
+        self.get_logger().info("CAN bus re-opened")
 
     # ------------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params):
@@ -192,21 +266,33 @@ class CanBridge(Node):
         self._sent_zero_for_stale = False
         self._send(u, answering)
 
-    def _send(self, u: float, counter=None) -> None:
-        """Send a valve frame; its counter names the angle frame it answers (default: latest)."""
+    def _send(self, u: float, counter=None, force: bool = False) -> None:
+        """Send a valve frame; its counter names the angle frame it answers (default: latest).
+
+        While the bus is failed only zero frames go out, and only when `force`d (reconnect).
+        """
         with self._lock:
+            if self._bus_failure and not (force and u == 0.0):
+                return
             if counter is None:
                 counter = self._last_counter if self._last_counter is not None else 0
             self._last_cmd = u
+            bus = self._bus
+        if bus is None:      # released while it is re-opened
+            return
         frame = self._protocol.encode_valve(u * self._v_max, counter, enable=u != 0.0,
                                             timestamp=self._now())
         try:
-            self._bus.send(frame, timeout=0.01)
+            bus.send(frame, timeout=0.01)
             self._counts["valve_frames"] += 1
-        except can.CanError as exc:
+            self._send_failures = 0
+        except (can.CanError, OSError) as exc:
             self._counts["send_errors"] += 1
+            self._send_failures += 1
             self.get_logger().error(f"cannot send valve frame: {exc}",
                                     throttle_duration_sec=1.0)
+            if self._send_failures >= SEND_FAILURES:
+                self._bus_failed(f"{self._send_failures} sends in a row failed: {exc}")
 
     def _send_zero_once(self) -> None:
         if not self._sent_zero_for_stale:
@@ -219,6 +305,9 @@ class CanBridge(Node):
         if self._closed:
             return
         now = self._now()
+        if self._bus_failure:
+            self._reconnect(now)
+            return
         with self._lock:
             silent = (self._last_angle is not None and
                       now - self._last_angle[0] > self.get_parameter("sensor_timeout").value)
@@ -236,11 +325,14 @@ class CanBridge(Node):
         return dict(self._counts)
 
     def _publish_diagnostics(self) -> None:
-        self._bus_state = bus_state_name(self._bus)
+        failure = self._bus_failure
+        self._bus_state = "FAILED" if failure else bus_state_name(self._bus)
         now = self._now()
         age = None if self._last_angle is None else now - self._last_angle[0]
         level, message = DiagnosticStatus.OK, "ok"
-        if age is None:
+        if failure:
+            level, message = DiagnosticStatus.ERROR, f"CAN bus failed: {failure}; reconnecting"
+        elif age is None:
             level, message = DiagnosticStatus.WARN, "no angle frame yet"
         elif age > self.get_parameter("sensor_timeout").value:
             level, message = DiagnosticStatus.ERROR, f"angle sensor silent for {age:.3f} s"
@@ -257,15 +349,31 @@ class CanBridge(Node):
             return
         self._closed = True
         try:
-            self._send(0.0)
+            self._send(0.0, force=True)
         except Exception:  # noqa: BLE001 - a failed zero must not prevent releasing the bus
             pass
-        self._notifier.stop(timeout=0.2)
-        self._bus.shutdown()
+        self._release()
 
     def destroy_node(self):
         self.close()
         return super().destroy_node()
+
+
+class _Receiver(can.Listener):
+    """Feeds received frames to the bridge; a receive error marks the bus as failed."""
+
+    def __init__(self, bridge: CanBridge):
+        self._bridge = bridge
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self._bridge._on_frame(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        self._bridge._bus_failed(f"receive failed: {type(exc).__name__}: {exc}")
+        time.sleep(0.05)   # the notifier retries at once; do not spin on a dead bus
+
+    def stop(self) -> None:
+        pass
 
 
 def main(args=None):

@@ -28,9 +28,8 @@ from ..canbus.bus import BusError, open_bus
 from ..canbus.protocol import SteeringProtocol
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
-                         TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC, VALVE_CMD_TOPIC,
-                         diagnostics_message,
-                         status_message)
+                         NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC,
+                         VALIDATION_TOPIC, VALVE_CMD_TOPIC, diagnostics_message, status_message)
 from .spin import spin_node
 
 __all__ = ["Recorder", "RECORDED_TOPICS", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
@@ -113,11 +112,13 @@ class Recorder(Node):
         self.last_error = ""
         self._lock = threading.Lock()
         self._writer = BagWriter(self.path)  # BagError here: cannot record, refuse to start
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10,
+                                               event_callbacks=NO_QOS_EVENTS_PUB)
         for topic, msg_type, qos in RECORDED_TOPICS:
             self._writer.add_topic(topic, _type_name(msg_type), qos_profiles=_qos_yaml(qos))
             self.create_subscription(msg_type, topic, self._writer_callback(topic),
-                                     _recording_qos(qos), raw=True)
+                                     _recording_qos(qos), raw=True,
+                                     event_callbacks=NO_QOS_EVENTS_SUB)
         self._bus = None
         self._notifier = None
         interface = p("interface").value
@@ -131,7 +132,7 @@ class Recorder(Node):
             except BusError as exc:
                 self._fail(f"cannot sniff CAN frames: {exc}")
             else:
-                self._notifier = can.Notifier(self._bus, [self._on_frame], timeout=0.05)
+                self._notifier = can.Notifier(self._bus, [_Sniffer(self)], timeout=0.05)
         self.create_timer(1.0, self._tick)
         self.get_logger().info(f"recording to {self.path}")
 
@@ -200,9 +201,15 @@ class Recorder(Node):
             self._notifier = None
         if self._bus is not None:
             # Frames still queued (the bridge's last zero-current frame among them) go in too.
-            while (msg := self._bus.recv(timeout=0.0)) is not None:
-                self._on_frame(msg)
-            self._bus.shutdown()
+            try:
+                while (msg := self._bus.recv(timeout=0.0)) is not None:
+                    self._on_frame(msg)
+            except (can.CanError, OSError) as exc:   # a failed bus: keep what was written
+                self._fail(f"cannot sniff CAN frames: {exc}")
+            try:
+                self._bus.shutdown()
+            except (can.CanError, OSError):
+                pass
             self._bus = None
         with self._lock:
             try:
@@ -213,6 +220,23 @@ class Recorder(Node):
     def destroy_node(self):
         self.close()
         return super().destroy_node()
+
+
+class _Sniffer(can.Listener):
+    """Feeds sniffed frames to the recorder; a receive error is a recording error."""
+
+    def __init__(self, recorder: Recorder):
+        self._recorder = recorder
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self._recorder._on_frame(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        self._recorder._fail(f"cannot sniff CAN frames: {type(exc).__name__}: {exc}")
+        time.sleep(0.05)   # the notifier retries at once; do not spin on a dead bus
+
+    def stop(self) -> None:
+        pass
 
 
 def main(args=None):

@@ -5,7 +5,9 @@ nobody answers), the CanBridge and a commanding node (Controller or RampExperime
 time, plus a test-side virtual bus that logs every angle and valve frame with its sender
 timestamp. Times are simulated time: angle frames carry the sample time, valve frames the
 bridge's node clock. The time to zero is measured from the fault (the first affected sample) to
-the first zero-current valve frame, and bounded by the relevant timeout plus two samples.
+the first zero-current valve frame, and bounded by the relevant timeout plus two samples. A
+Recorder on the same channel records the run; after each fault the bag is finalised and must
+hold every frame the bus carried before the fault.
 """
 
 from __future__ import annotations
@@ -14,12 +16,13 @@ import math
 import threading
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from std_srvs.srv import SetBool, Trigger
 
+from steertune_ros.bag.reader import BagReader
 from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import ProtocolError, SteeringProtocol
 from steertune_ros.core.plant import PlantConfig
@@ -28,6 +31,7 @@ from steertune_ros.nodes.controller import Controller
 from steertune_ros.nodes.interfaces import (LATCHED_QOS, REFERENCE_QOS, REFERENCE_TOPIC,
                                             status_values)
 from steertune_ros.nodes.ramp_experiment import RampExperimentNode
+from steertune_ros.nodes.recorder import Recorder
 from steertune_ros.nodes.sim_vehicle import SimVehicle
 
 TS = 0.01
@@ -50,6 +54,7 @@ class BusLog:
     def __init__(self, channel: str):
         self.bus = open_bus("virtual", channel, preserve_timestamps=True)
         self.entries = []   # ("angle", t, counter, angle) | ("valve", t, counter, current_ma)
+        self.frames = []    # (id, t rounded to 1 us, data) of every frame, as the bag stores it
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="bus-log", daemon=True)
@@ -60,6 +65,9 @@ class BusLog:
             msg = self.bus.recv(timeout=0.02)
             if msg is None:
                 continue
+            with self._lock:
+                self.frames.append((msg.arbitration_id, round(msg.timestamp, 6),
+                                    bytes(msg.data)))
             try:
                 if msg.arbitration_id == PROTOCOL.angle_frame_id:
                     s = PROTOCOL.decode_angle(msg)
@@ -79,6 +87,10 @@ class BusLog:
         with self._lock:
             return list(self.entries)
 
+    def raw(self) -> list:
+        with self._lock:
+            return list(self.frames)
+
     def valves(self, start: int = 0) -> list:
         return [e for e in self.snapshot()[start:] if e[0] == "valve"]
 
@@ -91,7 +103,7 @@ class BusLog:
 class Rig:
     """SimVehicle + CanBridge (+ commanding nodes) + bus log on one virtual channel."""
 
-    def __init__(self, ros, channel):
+    def __init__(self, ros, channel, bag_dir):
         self.ros = ros
         self.sim = ros.node(SimVehicle, PLANT, params={
             "interface": "virtual", "channel": channel, "seed": 3, "clock_every": 1,
@@ -99,9 +111,13 @@ class Rig:
         self.bridge = ros.node(CanBridge, params={
             "use_sim_time": True, "interface": "virtual", "channel": channel,
             "cmd_timeout": CMD_TIMEOUT, "sensor_timeout": SENSOR_TIMEOUT})
+        self.recorder = ros.node(Recorder, params={
+            "use_sim_time": True, "interface": "virtual", "channel": channel,
+            "output_dir": str(bag_dir), "bag_name": "faults"})
         self.client = ros.plain_node("fault_test_client")
         self.ref_pub = self.client.create_publisher(Float64, REFERENCE_TOPIC, REFERENCE_QOS)
         self.log = BusLog(channel)
+        ros.spin(self.recorder)
         ros.spin(self.sim, self.bridge, self.client)
         self.sim.start_background()
         ros.wait_for(lambda: self.bridge._now() > 0.0, "bridge on simulated time")
@@ -152,14 +168,36 @@ class Rig:
         self.arm_attempts = attempt + 1
         return start
 
+    def assert_recorded_before(self, t_fault: float) -> int:
+        """Finalise the bag; every frame on the bus before `t_fault` must be in it.
+
+        Frames count from the first one the recorder saw (it and the bus log start together).
+        Returns the number of frames checked.
+        """
+        self.recorder.close()
+        reader = BagReader(self.recorder.path)          # strict read: the bag is finalised
+        recorded = set()
+        for topic in ("/can/rx", "/can/tx"):
+            for _, frame in reader.decoded([topic]):
+                data = bytes(frame.data)[:frame.dlc]
+                recorded.add((frame.id, round(frame.header.stamp.sec +
+                                              frame.header.stamp.nanosec * 1e-9, 6), data))
+        assert recorded, "the recorder wrote no CAN frames"
+        first = min(t for _, t, _ in recorded)
+        expected = [e for e in self.log.raw() if first <= round(e[1], 6) < t_fault - EPS]
+        missing = [e for e in expected if e not in recorded]
+        assert not missing, f"{len(missing)} of {len(expected)} frames before the fault lost"
+        assert reader.message_counts.get("/steering/angle", 0) > 0
+        return len(expected)
+
     def wait_valves(self, start: int, n: int, what: str) -> list:
         return self.ros.wait_for(lambda: (v := self.log.valves(start)) and len(v) >= n and v,
                                  what, timeout=20.0)
 
 
 @pytest.fixture
-def rig(ros, can_channel):
-    r = Rig(ros, can_channel)
+def rig(ros, can_channel, tmp_path):
+    r = Rig(ros, can_channel, tmp_path)
     try:
         yield r
     finally:
@@ -212,6 +250,7 @@ def test_sensor_silence_zeroes_valve_and_disarms(rig):
     rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
     state, reason = controller._status
     assert state == "disarmed" and "stale" in reason, controller._status
+    assert rig.assert_recorded_before(t0) >= 20
 
 
 def test_controller_crash_stale_command_then_new_controller_waits_for_arming(rig):
@@ -237,6 +276,7 @@ def test_controller_crash_stale_command_then_new_controller_waits_for_arming(rig
     assert dt <= CMD_TIMEOUT + 2 * TS + EPS
     assert all(current == 0.0 for *_, current in valves[i:])
     assert rig.bridge.counts().get("stale_command_zero", 0) >= 1
+    assert rig.assert_recorded_before(t0) >= 20
     ros.spinners.remove(spinner)
     ros.nodes.remove(controller)
     controller.destroy_node()
@@ -254,16 +294,12 @@ def test_controller_crash_stale_command_then_new_controller_waits_for_arming(rig
     assert any(current != 0.0 for *_, current in live)
 
 
-def _ramp_until_out_of_window_angle(rig, fault_angle=0.69):
-    """Run the ramp into RAMP_UP, hold the angle at `fault_angle` from then on for 0.3 s.
-
-    Returns the ramp node, the fault sample (k0, t0), and the valve frames before the fault
-    and from the fault on.
-    """
+def _start_ramp(rig, **params):
+    """Start a RampExperimentNode through its ~/start service; return it and the log index."""
     ros = rig.ros
     ramp = ros.node(RampExperimentNode, params={
         "use_sim_time": True, "angle_min": -0.7, "angle_max": 0.7, "angle_timeout": 0.05,
-        "start": 0.35})
+        "start": 0.35, **params})
     ros.spin(ramp)
     ros.wait_for(lambda: ramp._cmd_pub.get_subscription_count() >= 1 and ramp.has_angle,
                  "ramp experiment topics to match")
@@ -271,9 +307,20 @@ def _ramp_until_out_of_window_angle(rig, fault_angle=0.69):
     rig.client.create_subscription(DiagnosticStatus, "/ramp_experiment/status",
                                    ramp.test_statuses.append, LATCHED_QOS)
     start_client = rig.client.create_client(Trigger, "/ramp_experiment/start")
+    start = len(rig.log.snapshot())
     response = ros.call(start_client, Trigger.Request())
     assert response.success, response.message
-    start = len(rig.log.snapshot())
+    return ramp, start
+
+
+def _ramp_until_out_of_window_angle(rig, fault_angle=0.69):
+    """Run the ramp into RAMP_UP, hold the angle at `fault_angle` from then on for 0.3 s.
+
+    Returns the ramp node, the fault sample (k0, t0), and the valve frames before the fault
+    and from the fault on.
+    """
+    ros = rig.ros
+    ramp, start = _start_ramp(rig)
     ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start", timeout=20.0)
     rig.wait_valves(start, 120, "valve frames of the ramp")
     assert ramp.running
@@ -306,6 +353,7 @@ def test_ramp_experiment_stops_pushing_out_of_window(rig):
     rig.ros.wait_for(lambda: ramp.test_statuses and status_values(
         ramp.test_statuses[-1])["phase"] == ramp.status()["phase"],
         "~/status to report the window handling")
+    assert rig.assert_recorded_before(t0) >= 20
 
 
 def test_ramp_experiment_aborts_on_implausible_angle_jump(rig):
@@ -313,6 +361,36 @@ def test_ramp_experiment_aborts_on_implausible_angle_jump(rig):
     assert all(current == 0.0 for *_, current in after)
     assert ramp.status()["phase"] == "aborted"
     assert "implausible angle jump" in ramp.status()["reason"]
+    assert rig.assert_recorded_before(t0) >= 20
+
+
+def test_ramp_refuses_a_vehicle_that_is_not_at_standstill(rig):
+    k0, t0 = rig.inject_from_now(lambda k, angle: angle + 0.01 * k * TS)   # drifts 10 mrad/s
+    ramp, start = _start_ramp(rig)
+    rig.ros.wait_for(lambda: ramp.status()["phase"] == "aborted", "the ramp to abort",
+                     timeout=20.0)
+    assert "not at standstill" in ramp.status()["reason"]
+    valves = rig.log.valves(start)
+    assert valves and all(current == 0.0 for *_, current in valves)   # never opened
+    assert rig.assert_recorded_before(rig.sim.time) >= 20
+
+
+def test_ramp_aborts_when_the_valve_does_not_respond(rig):
+    rig.inject_from_now(lambda k, angle: 0.0)          # the angle never moves
+    ramp, start = _start_ramp(rig, start=0.8, u_end=0.9)
+    rig.ros.wait_for(lambda: ramp.status()["phase"] == "aborted", "the ramp to abort",
+                     timeout=60.0)
+    assert "no motion" in ramp.status()["reason"]
+    entries = rig.log.snapshot()[start:]
+    valves = [e for e in entries if e[0] == "valve"]
+    assert max(e[3] for e in valves) > 0.8 * 550.0 * 0.8     # it did ramp the valve up
+    # the abort answers its own sample with zero, and nothing but zero follows
+    last_live = max(i for i, e in enumerate(valves) if e[3] != 0.0)
+    assert all(e[3] == 0.0 for e in valves[last_live + 1:]) and len(valves) > last_live + 1
+    t_abort = valves[last_live + 1][1]
+    assert valves[last_live + 1][1] - valves[last_live][1] <= TS + EPS
+    print(f"\nno motion: abort at t={t_abort:.3f}, zero current on the very next sample")
+    assert rig.assert_recorded_before(t_abort) >= 20
 
 
 @pytest.mark.parametrize("value", [math.nan, 1e9], ids=["nan", "1e9"])
@@ -336,3 +414,68 @@ def test_bad_omega_cl_rejected_while_armed(rig, value):
     assert all(current != 0.0 for *_, current in later)
     assert controller.armed
     assert controller._adrc.params.omega_cl == 1.0
+    assert rig.assert_recorded_before(rig.sim.time) >= 20
+
+
+def test_bus_failure_zeroes_valve_reports_reconnects_and_waits_for_arming(rig, monkeypatch):
+    """The bus stops receiving (bus-off, interface down) and cannot be re-opened for a while:
+    zero current goes out at once where the bus still takes frames, /diagnostics says why, the
+    bridge keeps trying, once the bus is back nothing moves until re-armed, and the recorder
+    reports that it lost its frames while keeping what it wrote."""
+    import can
+
+    from steertune_ros.canbus.bus import BusError
+    from steertune_ros.nodes import can_bridge as bridge_module
+
+    ros = rig.ros
+    diagnostics = []
+    rig.client.create_subscription(DiagnosticArray, "/diagnostics",
+                                   lambda m: diagnostics.extend(m.status), 10)
+    assert rig.bridge.set_parameters([Parameter("reconnect_period", value=0.2)])[0].successful
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 20, "20 valve frames of the armed controller")
+
+    real_open = bridge_module.open_bus
+    refusals = {"left": 5}
+
+    def open_bus(*args, **kwargs):
+        if refusals["left"] > 0:
+            refusals["left"] -= 1
+            raise BusError("cannot open can0: No such device (injected)")
+        return real_open(*args, **kwargs)
+
+    monkeypatch.setattr(bridge_module, "open_bus", open_bus)
+    bus = rig.bridge._bus
+    t0 = rig.sim.time
+
+    def broken_recv(timeout=None):
+        raise can.CanOperationError("bus-off (injected)")
+
+    bus.recv = broken_recv
+    rig.recorder._bus.recv = broken_recv     # the recorder's own sniffing bus fails too
+    ros.wait_for(lambda: rig.bridge.counts().get("reconnects", 0) >= 1, "the bridge to "
+                 "reconnect", timeout=30.0)
+    t_back = rig.sim.time
+    rig.wait_sim(t_back + 0.3, "0.3 s after the reconnect")
+
+    valves = _bus_times(rig.log.snapshot()[start:])
+    i, t_zero, _ = _first_zero_after(valves, t0)
+    dt = t_zero - t0
+    print(f"\nbus failure at t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
+          f"reconnected after {rig.bridge.counts()['reconnect_attempts']} attempts at "
+          f"t={t_back:.3f}")
+    assert dt <= GOAL + EPS
+    assert all(current == 0.0 for *_, current in valves[i:])   # down, then back but disarmed
+    counts = rig.bridge.counts()
+    assert counts["bus_failures"] == 1 and counts["reconnect_attempts"] >= 6
+    failed = [s for s in diagnostics if s.name == "steertune/can_bridge" and
+              "CAN bus failed: receive failed: CanOperationError: bus-off" in s.message]
+    assert failed and failed[0].level == DiagnosticStatus.ERROR
+    assert status_values(failed[0])["bus_state"] == "FAILED"
+    # back: angle frames flow again, the controller (stale meanwhile) stays disarmed
+    n = counts["angle_frames"]
+    ros.wait_for(lambda: rig.bridge.counts()["angle_frames"] > n + 10, "angle frames again")
+    assert not controller.armed and "stale" in controller._status[1]
+    assert not rig.recorder.healthy and "cannot sniff CAN frames" in rig.recorder.last_error
+    assert rig.assert_recorded_before(t0) >= 20       # what was written before stays
