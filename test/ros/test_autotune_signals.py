@@ -126,3 +126,45 @@ def test_disk_full_mid_run_keeps_the_loop_safe_reports_and_refuses_the_next_expe
                    if s.name == "steertune/recorder"]
     assert diagnostics and diagnostics[0].level == 0      # healthy before the failure
     assert reader.message_counts["/can/tx"] > 100        # the ramp's frames up to the failure
+
+
+@pytest.mark.slow
+def test_kill_9_mid_run_leaves_a_bag_the_documented_command_recovers(tmp_path):
+    """kill -9 gives no chance to finalise: the MCAP file has no summary. The README's command
+    (``python -m steertune_ros.bag.reader recover``) rescues its complete chunks, and inspect
+    reads it with --recover; at most about the last second of the run is lost."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "steertune_ros.autotune", "--output-dir", str(tmp_path),
+         "--validation-duration", "0", "--clock-every", "1"],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env, cwd=ROOT)
+    try:
+        _read_until(proc, "[ramp_experiment] ramp_up", 60.0)
+        time.sleep(3.0)                                    # well into the ramp
+        proc.kill()
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    (bag,) = tmp_path.iterdir()
+    (mcap,) = bag.glob("*.mcap")
+    with pytest.raises(Exception, match="truncated|recover"):
+        BagReader(bag)                                     # not finalised
+    rescued = tmp_path / "rescued.mcap"
+    done = subprocess.run([sys.executable, "-m", "steertune_ros.bag.reader", "recover",
+                           str(mcap), str(rescued)], capture_output=True, text=True, env=env,
+                          cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "rescued" in done.stdout
+    reader = BagReader(rescued)                            # a valid, finalised MCAP file
+    counts = reader.message_counts
+    assert counts["/steering/angle"] > 100 and counts["/can/rx"] > 100
+    assert counts["/ramp_experiment/config"] == 1          # the experiment's start is there
+    angles = [msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+              for _, msg in reader.decoded(["/steering/angle"])]
+    assert max(angles) - min(angles) > 1.0                 # more than the last second survives
+    shown = subprocess.run([sys.executable, "-m", "steertune_ros.replay.inspect_bag",
+                            str(bag), "--recover"], capture_output=True, text=True, env=env,
+                           cwd=ROOT, timeout=120)
+    assert shown.returncode == 0, shown.stderr
+    assert "damaged: recovered part only" in shown.stdout and "ramp_up" in shown.stdout
