@@ -253,6 +253,79 @@ def test_sensor_silence_zeroes_valve_and_disarms(rig):
     assert rig.assert_recorded_before(t0) >= 20
 
 
+def _corrupt(msg, kind):
+    """The frame the faulty sensor sends instead of `msg`."""
+    import can
+
+    data = bytearray(msg.data)
+    if kind == "bad_crc":
+        data[0] ^= 0x01                     # one flipped bit: the CRC no longer matches
+    elif kind == "wrong_dlc":
+        data = data[:4]
+    elif kind == "unknown_id":
+        return can.Message(arbitration_id=msg.arbitration_id + 0x40, data=data,
+                           is_extended_id=False, timestamp=msg.timestamp)
+    return can.Message(arbitration_id=msg.arbitration_id, data=bytes(data),
+                       is_extended_id=msg.is_extended_id, timestamp=msg.timestamp)
+
+
+@pytest.mark.parametrize("kind", ["bad_crc", "wrong_dlc", "unknown_id", "frozen_counter"])
+def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkeypatch):
+    """The sensor keeps sending, but every frame is unusable (CRC, DLC, ID, or a stuck alive
+    counter that makes each frame a duplicate): the bridge rejects and counts them, the
+    controller sees no fresh angle, and the valve goes to zero within the sensor timeout."""
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 20, "20 valve frames of the armed controller")
+    real = rig.sim.protocol.encode_angle
+    fault = []
+
+    def encode(angle, counter, status=0, timestamp=None):
+        if not fault:
+            fault.append(timestamp)
+            encode.counter = counter
+        if kind == "frozen_counter":
+            return real(angle, encode.counter, status, timestamp=timestamp)
+        return _corrupt(real(angle, counter, status, timestamp=timestamp), kind)
+
+    monkeypatch.setattr(rig.sim.protocol, "encode_angle", encode)
+    rig.ros.wait_for(lambda: fault, "the first garbled frame")
+    t0 = fault[0]
+    rig.wait_sim(t0 + 0.3, "0.3 s of garbled frames")
+    valves = _bus_times(rig.log.snapshot()[start:])
+    i, t_zero, _ = _first_zero_after(valves, t0)
+    dt = t_zero - t0
+    counts = rig.bridge.counts()
+    counter_name = {"bad_crc": "rejected_bad_crc", "wrong_dlc": "rejected_bad_dlc",
+                    "unknown_id": "unknown_id", "frozen_counter": "duplicate"}[kind]
+    print(f"\n{kind} from t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
+          f"{counter_name} = {counts.get(counter_name, 0)}")
+    assert dt <= min(GOAL, SENSOR_TIMEOUT + 2 * TS) + EPS
+    assert all(current == 0.0 for *_, current in valves[i:])
+    assert counts.get(counter_name, 0) >= 20
+    rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
+    assert rig.assert_recorded_before(t0) >= 20
+
+
+def test_sensor_silence_stops_a_running_experiment(rig):
+    ramp, start = _start_ramp(rig)
+    rig.ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start",
+                     timeout=20.0)
+    rig.wait_valves(start, 120, "valve frames of the ramp")
+    mark = len(rig.log.snapshot())                  # the ramp is opening the valve here
+    k0, t0 = rig.inject_from_now(lambda k, angle: None)
+    rig.wait_sim(t0 + 0.3, "0.3 s of simulated sensor silence")
+    valves = _bus_times(rig.log.snapshot()[mark:])
+    i, t_zero, _ = _first_zero_after(valves, t0)
+    dt = t_zero - t0
+    print(f"\nsensor silence during the ramp at t={t0:.3f}: valve zero after "
+          f"{dt * 1e3:.1f} ms (sim time); ramp {ramp.status()['reason']}")
+    assert dt <= GOAL + EPS
+    assert all(current == 0.0 for *_, current in valves[i:])
+    assert ramp.status()["phase"] == "aborted" and "stale" in ramp.status()["reason"]
+    assert rig.assert_recorded_before(t0) >= 20
+
+
 def test_controller_crash_stale_command_then_new_controller_waits_for_arming(rig):
     ros = rig.ros
     controller, spinner = rig.add_controller()
@@ -381,6 +454,7 @@ def test_ramp_aborts_when_the_valve_does_not_respond(rig):
     rig.ros.wait_for(lambda: ramp.status()["phase"] == "aborted", "the ramp to abort",
                      timeout=60.0)
     assert "no motion" in ramp.status()["reason"]
+    rig.wait_sim(rig.sim.time + 0.1, "0.1 s after the abort")
     entries = rig.log.snapshot()[start:]
     valves = [e for e in entries if e[0] == "valve"]
     assert max(e[3] for e in valves) > 0.8 * 550.0 * 0.8     # it did ramp the valve up
