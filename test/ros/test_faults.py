@@ -283,7 +283,7 @@ def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkey
     def encode(angle, counter, status=0, timestamp=None):
         if not fault:
             fault.append(timestamp)
-            encode.counter = counter
+            encode.counter = (counter - 1) % 256     # the previous frame's: a duplicate
         if kind == "frozen_counter":
             return real(angle, encode.counter, status, timestamp=timestamp)
         return _corrupt(real(angle, counter, status, timestamp=timestamp), kind)
