@@ -342,6 +342,7 @@ class Autotune:
             result.reason = str(exc)
             self._say(f"autotune stopped: {exc}")
         except KeyboardInterrupt:
+            result.ok = False            # whatever was tuned, the run did not complete
             result.reason = "interrupted"
             self._say("autotune interrupted: valve to zero, bag finalised")
         finally:

@@ -37,17 +37,28 @@ def _read_until(proc, text: str, timeout: float) -> str:
     pytest.fail(f"{text!r} not seen within {timeout} s; output so far:\n{''.join(seen)}")
 
 
+PHASES = {  # phase -> (progress line that says the valve is being driven, validation length)
+    "ramp": ("[ramp_experiment] ramp_up", "0"),
+    "step": ("[step_experiment] step ", "0"),
+    "validation": ("validation: sine sweep", "60"),
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_signal_mid_experiment_zeroes_valve_and_finalises_bag(tmp_path, signum):
+@pytest.mark.parametrize("signum, phase", [
+    (signal.SIGINT, "ramp"), (signal.SIGTERM, "ramp"), (signal.SIGINT, "step"),
+    (signal.SIGTERM, "validation")], ids=["SIGINT-ramp", "SIGTERM-ramp", "SIGINT-step",
+                                          "SIGTERM-validation"])
+def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     errlog = open(tmp_path.parent / f"{tmp_path.name}.stderr", "w+")
+    line, validation = PHASES[phase]
     proc = subprocess.Popen(
         [sys.executable, "-m", "steertune_ros.autotune", "--output-dir", str(tmp_path),
-         "--validation-duration", "0"],
+         "--validation-duration", validation],
         stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT)
     try:
-        _read_until(proc, "[ramp_experiment] ramp_up", 60.0)   # the valve is open now
+        _read_until(proc, line, 120.0)   # the valve is being driven now
         proc.send_signal(signum)
         out, _ = proc.communicate(timeout=60)
     finally:
