@@ -437,6 +437,39 @@ def test_ramp_experiment_aborts_on_implausible_angle_jump(rig):
     assert rig.assert_recorded_before(t0) >= 20
 
 
+def test_experiment_node_dies_mid_ramp_then_a_new_one_stays_idle(rig):
+    ros = rig.ros
+    ramp, start = _start_ramp(rig)
+    ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start", timeout=20.0)
+    rig.wait_valves(start, 120, "valve frames of the ramp")
+    spinner = next(s for s in ros.spinners if ramp in s.executor.get_nodes())
+    spinner.stop()                                   # the node hangs: no more commands
+    entries = rig.log.snapshot()[start:]
+    last_live = max(i for i, e in enumerate(entries) if e[0] == "valve" and e[3] != 0.0)
+    answered = entries[last_live][2]
+    t0 = max(e[1] for e in entries[:last_live] if e[0] == "angle" and e[2] == answered) + TS
+    rig.wait_sim(t0 + 0.3, "0.3 s without commands")
+    valves = _bus_times(rig.log.snapshot()[start:])
+    i, t_zero, _ = _first_zero_after([v for v in valves if v[1] >= t0 - TS - EPS], t0)
+    dt = t_zero - t0
+    print(f"\nramp node hangs, first unanswered sample t={t0:.3f}: valve zero after "
+          f"{dt * 1e3:.1f} ms (sim time)")
+    assert dt <= CMD_TIMEOUT + 2 * TS + EPS
+    assert rig.bridge.counts().get("stale_command_zero", 0) >= 1
+    assert rig.assert_recorded_before(t0) >= 20
+    ros.spinners.remove(spinner)
+    ros.nodes.remove(ramp)
+    ramp.destroy_node()
+    # a restarted experiment node commands nothing until it is started (armed) again
+    mark = len(rig.log.snapshot())
+    fresh = ros.node(RampExperimentNode, params={"use_sim_time": True})
+    ros.spin(fresh)
+    ros.wait_for(lambda: fresh.has_angle, "the new ramp node to see the angle")
+    rig.wait_sim(rig.sim.time + 0.3, "0.3 s with the new, idle ramp node")
+    assert not fresh.running
+    assert all(current == 0.0 for *_, current in rig.log.valves(mark))
+
+
 def test_ramp_refuses_a_vehicle_that_is_not_at_standstill(rig):
     k0, t0 = rig.inject_from_now(lambda k, angle: angle + 0.01 * k * TS)   # drifts 10 mrad/s
     ramp, start = _start_ramp(rig)
