@@ -10,6 +10,7 @@ controller themselves (PCAN, Kvaser, Vector, ...).
 from __future__ import annotations
 
 import logging
+import time
 
 import can
 
@@ -18,6 +19,7 @@ __all__ = [
     "BusError",
     "bus_state_name",
     "open_bus",
+    "FrameListener",
 ]
 
 _LOG = logging.getLogger(__name__)
@@ -131,3 +133,34 @@ def bus_state_name(bus: can.BusABC) -> str:
     if isinstance(state, can.BusState) and state.name in ("ACTIVE", "PASSIVE", "ERROR"):
         return state.name
     return "UNKNOWN"
+
+
+class FrameListener(can.Listener):
+    """A python-can listener that hands each frame to `on_frame` and a receive error to
+    `on_error`.
+
+    The :class:`can.Notifier` keeps its thread alive after an error it has handed to a listener
+    and calls ``recv`` again at once; the pause after each error keeps a dead bus from spinning.
+
+    Parameters
+    ----------
+    on_frame : callable(can.Message)
+    on_error : callable(Exception)
+    pause : float
+        Seconds to wait after reporting an error [s].
+    """
+
+    def __init__(self, on_frame, on_error, pause: float = 0.05):
+        self._on_frame = on_frame
+        self._on_error = on_error
+        self._pause = pause
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self._on_frame(msg)
+
+    def on_error(self, exc: Exception) -> None:
+        self._on_error(exc)
+        time.sleep(self._pause)
+
+    def stop(self) -> None:
+        pass

@@ -19,7 +19,6 @@ from __future__ import annotations
 import collections
 import math
 import threading
-import time
 
 import can
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -29,7 +28,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from ..canbus.bus import bus_state_name, open_bus
+from ..canbus.bus import FrameListener, bus_state_name, open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol, counter_delta
 from .spin import spin_node
 from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
@@ -132,7 +131,9 @@ class CanBridge(Node):
         interface, channel, bitrate = self._bus_args
         self._bus = open_bus(interface, channel, bitrate,
                              preserve_timestamps=interface == "virtual")
-        self._notifier = can.Notifier(self._bus, [_Receiver(self)], timeout=0.05)
+        listener = FrameListener(self._on_frame, lambda exc: self._bus_failed(
+            f"receive failed: {type(exc).__name__}: {exc}"))
+        self._notifier = can.Notifier(self._bus, [listener], timeout=0.05)
 
     def _release(self) -> None:
         notifier, bus = self._notifier, self._bus
@@ -357,23 +358,6 @@ class CanBridge(Node):
     def destroy_node(self):
         self.close()
         return super().destroy_node()
-
-
-class _Receiver(can.Listener):
-    """Feeds received frames to the bridge; a receive error marks the bus as failed."""
-
-    def __init__(self, bridge: CanBridge):
-        self._bridge = bridge
-
-    def on_message_received(self, msg: can.Message) -> None:
-        self._bridge._on_frame(msg)
-
-    def on_error(self, exc: Exception) -> None:
-        self._bridge._bus_failed(f"receive failed: {type(exc).__name__}: {exc}")
-        time.sleep(0.05)   # the notifier retries at once; do not spin on a dead bus
-
-    def stop(self) -> None:
-        pass
 
 
 def main(args=None):

@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from ..bag.writer import BagError, BagWriter
-from ..canbus.bus import BusError, open_bus
+from ..canbus.bus import BusError, FrameListener, open_bus
 from ..canbus.protocol import SteeringProtocol
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
@@ -132,7 +132,9 @@ class Recorder(Node):
             except BusError as exc:
                 self._fail(f"cannot sniff CAN frames: {exc}")
             else:
-                self._notifier = can.Notifier(self._bus, [_Sniffer(self)], timeout=0.05)
+                listener = FrameListener(self._on_frame, lambda exc: self._fail(
+                    f"cannot sniff CAN frames: {type(exc).__name__}: {exc}"))
+                self._notifier = can.Notifier(self._bus, [listener], timeout=0.05)
         self.create_timer(1.0, self._tick)
         self.get_logger().info(f"recording to {self.path}")
 
@@ -220,23 +222,6 @@ class Recorder(Node):
     def destroy_node(self):
         self.close()
         return super().destroy_node()
-
-
-class _Sniffer(can.Listener):
-    """Feeds sniffed frames to the recorder; a receive error is a recording error."""
-
-    def __init__(self, recorder: Recorder):
-        self._recorder = recorder
-
-    def on_message_received(self, msg: can.Message) -> None:
-        self._recorder._on_frame(msg)
-
-    def on_error(self, exc: Exception) -> None:
-        self._recorder._fail(f"cannot sniff CAN frames: {type(exc).__name__}: {exc}")
-        time.sleep(0.05)   # the notifier retries at once; do not spin on a dead bus
-
-    def stop(self) -> None:
-        pass
 
 
 def main(args=None):

@@ -220,6 +220,28 @@ def _bus_times(entries):
     return valves
 
 
+def _zero_after(rig, mark: int, t_fault: float):
+    """Valve frames (bus time) from log index `mark` from the first zero on, and the time from
+    `t_fault` to that first zero."""
+    valves = _bus_times(rig.log.snapshot()[mark:])
+    i, t_zero, _ = _first_zero_after(valves, t_fault)
+    return valves[i:], t_zero - t_fault
+
+
+def _discard(ros, node, spinner) -> None:
+    """Take a crashed node (its executor already stopped) out of the harness and destroy it."""
+    ros.spinners.remove(spinner)
+    ros.nodes.remove(node)
+    node.destroy_node()
+
+
+def _first_unanswered(entries) -> float:
+    """Time of the first angle sample after the last one a live (non-zero) command answered."""
+    last_live = max(i for i, e in enumerate(entries) if e[0] == "valve" and e[3] != 0.0)
+    answered = entries[last_live][2]
+    return max(e[1] for e in entries[:last_live] if e[0] == "angle" and e[2] == answered) + TS
+
+
 def _first_zero_after(valves, t_from):
     """The first zero-current valve frame; all frames before it must be non-zero."""
     for i, (_, t, counter, current) in enumerate(valves):
@@ -237,13 +259,10 @@ def test_sensor_silence_zeroes_valve_and_disarms(rig):
 
     k0, t0 = rig.inject_from_now(lambda k, angle: None)
     rig.wait_sim(t0 + 0.3, "0.3 s of simulated sensor silence")
-    valves = _bus_times(rig.log.snapshot()[start:])
-    i, t_zero, _ = _first_zero_after(valves, t0)
-    dt = t_zero - t0
+    after, dt = _zero_after(rig, start, t0)
     print(f"\nsensor silence from k={k0} t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms "
           f"(sim time)")
     assert dt <= SENSOR_TIMEOUT + 2 * TS + EPS
-    after = valves[i:]
     assert len(after) >= 10, "the bridge watchdog must keep sending zero while silent"
     assert all(current == 0.0 for *_, current in after)
     assert rig.bridge.counts().get("sensor_silent_zero", 0) >= 1
@@ -292,16 +311,14 @@ def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkey
     rig.ros.wait_for(lambda: fault, "the first garbled frame")
     t0 = fault[0]
     rig.wait_sim(t0 + 0.3, "0.3 s of garbled frames")
-    valves = _bus_times(rig.log.snapshot()[start:])
-    i, t_zero, _ = _first_zero_after(valves, t0)
-    dt = t_zero - t0
+    after, dt = _zero_after(rig, start, t0)
     counts = rig.bridge.counts()
     counter_name = {"bad_crc": "rejected_bad_crc", "wrong_dlc": "rejected_bad_dlc",
                     "unknown_id": "unknown_id", "frozen_counter": "duplicate"}[kind]
     print(f"\n{kind} from t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
           f"{counter_name} = {counts.get(counter_name, 0)}")
     assert dt <= min(GOAL, SENSOR_TIMEOUT + 2 * TS) + EPS
-    assert all(current == 0.0 for *_, current in valves[i:])
+    assert all(current == 0.0 for *_, current in after)
     assert counts.get(counter_name, 0) >= 20
     rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
     assert rig.assert_recorded_before(t0) >= 20
@@ -315,13 +332,11 @@ def test_sensor_silence_stops_a_running_experiment(rig):
     mark = len(rig.log.snapshot())                  # the ramp is opening the valve here
     k0, t0 = rig.inject_from_now(lambda k, angle: None)
     rig.wait_sim(t0 + 0.3, "0.3 s of simulated sensor silence")
-    valves = _bus_times(rig.log.snapshot()[mark:])
-    i, t_zero, _ = _first_zero_after(valves, t0)
-    dt = t_zero - t0
+    after, dt = _zero_after(rig, mark, t0)
     print(f"\nsensor silence during the ramp at t={t0:.3f}: valve zero after "
           f"{dt * 1e3:.1f} ms (sim time); ramp {ramp.status()['reason']}")
     assert dt <= GOAL + EPS
-    assert all(current == 0.0 for *_, current in valves[i:])
+    assert all(current == 0.0 for *_, current in after)
     assert ramp.status()["phase"] == "aborted" and "stale" in ramp.status()["reason"]
     assert rig.assert_recorded_before(t0) >= 20
 
@@ -336,23 +351,15 @@ def test_controller_crash_stale_command_then_new_controller_waits_for_arming(rig
     spinner.stop()
     t_stop = rig.sim.time
     rig.wait_sim(t_stop + 0.3, "0.3 s of simulated time without commands")
-    entries = rig.log.snapshot()[start:]
-    valves = _bus_times(entries)
-    last_live = max(i for i, e in enumerate(entries) if e[0] == "valve" and e[3] != 0.0)
-    answered = entries[last_live][2]
-    t_answered = max(e[1] for e in entries[:last_live] if e[0] == "angle" and e[2] == answered)
-    t0 = t_answered + TS   # the first sample left unanswered
-    i, t_zero, _ = _first_zero_after(valves, t0)
-    dt = t_zero - t0
+    t0 = _first_unanswered(rig.log.snapshot()[start:])
+    after, dt = _zero_after(rig, start, t0)
     print(f"\ncontroller crash, first unanswered sample t={t0:.3f}: valve zero after "
           f"{dt * 1e3:.1f} ms (sim time)")
     assert dt <= CMD_TIMEOUT + 2 * TS + EPS
-    assert all(current == 0.0 for *_, current in valves[i:])
+    assert all(current == 0.0 for *_, current in after)
     assert rig.bridge.counts().get("stale_command_zero", 0) >= 1
     assert rig.assert_recorded_before(t0) >= 20
-    ros.spinners.remove(spinner)
-    ros.nodes.remove(controller)
-    controller.destroy_node()
+    _discard(ros, controller, spinner)
 
     # A new controller starts disarmed: nothing but zero current until it is armed.
     mark = len(rig.log.snapshot())
@@ -443,23 +450,17 @@ def test_experiment_node_dies_mid_ramp_then_a_new_one_stays_idle(rig):
     ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start", timeout=20.0)
     rig.wait_valves(start, 120, "valve frames of the ramp")
     spinner = next(s for s in ros.spinners if ramp in s.executor.get_nodes())
+    mark = len(rig.log.snapshot())                   # the ramp is opening the valve here
     spinner.stop()                                   # the node hangs: no more commands
-    entries = rig.log.snapshot()[start:]
-    last_live = max(i for i, e in enumerate(entries) if e[0] == "valve" and e[3] != 0.0)
-    answered = entries[last_live][2]
-    t0 = max(e[1] for e in entries[:last_live] if e[0] == "angle" and e[2] == answered) + TS
-    rig.wait_sim(t0 + 0.3, "0.3 s without commands")
-    valves = _bus_times(rig.log.snapshot()[start:])
-    i, t_zero, _ = _first_zero_after([v for v in valves if v[1] >= t0 - TS - EPS], t0)
-    dt = t_zero - t0
+    rig.wait_sim(rig.sim.time + 0.3, "0.3 s without commands")
+    t0 = _first_unanswered(rig.log.snapshot()[start:])
+    after, dt = _zero_after(rig, mark, t0)
     print(f"\nramp node hangs, first unanswered sample t={t0:.3f}: valve zero after "
           f"{dt * 1e3:.1f} ms (sim time)")
     assert dt <= CMD_TIMEOUT + 2 * TS + EPS
     assert rig.bridge.counts().get("stale_command_zero", 0) >= 1
     assert rig.assert_recorded_before(t0) >= 20
-    ros.spinners.remove(spinner)
-    ros.nodes.remove(ramp)
-    ramp.destroy_node()
+    _discard(ros, ramp, spinner)
     # a restarted experiment node commands nothing until it is started (armed) again
     mark = len(rig.log.snapshot())
     fresh = ros.node(RampExperimentNode, params={"use_sim_time": True})
@@ -566,14 +567,12 @@ def test_bus_failure_zeroes_valve_reports_reconnects_and_waits_for_arming(rig, m
     t_back = rig.sim.time
     rig.wait_sim(t_back + 0.3, "0.3 s after the reconnect")
 
-    valves = _bus_times(rig.log.snapshot()[start:])
-    i, t_zero, _ = _first_zero_after(valves, t0)
-    dt = t_zero - t0
+    after, dt = _zero_after(rig, start, t0)
     print(f"\nbus failure at t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
           f"reconnected after {rig.bridge.counts()['reconnect_attempts']} attempts at "
           f"t={t_back:.3f}")
     assert dt <= GOAL + EPS
-    assert all(current == 0.0 for *_, current in valves[i:])   # down, then back but disarmed
+    assert all(current == 0.0 for *_, current in after)   # down, then back but disarmed
     counts = rig.bridge.counts()
     assert counts["bus_failures"] == 1 and counts["reconnect_attempts"] >= 6
     failed = [s for s in diagnostics if s.name == "steertune/can_bridge" and
