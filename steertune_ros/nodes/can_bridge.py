@@ -77,7 +77,8 @@ class CanBridge(Node):
             "Interval of re-open attempts while the bus is failed [s]", 0.05, 60.0))
         self.declare_parameter("stamp_source", "frame", ParameterDescriptor(
             description="Angle stamps from the CAN frame timestamp ('frame': kernel receive "
-                        "time on socketcan, recorded/simulated time in replay and simulation) "
+                        "time on socketcan, recorded/simulated time in replay and simulation; "
+                        "a frame older than sensor_timeout on arrival is rejected as late) "
                         "or from the node clock at reception ('receive')", **ro))
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
@@ -209,6 +210,10 @@ class CanBridge(Node):
             sample = self._protocol.decode_angle(msg)
         except ProtocolError as exc:
             self._counts[f"rejected_{exc.reason}"] += 1
+            return
+        if self._stamp_from_frame and \
+                self._now() - sample.timestamp > self.get_parameter("sensor_timeout").value:
+            self._counts["rejected_late"] += 1   # taken longer than the sensor timeout: stale
             return
         with self._lock:
             if self._last_counter is not None:

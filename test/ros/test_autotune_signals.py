@@ -179,3 +179,25 @@ def test_kill_9_mid_run_leaves_a_bag_the_documented_command_recovers(tmp_path):
                            cwd=ROOT, timeout=120)
     assert shown.returncode == 0, shown.stderr
     assert "damaged: recovered part only" in shown.stdout and "ramp_up" in shown.stdout
+
+
+
+def test_a_bus_that_cannot_be_opened_is_a_clear_error(tmp_path, capsys):
+    """A SocketCAN interface that does not exist: the CI machine has no SocketCAN at all, and
+    on a machine that has it the name matches no interface, so nothing can move."""
+    from steertune_ros.autotune import main
+    channel = "steertune_nocan"
+    opening = f"cannot open CAN bus interface='socketcan' channel='{channel}'"
+    assert main(["--interface", "socketcan", "--channel", channel, "--yes", "--output-dir",
+                 str(tmp_path), "--validation-duration", "0"]) == 1
+    out = capsys.readouterr().out
+    assert f"cannot start: {opening}" in out
+    assert "ramp_experiment: started" not in out
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    done = subprocess.run([sys.executable, "-c", "import sys; from steertune_ros.nodes."
+                           "can_bridge import main; sys.exit(main(sys.argv))", "--ros-args",
+                           "-p", "interface:=socketcan", "-p", f"channel:={channel}"],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=60)
+    assert done.returncode == 1
+    assert f"CanBridge: {opening}" in done.stdout
+    assert "Traceback" not in done.stdout + done.stderr

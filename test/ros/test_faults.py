@@ -288,11 +288,13 @@ def _corrupt(msg, kind):
                        is_extended_id=msg.is_extended_id, timestamp=msg.timestamp)
 
 
-@pytest.mark.parametrize("kind", ["bad_crc", "wrong_dlc", "unknown_id", "frozen_counter"])
+@pytest.mark.parametrize("kind", ["bad_crc", "wrong_dlc", "unknown_id", "frozen_counter",
+                                  "late"])
 def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkeypatch):
-    """The sensor keeps sending, but every frame is unusable (CRC, DLC, ID, or a stuck alive
-    counter that makes each frame a duplicate): the bridge rejects and counts them, the
-    controller sees no fresh angle, and the valve goes to zero within the sensor timeout."""
+    """The sensor keeps sending, but every frame is unusable (CRC, DLC, ID, a stuck alive
+    counter that makes each frame a duplicate, or frames 0.2 s old on arrival): the bridge
+    rejects and counts them, the controller sees no fresh angle, and the valve goes to zero
+    within the sensor timeout."""
     controller, _ = rig.add_controller()
     start = rig.arm(controller)
     rig.wait_valves(start, 20, "20 valve frames of the armed controller")
@@ -305,6 +307,8 @@ def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkey
             encode.counter = (counter - 1) % 256     # the previous frame's: a duplicate
         if kind == "frozen_counter":
             return real(angle, encode.counter, status, timestamp=timestamp)
+        if kind == "late":
+            return real(angle, counter, status, timestamp=timestamp - 0.2)
         return _corrupt(real(angle, counter, status, timestamp=timestamp), kind)
 
     monkeypatch.setattr(rig.sim.protocol, "encode_angle", encode)
@@ -314,7 +318,8 @@ def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkey
     after, dt = _zero_after(rig, start, t0)
     counts = rig.bridge.counts()
     counter_name = {"bad_crc": "rejected_bad_crc", "wrong_dlc": "rejected_bad_dlc",
-                    "unknown_id": "unknown_id", "frozen_counter": "duplicate"}[kind]
+                    "unknown_id": "unknown_id", "frozen_counter": "duplicate",
+                    "late": "rejected_late"}[kind]
     print(f"\n{kind} from t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
           f"{counter_name} = {counts.get(counter_name, 0)}")
     assert dt <= min(GOAL, SENSOR_TIMEOUT + 2 * TS) + EPS
