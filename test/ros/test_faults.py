@@ -284,15 +284,19 @@ def _corrupt(msg, kind):
     elif kind == "unknown_id":
         return can.Message(arbitration_id=msg.arbitration_id + 0x40, data=data,
                            is_extended_id=False, timestamp=msg.timestamp)
+    elif kind == "error_frame":                # the controller reports bus errors instead
+        return can.Message(arbitration_id=msg.arbitration_id, is_error_frame=True,
+                           data=bytes(8), timestamp=msg.timestamp)
     return can.Message(arbitration_id=msg.arbitration_id, data=bytes(data),
                        is_extended_id=msg.is_extended_id, timestamp=msg.timestamp)
 
 
 @pytest.mark.parametrize("kind", ["bad_crc", "wrong_dlc", "unknown_id", "frozen_counter",
-                                  "late"])
+                                  "late", "error_frame"])
 def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkeypatch):
     """The sensor keeps sending, but every frame is unusable (CRC, DLC, ID, a stuck alive
-    counter that makes each frame a duplicate, or frames 0.2 s old on arrival): the bridge
+    counter that makes each frame a duplicate, frames 0.2 s old on arrival, or error frames
+    in their place): the bridge
     rejects and counts them, the controller sees no fresh angle, and the valve goes to zero
     within the sensor timeout."""
     controller, _ = rig.add_controller()
@@ -319,7 +323,7 @@ def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkey
     counts = rig.bridge.counts()
     counter_name = {"bad_crc": "rejected_bad_crc", "wrong_dlc": "rejected_bad_dlc",
                     "unknown_id": "unknown_id", "frozen_counter": "duplicate",
-                    "late": "rejected_late"}[kind]
+                    "late": "rejected_late", "error_frame": "error_frames"}[kind]
     print(f"\n{kind} from t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
           f"{counter_name} = {counts.get(counter_name, 0)}")
     assert dt <= min(GOAL, SENSOR_TIMEOUT + 2 * TS) + EPS
