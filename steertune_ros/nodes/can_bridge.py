@@ -32,8 +32,8 @@ from ..canbus.bus import FrameListener, bus_state_name, open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol, counter_delta
 from .spin import spin_node
 from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
-                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, angle_message, config_message, diagnostics_message, sec_to_stamp,
-                         stamp_to_sec, status_message)
+                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, angle_message, config_message,
+                         diagnostics_message, sec_to_stamp, stamp_to_sec, status_message)
 
 __all__ = ["CanBridge", "main"]
 

@@ -3,9 +3,10 @@
 An experiment node runs a state machine from `steertune_ros.core.experiments` on every angle
 sample, publishes the command stamped with that sample's stamp, and on success publishes the
 recorded data (latched) for the tuner. At each start it publishes its parameters and the stamp
-of the sample it starts on (latched ``~/config``), so a recording can be replayed. It starts only through its ``~/start`` service (the
-explicit arming), aborts to zero on ``~/abort``, on a stale or non-finite angle and on any
-bound, and reports its phase and progress on ``~/status`` and /diagnostics.
+of the sample it starts on (latched ``~/config``), so a recording can be replayed. It starts
+only through its ``~/start`` service (the explicit arming), aborts to zero on ``~/abort``, on a
+stale or non-finite angle and on any bound, and reports its phase and progress on ``~/status``
+and /diagnostics.
 """
 
 from __future__ import annotations
@@ -23,8 +24,8 @@ from std_srvs.srv import Trigger
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
 from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
-                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, LatestAngle, config_message, diagnostics_message, status_message,
-                         valve_command_message)
+                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, LatestAngle, config_message,
+                         diagnostics_message, status_message, valve_command_message)
 
 __all__ = ["ExperimentNode", "float_descriptor", "records_message"]
 

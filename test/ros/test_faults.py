@@ -246,7 +246,8 @@ def _first_zero_after(valves, t_from):
     """The first zero-current valve frame; all frames before it must be non-zero."""
     for i, (_, t, counter, current) in enumerate(valves):
         if current == 0.0:
-            assert t >= t_from - TS - EPS, f"valve went to zero at {t} before the fault at {t_from}"
+            assert t >= t_from - TS - EPS, \
+                f"valve went to zero at {t} before the fault at {t_from}"
             return i, t, counter
     raise AssertionError("no zero-current valve frame")
 
