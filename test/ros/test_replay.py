@@ -67,6 +67,18 @@ def test_every_bag_in_test_data_replays_through_the_tuner(bag):
     assert result.ok, result.reason + "\n" + "\n".join(d.describe() for d in result.moved)
 
 
+def test_rate_paces_the_frames_in_real_time():
+    """--rate 0.5: one recorded second of frames takes at least two seconds of wall time (as
+    fast as possible it takes a fraction of that); a bag cut short says what did not run."""
+    rec = load_recording(GOLDEN["golden_fast"])
+    first = rec.experiments[0].start
+    short = dataclasses.replace(rec, frames=[f for f in rec.frames if f.t <= first + 1.0])
+    result = replay.replay_recording(short, mode="can", rate=0.5)
+    assert result.frames == len(short.frames) and result.recorded_seconds >= 0.99
+    assert result.wall_seconds >= result.recorded_seconds / 0.5
+    assert not result.ok and "the frames ended before step_experiment started" in result.reason
+
+
 def test_golden_bags_cover_both_orders_an_asymmetric_deadband_and_a_delay():
     summaries = {name: load_recording(GOLDEN[name]).summary for name in
                  ("golden_fast", "golden_slow", "golden_asymmetric", "golden_delay")}
