@@ -32,6 +32,10 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from ..topics import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROLLER_OUTPUT_TOPIC, RAMP_DATA_TOPIC,
+                      REFERENCE_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC,
+                      VALVE_CMD_TOPIC)
+
 __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
@@ -44,15 +48,6 @@ __all__ = [
 
 JOINT_NAME = "articulation"
 
-ANGLE_TOPIC = "/steering/angle"
-VALVE_CMD_TOPIC = "/steering/valve_cmd"
-REFERENCE_TOPIC = "/steering/reference"
-CONTROLLER_OUTPUT_TOPIC = "/controller/output"
-RAMP_DATA_TOPIC = "/ramp_experiment/data"
-STEP_DATA_TOPIC = "/step_experiment/data"
-TUNER_SUMMARY_TOPIC = "/tuner/summary"
-VALIDATION_TOPIC = "/controller/validation"
-CONFIG_TOPIC = "~/config"
 
 # The 100 Hz loop is event-driven (the sensor frame triggers the control step), so a lost sample
 # is a lost control step: reliable delivery, shallow history so nothing queues up behind a pause.

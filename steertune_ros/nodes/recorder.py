@@ -30,14 +30,13 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
                          RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
                          NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC,
                          VALIDATION_TOPIC, VALVE_CMD_TOPIC, diagnostics_message, status_message)
+from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, CAN_TX_TOPIC
 from .spin import spin_node
 
 __all__ = ["Recorder", "RECORDED_TOPICS", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
 
 RECORD_DEPTH = 5000  # samples queued per topic while the recorder is busy (50 s at 100 Hz)
 
-CAN_RX_TOPIC = "/can/rx"
-CAN_TX_TOPIC = "/can/tx"
 
 RECORDED_TOPICS = (
     (ANGLE_TOPIC, JointState, CONTROL_QOS),
@@ -51,7 +50,7 @@ RECORDED_TOPICS = (
     ("/ramp_experiment/status", DiagnosticStatus, LATCHED_QOS),
     ("/step_experiment/status", DiagnosticStatus, LATCHED_QOS),
     ("/controller/status", DiagnosticStatus, LATCHED_QOS),
-    ("/can_bridge/config", String, LATCHED_QOS),
+    (BRIDGE_CONFIG_TOPIC, String, LATCHED_QOS),
     ("/ramp_experiment/config", String, LATCHED_QOS),
     ("/step_experiment/config", String, LATCHED_QOS),
     ("/diagnostics", DiagnosticArray, 10),

@@ -15,11 +15,11 @@ import yaml
 
 from ..bag.reader import BagReader
 from ..bag.writer import BagError
-from .recording import EXPERIMENTS, SUMMARY_TOPIC, ReplayError, load_recording
+from ..topics import TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
+from .recording import EXPERIMENTS, ReplayError, load_recording
 
 __all__ = ["inspect_bag", "phases", "main"]
 
-VALIDATION_TOPIC = "/controller/validation"  # nodes.interfaces.VALIDATION_TOPIC (no rclpy here)
 
 
 def phases(reader: BagReader, name: str) -> list[tuple[float, str, int, str]]:
@@ -67,7 +67,7 @@ def inspect_bag(path, *, recover: bool = False) -> str:
         for t, phase, direction, reason in changes:
             sign = {1: "+", -1: "-"}.get(direction, " ")
             lines.append(f"  {t:9.3f} s  {phase:12s} {sign}  {reason}".rstrip())
-    summary = _last_yaml(reader, SUMMARY_TOPIC)
+    summary = _last_yaml(reader, TUNER_SUMMARY_TOPIC)
     if isinstance(summary, dict):
         lines.append(f"tuner: {summary.get('status')}"
                      f"{' (' + summary['reason'] + ')' if summary.get('reason') else ''}")

@@ -31,21 +31,19 @@ import yaml
 from ..bag.reader import BagReader
 from ..bag.writer import CAN_FRAME_TYPE, BagError
 from ..core.experiments import RECORD_FIELDS
+from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC
 
 __all__ = ["ReplayError", "RecordedFrame", "RecordedExperiment", "Recording", "load_recording",
            "EXPERIMENTS", "TUNED_STATUSES", "REQUIRED_TOPICS"]
 
 EXPERIMENTS = ("ramp_experiment", "step_experiment")
 TUNED_STATUSES = ("tuned", "applied", "tuned_not_applied", "apply_failed")
-CAN_RX_TOPIC = "/can/rx"
-SUMMARY_TOPIC = "/tuner/summary"
-BRIDGE_CONFIG_TOPIC = "/can_bridge/config"
 FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 
 REQUIRED_TOPICS = {
     CAN_RX_TOPIC: CAN_FRAME_TYPE,
-    SUMMARY_TOPIC: STRING,
+    TUNER_SUMMARY_TOPIC: STRING,
     **{f"/{name}/data": FLOAT_ARRAY for name in EXPERIMENTS},
     **{f"/{name}/config": STRING for name in EXPERIMENTS},
 }
@@ -169,7 +167,7 @@ def load_recording(path, *, recover: bool = False) -> Recording:
         data = {name: [] for name in EXPERIMENTS}
         summaries = []
         bridge = {}
-        wanted = [CAN_RX_TOPIC, SUMMARY_TOPIC, *(f"/{n}/{k}" for n in EXPERIMENTS
+        wanted = [CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC, *(f"/{n}/{k}" for n in EXPERIMENTS
                                                  for k in ("data", "config"))]
         if BRIDGE_CONFIG_TOPIC in reader.topics:
             wanted.append(BRIDGE_CONFIG_TOPIC)
@@ -181,7 +179,7 @@ def load_recording(path, *, recover: bool = False) -> Recording:
                 frames.append(RecordedFrame(stamp.sec + stamp.nanosec * 1e-9, int(msg.id),
                                             bytes(msg.data[:dlc]), bool(msg.is_extended),
                                             bool(msg.is_error)))
-            elif topic == SUMMARY_TOPIC:
+            elif topic == TUNER_SUMMARY_TOPIC:
                 summaries.append(_yaml(msg.data, topic))
             elif topic == BRIDGE_CONFIG_TOPIC:
                 bridge = dict(_yaml(msg.data, topic).get("parameters") or {})
@@ -213,7 +211,7 @@ def load_recording(path, *, recover: bool = False) -> Recording:
     tuned = [s for s in summaries if s.get("status") in TUNED_STATUSES]
     if not tuned:
         last = summaries[-1]
-        raise ReplayError(f"no tuned result in {SUMMARY_TOPIC} (last status "
+        raise ReplayError(f"no tuned result in {TUNER_SUMMARY_TOPIC} (last status "
                           f"{last.get('status')!r}: {last.get('reason', '')}); nothing to "
                           "compare with")
     first = experiments[0].start

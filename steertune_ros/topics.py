@@ -1,0 +1,24 @@
+"""Topic names of the steertune_ros interface (no rclpy: bag tools use them without ROS).
+
+`steertune_ros.nodes.interfaces` documents each topic's type and QoS; the recorder writes the
+raw CAN frames under `CAN_RX_TOPIC` and `CAN_TX_TOPIC`.
+"""
+
+__all__ = [
+    "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
+    "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
+    "CONFIG_TOPIC", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "BRIDGE_CONFIG_TOPIC",
+]
+
+ANGLE_TOPIC = "/steering/angle"
+VALVE_CMD_TOPIC = "/steering/valve_cmd"
+REFERENCE_TOPIC = "/steering/reference"
+CONTROLLER_OUTPUT_TOPIC = "/controller/output"
+RAMP_DATA_TOPIC = "/ramp_experiment/data"
+STEP_DATA_TOPIC = "/step_experiment/data"
+TUNER_SUMMARY_TOPIC = "/tuner/summary"
+VALIDATION_TOPIC = "/controller/validation"
+CONFIG_TOPIC = "~/config"                      # relative: /<node>/config
+BRIDGE_CONFIG_TOPIC = "/can_bridge/config"
+CAN_RX_TOPIC = "/can/rx"                       # bag only: angle-sensor (and unknown) frames
+CAN_TX_TOPIC = "/can/tx"                       # bag only: valve frames
