@@ -34,6 +34,7 @@ __all__ = [
     "StepExperiment",
     "records_to_array",
     "records_from_array",
+    "array_from_message",
     "RECORD_FIELDS",
     "RETURN_BASE_MAX",
 ]
@@ -109,6 +110,24 @@ def records_to_array(records) -> np.ndarray:
     if not rows:
         return np.zeros((0, len(RECORD_FIELDS)))
     return np.vstack(rows)
+
+
+def array_from_message(msg) -> np.ndarray:
+    """Unpack experiment data packed as a std_msgs/Float64MultiArray (raises ExperimentError).
+
+    `msg` is anything with ``layout.dim`` and ``data`` as that message has them: an rclpy
+    message, or one decoded from a bag by mcap_ros2. The layout must be
+    ``[sample, RECORD_FIELDS]``.
+    """
+    dims = msg.layout.dim
+    if len(dims) != 2 or dims[1].label != ",".join(RECORD_FIELDS):
+        raise ExperimentError("experiment data layout must be [sample, "
+                              f"{','.join(RECORD_FIELDS)}]")
+    data = np.asarray(msg.data, dtype=float)
+    if data.size != dims[0].size * dims[1].size:
+        raise ExperimentError(f"experiment data holds {data.size} values, layout says "
+                              f"{dims[0].size} x {dims[1].size}")
+    return data.reshape(dims[0].size, dims[1].size)
 
 
 def records_from_array(data) -> list:

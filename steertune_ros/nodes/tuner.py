@@ -16,7 +16,6 @@ import os
 import tempfile
 from pathlib import Path
 
-import numpy as np
 import yaml
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import SetParametersAtomically
@@ -24,30 +23,17 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
-from ..core.experiments import RECORD_FIELDS, ExperimentError, records_from_array
+from ..core.experiments import ExperimentError, array_from_message, records_from_array
 from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_plant,
                              response_lag_samples, tune)
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
                          STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC)
 from .spin import spin_node
 
-__all__ = ["Tuner", "TUNING_PARAMETERS", "array_from_message", "write_params_file", "main"]
+__all__ = ["Tuner", "TUNING_PARAMETERS", "write_params_file", "main"]
 
 TUNING_PARAMETERS = ("rule", "fit_delay", "g", "Ts")
 """The tuner parameters a result depends on; a tuned summary carries them (for replay)."""
-
-
-def array_from_message(msg: Float64MultiArray) -> np.ndarray:
-    """Unpack experiment data published by an experiment node (raises ExperimentError)."""
-    dims = msg.layout.dim
-    if len(dims) != 2 or dims[1].label != ",".join(RECORD_FIELDS):
-        raise ExperimentError("experiment data layout must be [sample, "
-                              f"{','.join(RECORD_FIELDS)}]")
-    data = np.asarray(msg.data, dtype=float)
-    if data.size != dims[0].size * dims[1].size:
-        raise ExperimentError(f"experiment data holds {data.size} values, layout says "
-                              f"{dims[0].size} x {dims[1].size}")
-    return data.reshape(dims[0].size, dims[1].size)
 
 
 def write_params_file(path: str, node_name: str, params: dict) -> None:

@@ -30,7 +30,7 @@ import yaml
 
 from ..bag.reader import BagReader
 from ..bag.writer import CAN_FRAME_TYPE, BagError
-from ..core.experiments import RECORD_FIELDS
+from ..core.experiments import ExperimentError, array_from_message
 from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC
 
 __all__ = ["ReplayError", "RecordedFrame", "RecordedExperiment", "Recording", "load_recording",
@@ -118,16 +118,13 @@ def _yaml(text: str, what: str) -> dict:
 
 
 def _float_array(msg, topic: str) -> np.ndarray:
-    dims = list(msg.layout.dim)
-    if len(dims) != 2 or dims[1].label != ",".join(RECORD_FIELDS):
-        raise ReplayError(f"{topic}: layout must be [sample, {','.join(RECORD_FIELDS)}]")
-    data = np.asarray(msg.data, dtype=float)
-    if data.size != dims[0].size * dims[1].size:
-        raise ReplayError(f"{topic}: holds {data.size} values, layout says "
-                          f"{dims[0].size} x {dims[1].size}")
+    try:
+        data = array_from_message(msg)
+    except ExperimentError as exc:
+        raise ReplayError(f"{topic}: {exc}") from None
     if data.size == 0:
         raise ReplayError(f"{topic}: the experiment recorded no samples")
-    return data.reshape(dims[0].size, dims[1].size)
+    return data
 
 
 def _check_topics(reader: BagReader) -> None:
