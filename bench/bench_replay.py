@@ -69,8 +69,7 @@ def main(argv=None) -> int:
     worst = float("inf")
     for bag in bags:
         rec = load_recording(bag)
-        span = max(e.data[-1, 0] for e in rec.experiments) - \
-            min(e.start for e in rec.experiments)
+        span = rec.experiment_span
         walls = []
         for _ in range(args.repeat):
             result = replay_recording(rec, mode="tuner")

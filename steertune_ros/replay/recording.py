@@ -102,6 +102,12 @@ class Recording:
         return next(e for e in self.experiments if e.name == name)
 
     @property
+    def experiment_span(self) -> float:
+        """Seconds from the first experiment's start to the last experiment sample."""
+        return max(e.data[-1, 0] for e in self.experiments) - \
+            min(e.start for e in self.experiments)
+
+    @property
     def duration(self) -> float:
         """Seconds of frames replay plays (first experiment start to the last frame it needs)."""
         return self.frames[-1].t - self.frames[0].t if self.frames else 0.0

@@ -91,8 +91,7 @@ class _Player(Node):
 
     def __init__(self, **kwargs):
         super().__init__("replay", **kwargs)
-        self.lock = threading.Lock()
-        self.summary = None
+        self.summary = None        # the newest /tuner/summary (replaced whole, never mutated)
         self.clock_pub = self.create_publisher(Clock, "/clock", 10,
                                                event_callbacks=NO_QOS_EVENTS_PUB)
         self.data_pubs = {  # tuner mode: the recorded experiment data, as the nodes sent it
@@ -106,8 +105,7 @@ class _Player(Node):
                                  event_callbacks=NO_QOS_EVENTS_SUB)
 
     def _on_summary(self, msg):
-        with self.lock:
-            self.summary = yaml.safe_load(msg.data)
+        self.summary = yaml.safe_load(msg.data)
 
     def publish_clock(self, t: float) -> None:
         clock = Clock()
@@ -216,7 +214,7 @@ class _Session:
         """Wait for the tuner's final word (a tuning or a rejection)."""
         def done():
             s = self.player.summary
-            if s and (s.get("status") in TUNED_STATUSES or (s.get("status") == "rejected")):
+            if s and (s.get("status") in TUNED_STATUSES or s.get("status") == "rejected"):
                 return s
             return None
         return self.wait("the tuner's result", done)
@@ -258,18 +256,17 @@ def _play_frames(session: _Session, result: ReplayResult, rate: float,
             if delay > 0:
                 time.sleep(delay)
         running = any(n.running for n in nodes.values())
+        msg = can.Message(arbitration_id=frame.can_id, data=frame.data,
+                          is_extended_id=frame.is_extended, is_error_frame=frame.is_error,
+                          timestamp=frame.t)
         counter = None
         if frame.can_id == protocol.angle_frame_id and not frame.is_error:
-            msg = can.Message(arbitration_id=frame.can_id, data=frame.data,
-                              is_extended_id=frame.is_extended, timestamp=frame.t)
             try:
                 counter = protocol.decode_angle(msg).counter
             except ProtocolError:
                 counter = None
         player.publish_clock(frame.t)
-        bus.send(can.Message(arbitration_id=frame.can_id, data=frame.data,
-                             is_extended_id=frame.is_extended, is_error_frame=frame.is_error,
-                             timestamp=frame.t))
+        bus.send(msg)
         result.frames += 1
         name = starts.get(round(frame.t * 1e9))
         if name is not None and name not in started:
@@ -356,12 +353,10 @@ def replay_recording(recording: Recording, *, mode: str = "can", rate: float = 0
             for exp in recording.experiments:
                 session.player.data_pubs[exp.name].publish(
                     records_message(records_from_array(exp.data)))
-                if exp.name == "ramp_experiment":
+                if exp.name == "ramp_experiment":   # the step needs the tuner's deadband first
                     session.wait("the deadband", lambda: (session.player.summary or {}).get(
-                        "stage") in ("deadband", "plant", "tuning") and
-                        session.player.summary.get("status") != "waiting")
-            result.recorded_seconds = max(e.data[-1, 0] for e in recording.experiments) - \
-                min(e.start for e in recording.experiments)
+                        "status", "waiting") != "waiting")
+            result.recorded_seconds = recording.experiment_span
         if not result.reason:
             summary = session.tuner_result()
             result.summary = summary
