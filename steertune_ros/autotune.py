@@ -25,7 +25,6 @@ import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -45,6 +44,7 @@ from .nodes.interfaces import (LATCHED_QOS, NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOP
 from .nodes.ramp_experiment import RampExperimentNode
 from .nodes.recorder import Recorder
 from .nodes.sim_vehicle import SimVehicle, load_plant_config
+from .nodes.spin import ExecutorThreads, destroy_nodes
 from .nodes.step_experiment import StepExperimentNode
 from .nodes.tuner import Tuner
 
@@ -164,8 +164,7 @@ class Autotune:
         rclpy.init(args=init_args, context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.nodes = []
-        self.executors = []
-        self._threads = []
+        self.executors = None     # ExecutorThreads once started
         self.sim = None
         self.bridge = None
         self.recorder = None
@@ -208,22 +207,10 @@ class Autotune:
         # The 100 Hz path (bridge, experiments, controller) gets an executor of its own so its
         # wait set stays small; recording, tuning and monitoring run beside it.
         own = [self.bridge, self.ramp, self.step, self.controller, self.recorder]
-        self.executors = [SingleThreadedExecutor(context=self.context) for _ in own] + \
-            [SingleThreadedExecutor(context=self.context)]
-        for node in self.nodes:
-            self.executors[own.index(node) if node in own else -1].add_node(node)
-        self._threads = [threading.Thread(target=self._spin, args=(ex,), name=f"executor{i}",
-                                          daemon=True) for i, ex in enumerate(self.executors)]
-        for thread in self._threads:
-            thread.start()
+        rest = [node for node in self.nodes if node not in own]
+        self.executors = ExecutorThreads(self.context, [[node] for node in own] + [rest])
         if self.sim is not None:
             self.sim.start_background()
-
-    def _spin(self, executor) -> None:
-        try:
-            executor.spin()
-        except Exception as exc:  # noqa: BLE001 - surface executor faults to the run
-            self._spin_error = exc
 
     # ----------------------------------------------------------------------------- helpers
     def _say(self, text: str) -> None:
@@ -237,8 +224,8 @@ class Autotune:
             value = predicate()
             if value:
                 return value
-            if getattr(self, "_spin_error", None):
-                raise AutotuneError(f"executor failed: {self._spin_error}")
+            if self.executors is not None and self.executors.error is not None:
+                raise AutotuneError(f"executor failed: {self.executors.error}")
             self._progress(what)
             time.sleep(0.02)
         raise AutotuneError(f"timed out waiting for {what}")
@@ -398,19 +385,11 @@ class Autotune:
             self.bridge.close()          # zero current now, ignore later commands
         if self.sim is not None:
             self.sim.stop()
-        for executor in self.executors:
-            executor.shutdown(timeout_sec=10.0)
-        for thread in self._threads:
-            thread.join(timeout=10.0)
-            if thread.is_alive():
-                print(f"autotune: {thread.name} did not stop", file=sys.stderr)
-        self.executors, self._threads = [], []
-        for node in reversed(self.nodes):
-            try:
-                node.destroy_node()
-            except Exception as exc:  # noqa: BLE001 - keep tearing down the rest
-                print(f"autotune: error while destroying {node.get_name()}: {exc}",
-                      file=sys.stderr)
+        if self.executors is not None:
+            for name in self.executors.stop(timeout=10.0):
+                print(f"autotune: {name} did not stop", file=sys.stderr)
+        for name, exc in destroy_nodes(self.nodes):
+            print(f"autotune: error while destroying {name}: {exc}", file=sys.stderr)
         self.nodes = []
         rclpy.try_shutdown(context=self.context)
 

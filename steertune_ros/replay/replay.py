@@ -30,7 +30,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import threading
 import time
 import uuid
 from dataclasses import dataclass, field
@@ -39,7 +38,6 @@ import can
 import rclpy
 import yaml
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -55,6 +53,7 @@ from ..nodes.interfaces import (ANGLE_TOPIC, LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_
                                 RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC,
                                 VALVE_CMD_TOPIC, sec_to_stamp)
 from ..nodes.ramp_experiment import RampExperimentNode
+from ..nodes.spin import ExecutorThreads, destroy_nodes
 from ..nodes.step_experiment import StepExperimentNode
 from ..nodes.tuner import TUNING_PARAMETERS, Tuner
 from ..core.experiments import records_from_array, records_to_array
@@ -133,9 +132,9 @@ class _Session:
         self.context = Context()
         rclpy.init(args=["replay"], context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.nodes, self.executors, self.threads = [], [], []
+        self.nodes = []
+        self.executors = None     # ExecutorThreads once built
         self.bus = None
-        self.error = None
         self.dbc_file = dbc_file
 
     def node(self, cls, parameters):
@@ -167,14 +166,8 @@ class _Session:
                 self.experiments[exp.name] = self.node(cls, _overrides(exp.parameters))
             self.protocol = SteeringProtocol(self.dbc_file or None)
             self.bus = open_bus("virtual", self.channel, preserve_timestamps=True)
-        self.executors = [SingleThreadedExecutor(context=self.context) for _ in self.nodes]
-        for executor, node in zip(self.executors, self.nodes):
-            executor.add_node(node)
-        self.threads = [threading.Thread(target=self._spin, args=(ex,), daemon=True,
-                                         name=f"replay_executor{i}")
-                        for i, ex in enumerate(self.executors)]
-        for thread in self.threads:
-            thread.start()
+        self.executors = ExecutorThreads(self.context, [[node] for node in self.nodes],
+                                         name="replay_executor")
         self._wait_for_graph()
 
     def _wait_for_graph(self) -> None:
@@ -192,20 +185,14 @@ class _Session:
         except TimeoutError as exc:
             raise ReplayError(f"the replay's nodes did not connect: {exc}") from None
 
-    def _spin(self, executor) -> None:
-        try:
-            executor.spin()
-        except Exception as exc:  # noqa: BLE001 - surface executor faults
-            self.error = exc
-
     def wait(self, what: str, predicate, timeout=None):
         deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
         while True:
             value = predicate()
             if value:
                 return value
-            if self.error is not None:
-                raise ReplayError(f"executor failed: {self.error}")
+            if self.executors is not None and self.executors.error is not None:
+                raise ReplayError(f"executor failed: {self.executors.error}")
             if time.monotonic() >= deadline:
                 raise TimeoutError(f"timed out waiting for {what}")
             time.sleep(0.0005)
@@ -225,15 +212,9 @@ class _Session:
         bridge = getattr(self, "bridge", None)
         if bridge is not None:
             bridge.close()
-        for executor in self.executors:
-            executor.shutdown(timeout_sec=10.0)
-        for thread in self.threads:
-            thread.join(timeout=10.0)
-        for node in reversed(self.nodes):
-            try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001 - tear down the rest
-                pass
+        if self.executors is not None:
+            self.executors.stop(timeout=10.0)
+        destroy_nodes(self.nodes)     # best effort: a replay's verdict is already made
         rclpy.try_shutdown(context=self.context)
 
 
