@@ -90,7 +90,9 @@ def test_golden_bags_cover_both_orders_an_asymmetric_deadband_and_a_delay():
     assert summaries["golden_delay"]["controller"]["input_delay"] > 0
 
 
-def test_a_deliberate_tuner_change_makes_the_replay_fail(monkeypatch, capsys):
+@pytest.fixture
+def detuned_tuner(monkeypatch):
+    """A deliberate change to the tuner: every bandwidth it derives is 5 % higher."""
     real_tune = tuner_module.tune
 
     def detuned(*args, **kwargs):
@@ -99,6 +101,9 @@ def test_a_deliberate_tuner_change_makes_the_replay_fail(monkeypatch, capsys):
         return dataclasses.replace(report, tuning=tuning)
 
     monkeypatch.setattr(tuner_module, "tune", detuned)
+
+
+def test_a_deliberate_tuner_change_makes_the_replay_fail(detuned_tuner, capsys):
     rc = replay.main([str(GOLDEN["golden_fast"]), "--mode", "tuner"])
     out = capsys.readouterr().out
     assert rc == 1, out
@@ -109,15 +114,7 @@ def test_a_deliberate_tuner_change_makes_the_replay_fail(monkeypatch, capsys):
     assert any(s.startswith("ok") and "plant.K" in s for s in out.splitlines())
 
 
-def test_a_loosened_tolerance_accepts_the_change(monkeypatch, capsys):
-    real_tune = tuner_module.tune
-
-    def detuned(*args, **kwargs):
-        report = real_tune(*args, **kwargs)
-        return dataclasses.replace(report, tuning=dataclasses.replace(
-            report.tuning, omega_cl=report.tuning.omega_cl * 1.05))
-
-    monkeypatch.setattr(tuner_module, "tune", detuned)
+def test_a_loosened_tolerance_accepts_the_change(detuned_tuner, capsys):
     assert replay.main([str(GOLDEN["golden_fast"]), "--mode", "tuner",
                         "--tolerance", "controller.omega_cl=6%"]) == 0
     assert "PASS" in capsys.readouterr().out

@@ -61,12 +61,10 @@ class TunerRig:
 
     def publish(self, topic: str, data: np.ndarray):
         """Publish experiment data and wait for the tuner's next summary."""
-        n = len(self.summaries)
-        self.pubs[topic].publish(records_message(records_from_array(data)))
-        return self.ros.wait_for(lambda: len(self.summaries) > n and self.summaries[-1],
-                                 f"the tuner's answer to {topic}", timeout=60.0)
+        return self.publish_raw(topic, records_message(records_from_array(data)))
 
     def publish_raw(self, topic: str, msg):
+        """Publish a data message as given and wait for the tuner's next summary."""
         n = len(self.summaries)
         self.pubs[topic].publish(msg)
         return self.ros.wait_for(lambda: len(self.summaries) > n and self.summaries[-1],
