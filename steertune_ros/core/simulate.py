@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from numbers import Integral
-from typing import Callable, Mapping, Optional
+from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 from numpy.random import PCG64, Generator
@@ -243,7 +243,8 @@ def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference,
 # --------------------------------------------------------------------------
 
 _TUNING_KEYS = ('order', 'b0', 'omega_cl', 'k_eso', 'half_gain', 'input_delay', 'd_hat', 'g',
-                'u_min', 'u_max')
+                'd_hat_neg', 'd_stop', 'd_stop_neg', 'u_min', 'u_max')
+_DEADBAND_KEYS = ('d_hat', 'd_hat_neg', 'd_stop', 'd_stop_neg')
 
 
 def _tuning_arrays(tunings: Mapping) -> dict:
@@ -255,8 +256,10 @@ def _tuning_arrays(tunings: Mapping) -> dict:
     for key in ('order', 'b0', 'omega_cl', 'k_eso'):
         if key not in tunings:
             raise SimulationError(f'tunings is missing the required key {key!r}')
-    if ('g' in tunings) and ('d_hat' not in tunings):
-        raise SimulationError("tunings has 'g' but no 'd_hat': g is the window of the compensator")
+    for key in ('g', 'd_hat_neg', 'd_stop', 'd_stop_neg'):
+        if key in tunings and 'd_hat' not in tunings:
+            raise SimulationError(f"tunings has {key!r} but no 'd_hat': {key} belongs to the "
+                                  "compensator")
     raw = {
         'order': np.asarray(tunings['order']),
         'b0': np.asarray(tunings['b0'], dtype=float),
@@ -268,9 +271,14 @@ def _tuning_arrays(tunings: Mapping) -> dict:
         'u_max': np.asarray(tunings.get('u_max', 1.0), dtype=float),
     }
     compensate = 'd_hat' in tunings
+    hysteresis = compensate and ('d_stop' in tunings or 'd_stop_neg' in tunings)
     if compensate:
         raw['d_hat'] = np.asarray(tunings['d_hat'], dtype=float)
+        raw['d_hat_neg'] = np.asarray(tunings.get('d_hat_neg', raw['d_hat']), dtype=float)
         raw['g'] = np.asarray(tunings.get('g', 0.1), dtype=float)
+    if hysteresis:
+        raw['d_stop'] = np.asarray(tunings.get('d_stop', raw['d_hat']), dtype=float)
+        raw['d_stop_neg'] = np.asarray(tunings.get('d_stop_neg', raw['d_hat_neg']), dtype=float)
     for key, a in raw.items():
         if a.ndim > 1:
             raise SimulationError(f'tuning {key!r} must be a scalar or 1-D, got shape {a.shape}')
@@ -290,20 +298,57 @@ def _tuning_arrays(tunings: Mapping) -> dict:
     dl = out['input_delay']
     if not np.issubdtype(dl.dtype, np.integer):
         raise SimulationError(f'input_delay must be integer samples, got dtype {dl.dtype}')
-    for key in ('b0', 'omega_cl', 'k_eso', 'd_hat', 'g'):
+    for key in ('b0', 'omega_cl', 'k_eso', 'g') + _DEADBAND_KEYS:
         if key in out and not np.all(np.isfinite(out[key])):
             raise SimulationError(f'tuning {key!r} contains NaN or inf')
+    if hysteresis and (np.any(out['d_stop'] > out['d_hat'])
+                       or np.any(out['d_stop_neg'] > out['d_hat_neg'])):
+        raise SimulationError('stop half-widths d_stop/d_stop_neg must not exceed the start '
+                              'half-widths d_hat/d_hat_neg')
     out['compensate'] = compensate
+    out['hysteresis'] = hysteresis
     return out
 
 
-def _practical_inverse(u, d, gain, g, v_max):
-    """Vectorised symmetric eq. (3.5), same operations as ``Deadband.practical_inverse``."""
-    u = np.clip(u, -1.0, 1.0)
-    pos = d + (u - g) * gain
-    neg = -d + (u + g) * gain
-    win = (d / g) * u
-    return np.where(u > g, pos, np.where(u < -g, neg, win))
+def _practical_inverse(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
+    """Vectorised eq. (3.5) per column, the same operations as ``Deadband.practical_inverse``.
+
+    ``gain_pos = (v_max - d_pos) / (1 - g)`` and ``gain_neg`` likewise, computed by the caller.
+    """
+    pos = d_pos + (u - g) * gain_pos
+    neg = -d_neg + (u + g) * gain_neg
+    win = np.where(u >= 0.0, (d_pos / g) * u, (d_neg / g) * u)
+    return np.clip(np.where(u > g, pos, np.where(u < -g, neg, win)), -v_max, v_max)
+
+
+class _BatchCompensator:
+    """Vectorised deadband compensator: (3.5), or ``HysteresisInverse`` when stops are given."""
+
+    def __init__(self, tun: dict, idx: np.ndarray, v_max: float) -> None:
+        self.v_max = v_max
+        g = self.g = tun['g'][idx]
+
+        def band(d_pos, d_neg):
+            return d_pos, d_neg, (v_max - d_pos) / (1.0 - g), (v_max - d_neg) / (1.0 - g)
+
+        self.start = band(tun['d_hat'][idx], tun['d_hat_neg'][idx])
+        self.stop = band(tun['d_stop'][idx], tun['d_stop_neg'][idx]) if tun['hysteresis'] \
+            else None
+        self.prev = None
+        self.use_stop = np.zeros(idx.size, dtype=bool)
+
+    def __call__(self, u: np.ndarray) -> np.ndarray:
+        u = np.clip(u, -1.0, 1.0)
+        if self.stop is None:
+            return _practical_inverse(u, *self.start, self.g, self.v_max)
+        prev = self.prev
+        if prev is not None:
+            rest = (u == 0.0) | ((u > 0.0) != (prev > 0.0)) | (prev == 0.0)
+            a, b = np.abs(u), np.abs(prev)
+            self.use_stop = np.where(rest | (a > b), False, np.where(a < b, True, self.use_stop))
+        self.prev = u
+        band = [np.where(self.use_stop, stop, start) for start, stop in zip(self.start, self.stop)]
+        return _practical_inverse(u, *band, self.g, self.v_max)
 
 
 def _windows_arrays(t: np.ndarray, r: np.ndarray):
@@ -315,25 +360,40 @@ def _windows_arrays(t: np.ndarray, r: np.ndarray):
 
 
 class _BatchPlant:
-    """Vectorised copy of :class:`SteeringPlant` for M plants driven in lockstep."""
+    """Vectorised copies of :class:`SteeringPlant` for M plants driven in lockstep.
 
-    def __init__(self, cfg: PlantConfig, M: int) -> None:
-        Phi, G0, G1, m, _ = zoh_delay_matrices(cfg.K, cfg.tau, cfg.Ts, cfg.delay)
-        self.p = tuple(float(v) for v in Phi.ravel())
-        self.g0 = tuple(float(v) for v in G0)
-        self.g1 = tuple(float(v) for v in G1)
-        self.m = m
-        self.v_max = float(cfg.v_max)
-        self.d_pos, self.d_neg = float(cfg.d_pos), float(cfg.d_neg)
-        self.s_pos, self.s_neg = cfg.stop_pos, cfg.stop_neg
+    ``configs`` holds one `PlantConfig` per column (they may differ in every parameter except
+    ``Ts`` and ``v_max``); each column follows the scalar plant's equations exactly.
+    """
+
+    def __init__(self, configs) -> None:
+        M = len(configs)
+        mats = [zoh_delay_matrices(c.K, c.tau, c.Ts, c.delay) for c in configs]
+
+        def col(values):
+            return np.array(values, dtype=float)
+
+        self.p = tuple(col([m[0].ravel()[i] for m in mats]) for i in range(4))
+        self.g0 = tuple(col([m[1][i] for m in mats]) for i in range(2))
+        self.g1 = tuple(col([m[2][i] for m in mats]) for i in range(2))
+        self.m = np.array([m[3] for m in mats], dtype=np.intp)
+        self.v_max = float(configs[0].v_max)
+        self.d_pos = col([c.d_pos for c in configs])
+        self.d_neg = col([c.d_neg for c in configs])
+        self.s_pos = col([c.stop_pos for c in configs])
+        self.s_neg = col([c.stop_neg for c in configs])
         self.gain_pos = self.v_max - self.s_pos
         self.gain_neg = self.v_max - self.s_neg
-        self.g_min, self.g_max = float(cfg.gamma_min), float(cfg.gamma_max)
+        self.g_min = col([c.gamma_min for c in configs])
+        self.g_max = col([c.gamma_max for c in configs])
         self.x1 = np.zeros(M)
         self.x2 = np.zeros(M)
         self.open_pos = np.zeros(M, dtype=bool)
         self.open_neg = np.zeros(M, dtype=bool)
-        self.hist = np.zeros((m + 2, M))      # ring: slot k mod (m+2) holds u_LTI[k]
+        self.L = int(self.m.max()) + 2
+        self.hist = np.zeros((self.L, M))      # ring: slot k mod L holds u_LTI[k]
+        self.cols = np.arange(M)
+        self.m_common = int(self.m[0]) if np.all(self.m == self.m[0]) else None
         self.k = 0
 
     def advance(self, u: np.ndarray) -> None:
@@ -342,11 +402,15 @@ class _BatchPlant:
         self.open_neg = (u < -self.d_neg) | (self.open_neg & (u < -self.s_neg))
         lti = np.where(self.open_pos, (u - self.s_pos) / self.gain_pos,
                        np.where(self.open_neg, (u + self.s_neg) / self.gain_neg, 0.0))
-        L = self.m + 2
+        L = self.L
         k = self.k
         self.hist[k % L] = lti
-        u0 = self.hist[(k - self.m) % L]
-        u1 = self.hist[(k - self.m - 1) % L]
+        if self.m_common is not None:
+            u0 = self.hist[(k - self.m_common) % L]
+            u1 = self.hist[(k - self.m_common - 1) % L]
+        else:
+            u0 = self.hist[(k - self.m) % L, self.cols]
+            u1 = self.hist[(k - self.m - 1) % L, self.cols]
         self.k = k + 1
         p11, p12, p21, p22 = self.p
         x1, x2 = self.x1, self.x2
@@ -361,22 +425,25 @@ class _BatchPlant:
         self.x1, self.x2 = n1, n2
 
 
-def _run_group(cfg: PlantConfig, tun: dict, idx: np.ndarray, r: np.ndarray, noise: np.ndarray,
+def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, noise: np.ndarray,
                windows, f_c: float, keep_signals: bool):
-    """Simulate the tunings ``idx`` (one order) and return their metrics (and signals)."""
+    """Simulate the tunings ``idx`` (one order) and return their metrics (and signals).
+
+    ``configs`` holds each column's plant; ``noise`` is one shared draw per sample, shape (n,),
+    or one per sample and column, shape (n, M_total).
+    """
     n = r.size
     M = idx.size
-    Ts = float(cfg.Ts)
+    cfgs = [configs[i] for i in idx]
+    Ts = float(cfgs[0].Ts)
     ctrl = BatchErrorAdrc.from_arrays(
         int(tun['order'][idx[0]]), tun['b0'][idx], tun['omega_cl'][idx], tun['k_eso'][idx],
         Ts, tun['half_gain'][idx], tun['u_min'][idx], tun['u_max'][idx], tun['input_delay'][idx])
-    plant = _BatchPlant(cfg, M)
+    plant = _BatchPlant(cfgs)
     v_max = plant.v_max
-    if tun['compensate']:
-        d = tun['d_hat'][idx]
-        g = tun['g'][idx]
-        gain = (v_max - d) / (1.0 - g)
-    sigma = float(cfg.noise_sigma)
+    compensator = _BatchCompensator(tun, idx, v_max) if tun['compensate'] else None
+    sigmas = {float(c.noise_sigma) for c in cfgs}
+    sigma = sigmas.pop() if len(sigmas) == 1 else np.array([float(c.noise_sigma) for c in cfgs])
     U = np.empty((n, M))
     sig = None
     if keep_signals:
@@ -393,7 +460,7 @@ def _run_group(cfg: PlantConfig, tun: dict, idx: np.ndarray, r: np.ndarray, nois
     total = np.zeros(M)
     e2_prev = None
     rl = r.tolist()
-    zl = noise.tolist()
+    zl = noise.tolist() if noise.ndim == 1 else np.ascontiguousarray(noise[:, idx])
     for k in range(n):
         angle = plant.x1
         y = angle + sigma * zl[k]
@@ -412,8 +479,8 @@ def _run_group(cfg: PlantConfig, tun: dict, idx: np.ndarray, r: np.ndarray, nois
             acc = np.zeros(M)
             active = True
         e2_prev = e2
-        if tun['compensate']:
-            uv = _practical_inverse(u, d, gain, g, v_max)
+        if compensator is not None:
+            uv = compensator(u)
         else:
             uv = v_max * u
         if keep_signals:
@@ -452,34 +519,67 @@ def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndar
     return out
 
 
-def batch_closed_loop(plant_config: PlantConfig, tunings: Mapping, reference, *,
+def _plant_configs(plant_config, tun: dict) -> list:
+    """Return one plant per tuning column (broadcasting a single plant or a single tuning)."""
+    if isinstance(plant_config, PlantConfig):
+        return [plant_config] * tun['b0'].size
+    if isinstance(plant_config, (str, bytes, Mapping)) or not isinstance(plant_config, Sequence):
+        raise SimulationError(f'plant_config must be a PlantConfig or a sequence of them, got '
+                              f'{type(plant_config).__name__}')
+    configs = list(plant_config)
+    bad = [type(c).__name__ for c in configs if not isinstance(c, PlantConfig)]
+    if not configs or bad:
+        raise SimulationError(f'plant_config must hold PlantConfig instances, got {bad or "none"}')
+    M = tun['b0'].size
+    if M == 1 and len(configs) > 1:
+        for key, value in tun.items():
+            if isinstance(value, np.ndarray):
+                tun[key] = np.repeat(value, len(configs))
+    elif len(configs) != M:
+        raise SimulationError(f'{len(configs)} plants for {M} tunings: give one plant, or one '
+                              'per tuning')
+    for c in configs[1:]:
+        if c.Ts != configs[0].Ts or c.v_max != configs[0].v_max:
+            raise SimulationError('all plants of a batch must share Ts and v_max, got '
+                                  f'Ts {c.Ts} / {configs[0].Ts}, v_max {c.v_max} / '
+                                  f'{configs[0].v_max}')
+    return configs
+
+
+def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
                       seed: Optional[int] = None, f_ref_max: float = 0.3,
                       chunk: int = 2000, return_signals: bool = False) -> dict:
-    """Simulate M candidate tunings on copies of one plant sharing one noise realisation.
+    """Simulate M candidate tunings on copies of one plant (or on M plants) in lockstep.
 
     Each column m is the loop of :func:`simulate_closed_loop` with
     ``ErrorAdrc(AdrcParams(order[m], b0[m], omega_cl[m], k_eso[m], Ts, half_gain[m], u_min[m],
     u_max[m], input_delay[m]))``, the compensator
-    ``Deadband.symmetric(d_hat[m], V_max).practical_inverse(., g[m])`` (none if ``d_hat`` is
-    absent) and a fresh ``SteeringPlant(plant_config with seed)``; the signals agree with those
+    ``Deadband(d_hat[m], d_hat_neg[m], V_max).practical_inverse(., g[m])`` (none if ``d_hat`` is
+    absent; ``HysteresisInverse`` with the stop half-widths ``d_stop``/``d_stop_neg`` when those
+    are given) and a fresh ``SteeringPlant(plant_config with seed)``; the signals agree with those
     scalar runs bit for bit. The metrics are those of :meth:`ClosedLoopResult.metrics`, computed
     on the whole batch at once (NRMSE accumulated online per half-period window, so only the
     command history is stored; agreement with :func:`metrics.nrmse` is to rounding).
 
     Parameters
     ----------
-    plant_config : PlantConfig
-        The plant (its ``Ts`` is the simulation sample time).
+    plant_config : PlantConfig or sequence of PlantConfig
+        The plant every tuning runs on, or one plant per tuning (a single tuning is then run on
+        each); its ``Ts`` is the simulation sample time, and all plants share ``Ts`` and
+        ``v_max``.
     tunings : mapping
         Arrays (or scalars) broadcast to a common length M: ``order`` (1 or 2; mixed orders are
         run as separate groups), ``b0``, ``omega_cl``, ``k_eso``, optional ``half_gain``
         (default True), ``input_delay`` (default 0), ``u_min``/``u_max`` (default -1/1),
-        ``d_hat`` (deadband estimate in valve units; absent: no compensator) and ``g``
-        (window of (3.5), default 0.1).
+        ``d_hat`` (deadband estimate in valve units; absent: no compensator; the positive side
+        when ``d_hat_neg`` is given for the negative one), ``g`` (window of (3.5), default 0.1)
+        and, for the direction-aware inverse, ``d_stop``/``d_stop_neg`` (stop half-widths,
+        default the start ones).
     reference : array_like, shape (N,)
         Reference sampled every Ts.
     seed : int, optional
-        Noise seed; default ``plant_config.seed``.
+        Noise seed shared by all columns; default each plant's own ``seed`` (columns on plants
+        with the same seed share the realisation).
     f_ref_max : float
         Highest reference frequency [Hz] for the HFR cutoff.
     chunk : int
@@ -501,35 +601,39 @@ def batch_closed_loop(plant_config: PlantConfig, tunings: Mapping, reference, *,
     steertune_ros.core.adrc.AdrcError
         If a tuning is not a valid ADRC (e.g. ``b0 <= 0``).
     """
-    if not isinstance(plant_config, PlantConfig):
-        raise SimulationError(f'plant_config must be a PlantConfig, got '
-                              f'{type(plant_config).__name__}')
     r = _reference(reference)
     tun = _tuning_arrays(tunings)
+    configs = _plant_configs(plant_config, tun)
+    M = tun['b0'].size
     if tun['compensate']:
-        v_max = float(plant_config.v_max)
-        d, g = tun['d_hat'], tun['g']
-        if np.any(d < 0.0) or np.any(d >= v_max):
-            raise SimulationError(f'd_hat must lie in [0, v_max={v_max}), got range '
-                                  f'[{d.min()}, {d.max()}]')
+        v_max = float(configs[0].v_max)
+        g = tun['g']
+        for key in _DEADBAND_KEYS:
+            d = tun.get(key)
+            if d is not None and (np.any(d < 0.0) or np.any(d >= v_max)):
+                raise SimulationError(f'{key} must lie in [0, v_max={v_max}), got range '
+                                      f'[{d.min()}, {d.max()}]')
         if np.any(g <= 0.0) or np.any(g >= 1.0):
             raise SimulationError(f'g must lie in (0, 1), got range [{g.min()}, {g.max()}]')
-    if seed is None:
-        seed = plant_config.seed
-    if isinstance(seed, bool) or not isinstance(seed, (Integral, np.integer)) or seed < 0:
-        raise SimulationError(f'seed must be a non-negative int, got {seed!r}')
+    seeds = [seed] if seed is not None else sorted({c.seed for c in configs})
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, (Integral, np.integer)) or s < 0:
+            raise SimulationError(f'seed must be a non-negative int, got {s!r}')
     if isinstance(chunk, bool) or not isinstance(chunk, Integral) or chunk < 1:
         raise SimulationError(f'chunk must be a positive int, got {chunk!r}')
     f_c = hfr_cutoff(f_ref_max)
-    Ts = float(plant_config.Ts)
+    Ts = float(configs[0].Ts)
     if not f_c < 0.5 / Ts:
         raise SimulationError(f'HFR cutoff {f_c} Hz is not below Nyquist {0.5 / Ts} Hz')
     n = r.size
     # One draw per measurement; the scalar plant draws them one by one in the same stream order.
-    noise = Generator(PCG64(int(seed))).standard_normal(n)
+    draws = {int(s): Generator(PCG64(int(s))).standard_normal(n) for s in seeds}
+    if len(draws) == 1:
+        noise = next(iter(draws.values()))
+    else:
+        noise = np.column_stack([draws[int(c.seed)] for c in configs])
     t = np.arange(n) * Ts
     windows = _windows_arrays(t, r)
-    M = tun['b0'].size
     result = {'nrmse': np.empty(M), 'hfr': np.empty(M), 'saturation': np.empty(M)}
     if return_signals:
         for name in ('y', 'angle', 'u_comp', 'u_valve'):
@@ -538,7 +642,7 @@ def batch_closed_loop(plant_config: PlantConfig, tunings: Mapping, reference, *,
         members = np.flatnonzero(tun['order'] == order)
         for a in range(0, members.size, chunk):
             idx = members[a:a + chunk]
-            out = _run_group(plant_config, tun, idx, r, noise, windows, f_c, return_signals)
+            out = _run_group(configs, tun, idx, r, noise, windows, f_c, return_signals)
             for key, value in out.items():
                 if value.ndim == 1:
                     result[key][idx] = value

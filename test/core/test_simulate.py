@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from steertune_ros.core.adrc import AdrcError, AdrcParams, ErrorAdrc
-from steertune_ros.core.deadband import Deadband
+from steertune_ros.core.deadband import Deadband, HysteresisInverse
 from steertune_ros.core.metrics import hfr, hfr_cutoff, nrmse
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
 from steertune_ros.core.reference import sine_sweep
@@ -209,3 +209,70 @@ def test_bad_arguments(short_sweep):
         batch_closed_loop(cfg, base, r[:1500], seed=-1)
     with pytest.raises(SimulationError, match='half-period'):
         batch_closed_loop(cfg, base, np.ones(100))
+
+
+def test_batch_direction_aware_compensator_equals_scalar_runs(short_sweep):
+    """Asymmetric and hysteresis compensators agree bit for bit with Deadband/HysteresisInverse."""
+    _, r = short_sweep
+    cfg = PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.5, d_neg=0.42, d_stop_pos=0.44,
+                      d_stop_neg=0.36, noise_sigma=0.002, seed=5)
+    tun = dict(order=1, b0=np.array([0.145, 0.3, 0.2]), omega_cl=np.array([2.0, 2.5, 1.5]),
+               k_eso=5.0, input_delay=np.array([0, 17, 17]), d_hat=np.array([0.5, 0.52, 0.48]),
+               d_hat_neg=np.array([0.42, 0.45, 0.4]), d_stop=np.array([0.44, 0.5, 0.48]),
+               d_stop_neg=np.array([0.36, 0.45, 0.3]), g=0.1)
+    out = batch_closed_loop(cfg, tun, r, return_signals=True)
+    for m in range(3):
+        p = AdrcParams(order=1, b0=tun['b0'][m], omega_cl=tun['omega_cl'][m], k_eso=5.0,
+                       input_delay=int(tun['input_delay'][m]))
+        comp = HysteresisInverse(Deadband(tun['d_hat'][m], tun['d_hat_neg'][m], 1.0),
+                                 Deadband(tun['d_stop'][m], tun['d_stop_neg'][m], 1.0), 0.1)
+        res = simulate_closed_loop(SteeringPlant(cfg), ErrorAdrc(p), r, compensator=comp)
+        for name in ('angle', 'u_comp', 'u_valve'):
+            np.testing.assert_array_equal(out[name][:, m], getattr(res, name),
+                                          err_msg=f'{name}, tuning {m}')
+    # asymmetric without hysteresis: the plain (3.5) with two half-widths
+    asym = {k: v for k, v in tun.items() if k not in ('d_stop', 'd_stop_neg')}
+    out = batch_closed_loop(cfg, asym, r, return_signals=True)
+    db = Deadband(0.52, 0.45, 1.0)
+    res = simulate_closed_loop(SteeringPlant(cfg), ErrorAdrc(AdrcParams(1, 0.3, 2.5, 5.0,
+                                                                        input_delay=17)), r,
+                               compensator=lambda u: db.practical_inverse(u, 0.1))
+    np.testing.assert_array_equal(out['u_valve'][:, 1], res.u_valve)
+
+
+def test_batch_rejects_stop_above_start(short_sweep):
+    _, r = short_sweep
+    with pytest.raises(SimulationError, match='must not exceed'):
+        batch_closed_loop(PlantConfig(), dict(order=1, b0=1.0, omega_cl=2.0, k_eso=5.0,
+                                              d_hat=0.3, d_stop=0.4), r)
+    with pytest.raises(SimulationError, match="no 'd_hat'"):
+        batch_closed_loop(PlantConfig(), dict(order=1, b0=1.0, omega_cl=2.0, k_eso=5.0,
+                                              d_stop=0.2), r)
+
+
+def test_batch_over_plants_equals_scalar_runs(short_sweep):
+    """One tuning per plant (different K, tau, delay, deadband, noise, seed) matches each plant."""
+    _, r = short_sweep
+    plants = [PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54,
+                          noise_sigma=0.002, seed=1),
+              PlantConfig(K=0.16, tau=0.09, delay=0.152, d_pos=0.5, d_neg=0.55, d_stop_pos=0.45,
+                          noise_sigma=0.003, seed=2),
+              PlantConfig(K=0.13, tau=0.14, delay=0.0, d_pos=0.52, d_neg=0.52, noise_sigma=0.0,
+                          seed=1)]
+    tun = dict(order=1, b0=0.2, omega_cl=np.array([2.0, 2.2, 1.8]), k_eso=4.0, input_delay=17,
+               d_hat=0.53)
+    out = batch_closed_loop(plants, tun, r, return_signals=True)
+    db = Deadband.symmetric(0.53, 1.0)
+    for m, cfg in enumerate(plants):
+        p = AdrcParams(1, 0.2, float(tun['omega_cl'][m]), 4.0, input_delay=17)
+        res = simulate_closed_loop(SteeringPlant(cfg), ErrorAdrc(p), r,
+                                   compensator=lambda u: db.practical_inverse(u, 0.1))
+        np.testing.assert_array_equal(out['angle'][:, m], res.angle, err_msg=f'plant {m}')
+        np.testing.assert_array_equal(out['y'][:, m], res.y, err_msg=f'plant {m}')
+    one = batch_closed_loop(plants, {**tun, 'omega_cl': 2.0}, r)     # one tuning on each plant
+    assert one['nrmse'].shape == (3,)
+    assert one['nrmse'][0] == out['nrmse'][0]
+    with pytest.raises(SimulationError, match='3 plants for 2 tunings'):
+        batch_closed_loop(plants, {**tun, 'omega_cl': np.array([1.0, 2.0])}, r)
+    with pytest.raises(SimulationError, match='share Ts'):
+        batch_closed_loop([plants[0], PlantConfig(Ts=0.02)], {**tun, 'omega_cl': 2.0}, r)
