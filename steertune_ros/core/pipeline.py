@@ -178,8 +178,14 @@ def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10)
     start = Deadband(d_pos, d_neg, 1.0)
     stop = None
     if "stop_pos" in fits or "stop_neg" in fits:
-        s_pos = min(fits["stop_pos"].d_hat, d_pos) if "stop_pos" in fits else d_pos
-        s_neg = min(fits["stop_neg"].d_hat, d_neg) if "stop_neg" in fits else d_neg
+        # a direction whose ramp back down gave no fit takes the other direction's stop/start
+        # ratio, as a missing ramp up takes the other direction's start half-width
+        s_pos = min(fits["stop_pos"].d_hat, d_pos) if "stop_pos" in fits else None
+        s_neg = min(fits["stop_neg"].d_hat, d_neg) if "stop_neg" in fits else None
+        if s_pos is None:
+            s_pos = d_pos * (s_neg / d_neg if d_neg > 0 else 1.0)
+        if s_neg is None:
+            s_neg = d_neg * (s_pos / d_pos if d_pos > 0 else 1.0)
         stop = Deadband(s_pos, s_neg, 1.0)
     return DeadbandResult(start, stop, fits, int(delay_samples))
 
@@ -197,6 +203,8 @@ class PlantResult:
         Their standard errors.
     fits : dict
         The per-direction `StepFit` keyed ``"pos"``/``"neg"``.
+    notes : tuple of str
+        What the fit had to decide (e.g. a direction whose delay and lag were not separable).
     """
 
     K: float
@@ -206,6 +214,7 @@ class PlantResult:
     tau_se: float
     theta_se: float
     fits: dict = field(default_factory=dict)
+    notes: tuple = ()
 
     def as_dict(self) -> dict:
         return {"K": self.K, "tau": self.tau, "theta": self.theta, "K_se": self.K_se,
@@ -221,6 +230,25 @@ def _combine(values, ses):
             float("nan")
     w = 1.0 / ses ** 2
     return float(np.sum(w * values) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
+
+
+SPLIT_FALLBACK_MAX = 0.1
+"""Largest delay + lag [s] whose unresolved split falls back to the lag-only fit."""
+
+
+def _uncertain(fit, max_rel_se: float, Ts: float) -> list:
+    """``(name, value, se)`` of the estimates of `fit` whose standard error is too large.
+
+    tau below a few samples cannot be resolved better than about a sample, and only matters
+    there through the order split; its error is judged against a 2-sample floor.
+    """
+    return [(name, val, se) for name, val, se, floor in (("K", fit.K, fit.K_se, 0.0),
+                                                         ("tau", fit.tau, fit.tau_se, 2 * Ts))
+            if not (math.isfinite(se) and se <= max(max_rel_se * abs(val), floor))]
+
+
+def _resolved(fit, max_rel_se: float, Ts: float) -> bool:
+    return not _uncertain(fit, max_rel_se, Ts)
 
 
 def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
@@ -247,6 +275,7 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         With stage ``"plant"``.
     """
     fits = {}
+    notes = []
     for rec in records:
         if rec.segment is not Segment.STEP:
             continue
@@ -254,27 +283,36 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         key = "pos" if rec.direction > 0 else "neg"
         try:
             fit = fit_step(t, y, rec.u_lti, fit_delay=fit_delay, theta_max=theta_max, Ts=Ts)
+            if (fit_delay and fit.theta + fit.tau <= SPLIT_FALLBACK_MAX
+                    and not _resolved(fit, max_rel_se, Ts)):
+                # The split of a short total lag into lag and delay is not identifiable (the
+                # lag at its lower bound, or delay and lag trading off within their errors):
+                # describe the response by the lag alone, which fits it as well, and say so.
+                # Only for short totals: folding a long delay into the lag is the thesis's
+                # Chapter 4 failure, so there an unresolved split is rejected below.
+                lag = fit_step(t, y, rec.u_lti, fit_delay=False, Ts=Ts)
+                if _resolved(lag, max_rel_se, Ts):
+                    notes.append(f"step in direction {rec.direction:+d}: delay and lag not "
+                                 f"separable (delay fit theta {fit.theta:.3f} s, tau "
+                                 f"{fit.tau:.4f} s); used the lag-only fit, tau {lag.tau:.3f} s")
+                    fit = lag
         except PlantIdentificationError as exc:
             raise PipelineError("plant", f"step in direction {rec.direction:+d} "
                                 f"({exc.reason}): {exc}") from None
-        # tau below a few samples cannot be resolved better than about a sample, and only
-        # matters there through the order split; judge its error against a 2-sample floor.
-        for name, val, se, floor in (("K", fit.K, fit.K_se, 0.0),
-                                     ("tau", fit.tau, fit.tau_se, 2 * Ts)):
-            if not (math.isfinite(se) and se <= max(max_rel_se * abs(val), floor)):
-                raise PipelineError("plant", f"step in direction {rec.direction:+d}: {name} = "
-                                    f"{val:.4g} is too uncertain (standard error {se:.3g})")
+        for name, val, se in _uncertain(fit, max_rel_se, Ts):
+            raise PipelineError("plant", f"step in direction {rec.direction:+d}: {name} = "
+                                f"{val:.4g} is too uncertain (standard error {se:.3g})")
         fits[key] = fit
     if not fits:
         raise PipelineError("plant", "no step record in the experiment data")
     K, K_se = _combine([f.K for f in fits.values()], [f.K_se for f in fits.values()])
     tau, tau_se = _combine([f.tau for f in fits.values()], [f.tau_se for f in fits.values()])
-    if fit_delay:
-        theta, theta_se = _combine([f.theta for f in fits.values()],
-                                   [f.theta_se for f in fits.values()])
+    delay_fits = [f for f in fits.values() if f.model == "lag_delay"]
+    if delay_fits:
+        theta, theta_se = _combine([f.theta for f in delay_fits], [f.theta_se for f in delay_fits])
     else:
         theta, theta_se = 0.0, float("nan")
-    return PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits)
+    return PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits, tuple(notes))
 
 
 # -------------------------------------------------------------------------------------- tuning
@@ -336,7 +374,7 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
     """
     if rule not in RULES:
         raise PipelineError("tuning", f"unknown rule {rule!r}; choose one of {RULES}")
-    warnings = []
+    warnings = list(plant.notes)
     try:
         if rule == "thesis":
             tuning = tuning_rule.thesis_rule(plant.K, plant.tau)

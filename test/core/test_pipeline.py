@@ -215,6 +215,16 @@ def test_deadband_single_direction_is_symmetric():
     assert db.stop is None and not db.hysteresis
 
 
+def test_deadband_missing_stop_side_takes_the_other_sides_ratio():
+    full = records("hyst", "ramp", **vars(RAMPS["hyst"]))
+    recs = [r for r in full if not (r.segment is Segment.RAMP_DOWN and r.direction < 0)]
+    db = identify_deadband(recs)
+    assert "stop_neg" not in db.fits and "stop_pos" in db.fits
+    ratio = db.stop.d_pos / db.start.d_pos
+    assert db.stop.d_neg == pytest.approx(db.start.d_neg * ratio, rel=1e-12)
+    assert db.hysteresis
+
+
 def test_deadband_no_ramp_records():
     for recs in ([], records("asym", "step"),
                  [r for r in records("asym", "ramp") if r.segment is Segment.RAMP_DOWN]):
@@ -252,6 +262,18 @@ def test_no_hysteresis_reported_for_plant_without_it(name):
 
 
 # ------------------------------------------------------------------------------------- plant
+def test_plant_unresolved_short_split_uses_the_lag_only_fit():
+    """K = 0.145, tau = 0.05 s, no delay: the delay fit cannot split 0.05 s into lag and delay
+    (it puts the lag at its lower bound); the pipeline describes it by the lag alone."""
+    rep = identify_offline(PlantConfig(K=0.145, tau=0.05, d_pos=0.54, d_neg=0.54,
+                                       noise_sigma=SIGMA, seed=1), seed=1, rule="thesis")
+    assert rep.plant.notes and all("not separable" in n for n in rep.plant.notes)
+    assert {f.model for f in rep.plant.fits.values()} == {"lag"}
+    assert rep.plant.theta == 0.0 and abs(rep.plant.tau - 0.05) < 0.01
+    assert abs(rep.plant.K - 0.145) < 0.003
+    assert set(rep.plant.notes) <= set(rep.warnings)
+
+
 def test_plant_rejects_uncertain_fit():
     with pytest.raises(PipelineError, match="too uncertain") as info:
         identify_plant(records("thesis", "step"), max_rel_se=1e-4)
