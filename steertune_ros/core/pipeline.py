@@ -9,7 +9,8 @@ directly, and so that a bag replay derives exactly what the vehicle derived:
    ``K e^{-theta s} / (s (tau s + 1))`` so the transport delay is not folded into ``tau``
    (the thesis's Chapter 4 failure); the directions are combined by inverse-variance weighting.
    Once ``theta`` is known the ramp fits are repeated with the command shifted by the delay.
-3. Tuning: the thesis rule (Table 3.2) or the delay-aware extension.
+3. Tuning: the thesis rule (Table 3.2) or the delay-aware extension, optionally refined by a
+   robust closed-loop search on the identified plant (`tuning_search`).
 
 Every stage checks plausibility and raises `PipelineError` with the stage and a reason, so a
 tuner can refuse to publish and keep the previous good tuning.
@@ -23,7 +24,7 @@ from typing import Optional
 
 import numpy as np
 
-from . import tuning_rule
+from . import tuning_rule, tuning_search
 from .deadband import Deadband
 from .deadband_id import DeadbandIdentificationError, identify_apos
 from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
@@ -31,6 +32,7 @@ from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
 from .plant import PlantConfig, SteeringPlant
 from .plant_id import PlantIdentificationError, fit_step
 from .tuning_rule import AdrcTuning, TuningError
+from .tuning_search import SearchConfig, SearchError, SearchResult, Uncertainty
 
 __all__ = [
     "PipelineError",
@@ -41,6 +43,8 @@ __all__ = [
     "identify_deadband",
     "identify_plant",
     "tune",
+    "search_model",
+    "COMPENSATOR_MAX",
     "response_lag_samples",
     "significant_delay",
     "run_experiment",
@@ -327,15 +331,23 @@ class TuningReport:
     g: float = 0.1
     Ts: float = 0.01
     warnings: tuple = ()
+    search: Optional[SearchResult] = None
+
+    @property
+    def deadband_scale(self) -> float:
+        """Compensator half-widths over identified half-widths (1 unless the search chose)."""
+        return self.search.deadband_scale if self.search is not None else 1.0
 
     def controller_parameters(self) -> dict:
         """Return the controller node's parameter values (names as the node declares them).
 
-        The stop half-widths differ from the start ones only where the hysteresis is
-        significant (`DeadbandResult.hysteresis`): switching between two nearly equal maps
-        would only add high-frequency steps to the valve current.
+        The compensator half-widths are the identified ones times `deadband_scale`. The stop
+        half-widths differ from the start ones only where the hysteresis is significant
+        (`DeadbandResult.hysteresis`): switching between two nearly equal maps would only add
+        high-frequency steps to the valve current.
         """
         stop = self.deadband.stop if self.deadband.hysteresis else self.deadband.start
+        c = self.deadband_scale
         return {
             "order": int(self.tuning.order),
             "b0": float(self.tuning.b0),
@@ -343,29 +355,48 @@ class TuningReport:
             "k_eso": float(self.tuning.k_eso),
             "half_gain": bool(self.tuning.half_gain),
             "input_delay": int(getattr(self.tuning, "input_delay", 0)),
-            "deadband_pos": float(self.deadband.start.d_pos),
-            "deadband_neg": float(self.deadband.start.d_neg),
-            "deadband_stop_pos": float(stop.d_pos),
-            "deadband_stop_neg": float(stop.d_neg),
+            "deadband_pos": _compensated(self.deadband.start.d_pos, c),
+            "deadband_neg": _compensated(self.deadband.start.d_neg, c),
+            "deadband_stop_pos": _compensated(stop.d_pos, c),
+            "deadband_stop_neg": _compensated(stop.d_neg, c),
             "g": float(self.g),
         }
 
     def as_dict(self) -> dict:
         """Return a plain, YAML-ready summary."""
-        return _plain({"rule": self.rule, "deadband": self.deadband.as_dict(),
-                       "plant": self.plant.as_dict(), "controller": self.controller_parameters(),
-                       "warnings": list(self.warnings)})
+        out = {"rule": self.rule, "deadband": self.deadband.as_dict(),
+               "plant": self.plant.as_dict(), "controller": self.controller_parameters(),
+               "warnings": list(self.warnings)}
+        if self.search is not None:
+            out["search"] = self.search.as_dict()
+        return _plain(out)
+
+
+COMPENSATOR_MAX = 0.99
+"""Largest compensator half-width the controller accepts [V_max]."""
+
+
+def _compensated(d: float, scale: float) -> float:
+    return float(min(d * scale, COMPENSATOR_MAX))
 
 
 def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_aware",
-         g: float = 0.1, Ts: float = 0.01) -> TuningReport:
-    """Apply a tuning rule to the identified plant.
+         g: float = 0.1, Ts: float = 0.01, search: Optional[SearchConfig] = None,
+         noise_sigma: Optional[float] = None) -> TuningReport:
+    """Apply a tuning rule to the identified plant, and optionally refine it by search.
 
     Parameters
     ----------
     rule : {"thesis", "delay_aware"}
         ``"thesis"`` is Table 3.2 on ``(K, tau)`` alone; ``"delay_aware"`` also respects
         ``theta`` and feeds the ESO the delayed command (docs/delay_aware_tuning.md).
+    search : SearchConfig, optional
+        Refine the rule's tuning by :func:`tuning_search.search_tuning` on the identified plant
+        (its deadband, hysteresis, delay, and the noise level), robust to the identification
+        uncertainty (three standard errors, at least `Uncertainty()`); None: the rule alone.
+    noise_sigma : float, optional
+        Sensor noise standard deviation [rad] for the search; default the step fits' residual
+        RMS.
 
     Raises
     ------
@@ -394,7 +425,39 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
         if abs(k_pos - k_neg) > 0.3 * max(k_pos, k_neg):
             warnings.append(f"gain differs by direction (K+ {k_pos:.4g}, K- {k_neg:.4g}); the "
                             "ESO absorbs the difference as disturbance")
-    return TuningReport(deadband, plant, tuning, rule, g, Ts, tuple(warnings))
+    result = None
+    if search is not None:
+        result = _search(deadband, plant, tuning, rule, g, Ts, search, noise_sigma)
+        if result.from_rule:
+            warnings.append(f"tuning search kept the rule's tuning: {result.reason}")
+        tuning = result.tuning
+    return TuningReport(deadband, plant, tuning, rule, g, Ts, tuple(warnings), result)
+
+
+def search_model(deadband: DeadbandResult, plant: PlantResult, Ts: float,
+                 noise_sigma: Optional[float] = None) -> PlantConfig:
+    """Return the identified plant as a `PlantConfig` (normalised valve) for simulation."""
+    if noise_sigma is None:
+        rmse = [f.rmse for f in plant.fits.values() if math.isfinite(f.rmse)]
+        noise_sigma = float(np.sqrt(np.mean(np.square(rmse)))) if rmse else 0.0
+    stop = {}
+    if deadband.hysteresis:
+        stop = {"d_stop_pos": min(deadband.stop.d_pos, deadband.start.d_pos),
+                "d_stop_neg": min(deadband.stop.d_neg, deadband.start.d_neg)}
+    return PlantConfig(K=plant.K, tau=plant.tau, delay=significant_delay(plant, Ts),
+                       d_pos=deadband.start.d_pos, d_neg=deadband.start.d_neg,
+                       noise_sigma=noise_sigma, Ts=Ts, **stop)
+
+
+def _search(deadband, plant, tuning, rule, g, Ts, config, noise_sigma) -> SearchResult:
+    try:
+        model = search_model(deadband, plant, Ts, noise_sigma)
+        unc = Uncertainty.from_fit(plant.K, plant.K_se, plant.theta_se)
+        n = int(round(model.delay / Ts)) if rule != "thesis" else 0
+        return tuning_search.search_tuning(model, tuning, delay_samples=n, g=g,
+                                           uncertainty=unc, config=config)
+    except (SearchError, ValueError) as exc:
+        raise PipelineError("tuning", f"tuning search failed: {exc}") from None
 
 
 def significant_delay(plant: PlantResult, Ts: float) -> float:
@@ -438,7 +501,7 @@ def run_experiment(plant: SteeringPlant, experiment, *, Ts: float = 0.01, t0: fl
 def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig(),
                      step: StepConfig = StepConfig(), rule: str = "delay_aware",
                      fit_delay: bool = True, seed: Optional[int] = None,
-                     g: float = 0.1) -> TuningReport:
+                     g: float = 0.1, search: Optional[SearchConfig] = None) -> TuningReport:
     """Run the whole standstill pipeline against a synthetic plant (valve normalised to 1).
 
     The ramp identifies the deadband, the step (compensated with it) identifies the plant, the
@@ -460,4 +523,4 @@ def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig
     shift = response_lag_samples(plant_result, Ts)
     if shift > 0:
         deadband = identify_deadband(ramp_records, delay_samples=shift)
-    return tune(deadband, plant_result, rule=rule, g=g, Ts=Ts)
+    return tune(deadband, plant_result, rule=rule, g=g, Ts=Ts, search=search)

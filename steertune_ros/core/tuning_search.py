@@ -1,0 +1,440 @@
+"""Robust closed-loop tuning search on the identified plant (beyond Table 3.2).
+
+Table 3.2, and the delay-aware rule built on it (docs/delay_aware_tuning.md), fix two settings
+that matter on a delayed plant with a deadband: ``b0 = K`` and a compensator set exactly at the
+identified deadband. On the thesis's delayed vehicle (Section 4.5.2) the best tunings of the
+same controller family use a larger ``b0`` (lower loop gain for the same observer, so a higher
+``omega_CL`` is bearable) and a deadband compensator a few percent above the deadband (it also
+covers the residual deadband ``|u_comp| <= g`` that the practical inverse (3.5) leaves), and
+they reach a markedly lower NRMSE at the same HFR (docs/delay_aware_tuning.md, section 7).
+
+Once the standstill experiments have identified the plant, the validation task itself can be
+simulated: :func:`search_tuning` runs the thesis's sine sweep in the batch simulation
+(:func:`~steertune_ros.core.simulate.batch_closed_loop`) on the identified plant, over a grid
+around the rule's tuning (``b0`` scale, ``omega_CL``, ``k_ESO``, ESO input delay none or the
+identified delay, deadband compensation scale). The best candidates on the identified plant are
+then run on a set of perturbed plants (:func:`perturbed_plants`: K, the delay/lag split, their
+sum, the deadband and the hysteresis moved by the identification uncertainty, other noise
+realisations). A tuning qualifies only if it meets HFR <= 0.01 and < 2 % saturation, with a
+margin, on every one of them; among those the one with the lowest mean NRMSE over them wins.
+The rule's own tuning is always a candidate, so the search never returns a tuning that does
+worse than the rule on those plants; if nothing qualifies the rule's tuning is kept and the
+result says why.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+import numpy as np
+
+from .plant import PlantConfig
+from .reference import sine_sweep
+from .simulate import batch_closed_loop
+from .tuning_rule import AdrcTuning, thesis_rule
+
+__all__ = [
+    'SearchError',
+    'SearchConfig',
+    'Uncertainty',
+    'SearchResult',
+    'perturbed_plants',
+    'candidate_grid',
+    'search_tuning',
+]
+
+
+class SearchError(ValueError):
+    """Invalid search input."""
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Grid, constraints and robustness settings of :func:`search_tuning`.
+
+    Attributes
+    ----------
+    b0_factors : tuple of float
+        ``b0`` as multiples of the rule's ``b0`` (K for order 1, K/tau for order 2).
+    omega_factors : tuple of float
+        ``omega_CL`` as multiples of the Table 3.2 bandwidth of the identified ``(K, tau)``.
+    k_eso : tuple of float
+        Observer bandwidth ratios.
+    deadband_scales : tuple of float
+        Compensator half-widths as multiples of the identified ones (start and stop alike).
+    hfr_max, saturation_max : float
+        The validation constraints (thesis: HFR <= 0.01; this project: < 2 % of the samples at
+        the command limit).
+    nominal_margin : float
+        On the nominal plant a candidate must meet ``nominal_margin`` times both constraints to
+        be checked on the perturbed plants (it leaves room for what the perturbations add).
+    robust_margin : float
+        On every perturbed plant the selected tuning must meet ``robust_margin`` times both
+        constraints (room for what the perturbations do not cover: the HFR rises steeply
+        near the edge of a limit cycle).
+    refine : bool
+        After the grid, also check the tunings half a grid step around the winner (in b0,
+        omega_CL and the deadband scale) on the perturbed plants.
+    n_robust : int
+        Best nominal candidates checked on the perturbed plants (the rule's tuning is added).
+    seed : int
+        Noise seed of the nominal plant; the perturbed plants use ``seed + 1, seed + 2, ...``.
+    sweep_duration : float
+        Length of the design sweep [s] (the thesis's 0.02 -> 0.3 Hz sweep).
+    """
+
+    b0_factors: tuple = (1.0, 1.4, 2.0, 2.8, 4.0)
+    omega_factors: tuple = tuple(float(w) for w in np.geomspace(0.5, 4.5, 10))
+    k_eso: tuple = (3.0, 4.0, 5.0, 6.0)
+    deadband_scales: tuple = (1.0, 1.05, 1.1, 1.15, 1.2)
+    hfr_max: float = 0.01
+    saturation_max: float = 0.02
+    nominal_margin: float = 0.7
+    robust_margin: float = 0.9
+    refine: bool = True
+    n_robust: int = 24
+    seed: int = 1
+    sweep_duration: float = 200.0
+
+    def __post_init__(self) -> None:
+        for name in ('b0_factors', 'omega_factors', 'k_eso', 'deadband_scales'):
+            values = getattr(self, name)
+            if (not isinstance(values, tuple) or not values
+                    or not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0
+                               for v in values)):
+                raise SearchError(f'{name} must be a non-empty tuple of positive numbers, '
+                                  f'got {values!r}')
+        for name in ('hfr_max', 'saturation_max', 'nominal_margin', 'robust_margin'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 < v <= 1.0):
+                raise SearchError(f'{name} must lie in (0, 1], got {v!r}')
+        if isinstance(self.n_robust, bool) or not isinstance(self.n_robust, int) \
+                or self.n_robust < 1:
+            raise SearchError(f'n_robust must be a positive int, got {self.n_robust!r}')
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise SearchError(f'seed must be a non-negative int, got {self.seed!r}')
+        if not (isinstance(self.sweep_duration, (int, float)) and self.sweep_duration >= 20.0):
+            raise SearchError(f'sweep_duration must be >= 20 s, got {self.sweep_duration!r}')
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """How far each identified value may be off: the perturbation of the robustness check.
+
+    The step fit pins the sum ``theta + tau`` (the offset of the ramp asymptote of
+    ``K e^{-theta s}/(s (tau s + 1))``) much better than the split between delay and lag: on
+    the 4.5.2 plant the split moves by up to 20 ms from seed to seed while the sum stays within
+    5 ms. The corners therefore move theta and tau against each other by `theta` and their
+    sum by `lag_sum`, instead of moving both the same way.
+
+    Attributes
+    ----------
+    K_rel : float
+        Relative error of K (also covers a gain that differs by direction).
+    theta : float
+        Error of the delay/lag split [s]: theta moves by it, tau by its negative.
+    lag_sum : float
+        Error of theta + tau [s].
+    deadband_rel : float
+        Relative error of the deadband half-widths.
+    hysteresis_rel : float
+        How much wider than identified the start/stop hysteresis may be, as a fraction of the
+        start half-width (the stop current is read off the ramp back down, a shorter and
+        noisier record than the ramp up).
+    """
+
+    K_rel: float = 0.05
+    theta: float = 0.01
+    lag_sum: float = 0.01
+    deadband_rel: float = 0.01
+    hysteresis_rel: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ('K_rel', 'deadband_rel', 'hysteresis_rel'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 <= v < 1.0):
+                raise SearchError(f'{name} must lie in [0, 1), got {v!r}')
+        for name in ('theta', 'lag_sum'):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 <= v < 1.0):
+                raise SearchError(f'{name} must lie in [0, 1) s, got {v!r}')
+
+    @classmethod
+    def from_fit(cls, K: float, K_se: float, theta_se: float,
+                 floor: "Uncertainty" = None) -> "Uncertainty":
+        """Three standard errors of the fit, but never less than `floor` (default the class).
+
+        ``theta_se`` is the standard error of the delay, which is that of the split (the fit
+        trades theta against tau one for one); the sum keeps the floor's `lag_sum`.
+        """
+        floor = floor or cls()
+
+        def three(se, scale=1.0):
+            return 3.0 * se / scale if math.isfinite(se) and se > 0 else 0.0
+
+        return replace(floor, K_rel=min(0.5, max(floor.K_rel, three(K_se, K))),
+                       theta=min(0.2, max(floor.theta, three(theta_se))))
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """Outcome of :func:`search_tuning`.
+
+    Attributes
+    ----------
+    tuning : AdrcTuning
+        The selected tuning (the rule's when nothing beat it).
+    deadband_scale : float
+        Multiply the identified deadband half-widths by this for the compensator.
+    nrmse : float
+        Mean NRMSE of the selected tuning over the nominal and perturbed plants (the objective).
+    nrmse_worst, hfr, saturation : float
+        Its worst NRMSE, HFR and saturation fraction over those plants.
+    nrmse_nominal : float
+        Its NRMSE on the nominal plant.
+    rule_nrmse : float
+        Mean NRMSE of the rule's tuning over the same plants (NaN if it failed a constraint).
+    n_candidates, n_checked : int
+        Tunings simulated on the nominal plant, and checked on the perturbed plants.
+    from_rule : bool
+        True if the rule's tuning was kept.
+    reason : str
+        Why the rule's tuning was kept, or ``""``.
+    rule : AdrcTuning or None
+        The rule's tuning the search started from.
+    uncertainty : Uncertainty
+        The perturbation the tuning was checked against.
+    """
+
+    tuning: AdrcTuning
+    deadband_scale: float
+    nrmse: float
+    nrmse_worst: float
+    hfr: float
+    saturation: float
+    nrmse_nominal: float
+    rule_nrmse: float
+    n_candidates: int
+    n_checked: int
+    from_rule: bool
+    reason: str = ''
+    rule: Optional[AdrcTuning] = None
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+
+    def as_dict(self) -> dict:
+        rule = self.rule
+        rule_dict = None if rule is None else {
+            'order': rule.order, 'b0': rule.b0, 'omega_cl': rule.omega_cl, 'k_eso': rule.k_eso,
+            'half_gain': rule.half_gain, 'input_delay': rule.input_delay}
+        return {'deadband_scale': self.deadband_scale, 'nrmse': self.nrmse,
+                'nrmse_worst': self.nrmse_worst, 'hfr': self.hfr,
+                'saturation': self.saturation, 'nrmse_nominal': self.nrmse_nominal,
+                'rule_nrmse': self.rule_nrmse, 'n_candidates': self.n_candidates,
+                'n_checked': self.n_checked, 'from_rule': self.from_rule, 'reason': self.reason,
+                'rule': rule_dict, 'uncertainty': dataclasses.asdict(self.uncertainty)}
+
+
+def _scaled_deadband(model: PlantConfig, scale: float) -> dict:
+    out = {'d_pos': model.d_pos * scale, 'd_neg': model.d_neg * scale}
+    if model.d_stop_pos is not None or model.d_stop_neg is not None:
+        out['d_stop_pos'] = model.stop_pos * scale
+        out['d_stop_neg'] = model.stop_neg * scale
+    return out
+
+
+def perturbed_plants(model: PlantConfig, unc: Uncertainty, seed: int) -> list:
+    """Return the plants a tuning must work on: the model (two noise draws) and five corners.
+
+    * more delay and less lag, the sum too long, K low (least phase margin);
+    * less delay and more lag, the sum too short, K high (highest loop gain);
+    * smaller deadband with more delay (the compensator over-compensates most: limit cycles);
+    * larger deadband with a higher gain (under-compensated: sticking at reversals);
+    * stop half-widths ``hysteresis_rel`` of the start ones below the identified ones, with
+      more delay: the valve holds on longer than the compensator expects.
+    """
+    K, tau, th = model.K, model.tau, model.delay
+    dd, dK, ds = unc.deadband_rel, unc.K_rel, unc.lag_sum
+    dth = min(unc.theta, 0.8 * tau) if th > 0 else 0.0   # the split cannot remove the lag
+    limit = 0.999 * model.v_max
+
+    def plant(k, **kw):
+        if 'deadband' in kw:
+            db = _scaled_deadband(model, kw.pop('deadband'))
+            kw.update({key: min(v, limit) for key, v in db.items()})
+        return replace(model, seed=seed + k, **kw)
+
+    # theta = 0 was identified as no significant delay: the corners still add the sum error
+    return [
+        replace(model, seed=seed),
+        plant(1),
+        plant(2, K=K * (1 - dK), tau=tau - dth, delay=th + dth + ds),
+        plant(3, K=K * (1 + dK), tau=tau + dth, delay=max(0.0, th - dth - ds)),
+        plant(4, deadband=1 - dd, tau=tau - dth, delay=th + dth),
+        plant(5, deadband=1 + dd, K=K * (1 + dK)),
+        plant(6, tau=tau - dth, delay=th + dth,
+              d_stop_pos=max(0.0, model.stop_pos - unc.hysteresis_rel * model.d_pos),
+              d_stop_neg=max(0.0, model.stop_neg - unc.hysteresis_rel * model.d_neg)),
+    ]
+
+
+def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples: int,
+                   config: SearchConfig) -> list:
+    """Return candidate rows ``(order, b0, omega_cl, k_eso, input_delay, deadband_scale)``.
+
+    The first row is the rule's tuning at deadband scale 1.
+    """
+    omega_t = thesis_rule(K, tau).omega_cl
+    delays = sorted({0, int(delay_samples)})
+    rows = [(rule.order, rule.b0, rule.omega_cl, rule.k_eso, rule.input_delay, 1.0)]
+    for b, w, k, n, s in itertools.product(config.b0_factors, config.omega_factors,
+                                           config.k_eso, delays, config.deadband_scales):
+        rows.append((rule.order, rule.b0 * b, omega_t * w, k, n, s))
+    return rows
+
+
+def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
+              half_gain: bool) -> dict:
+    """Run candidate ``rows`` on ``plants`` (one plant for all rows, or one per row)."""
+    a = np.array(rows, dtype=float)
+    scale = a[:, 5]
+    tun = dict(order=a[:, 0].astype(int), b0=a[:, 1], omega_cl=a[:, 2], k_eso=a[:, 3],
+               input_delay=a[:, 4].astype(int), half_gain=half_gain, g=g,
+               d_hat=np.minimum(model.d_pos * scale, 0.999 * model.v_max),
+               d_hat_neg=np.minimum(model.d_neg * scale, 0.999 * model.v_max))
+    if model.d_stop_pos is not None or model.d_stop_neg is not None:
+        tun['d_stop'] = np.minimum(model.stop_pos * scale, tun['d_hat'])
+        tun['d_stop_neg'] = np.minimum(model.stop_neg * scale, tun['d_hat_neg'])
+    return batch_closed_loop(plants, tun, reference, chunk=2500)
+
+
+def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 0,
+                  g: float = 0.1, uncertainty: Optional[Uncertainty] = None,
+                  config: SearchConfig = SearchConfig(),
+                  reference: Optional[np.ndarray] = None) -> SearchResult:
+    """Search the ADRC family around `rule` for the most robust tuning on the identified plant.
+
+    Parameters
+    ----------
+    model : PlantConfig
+        The identified plant: K, tau, ``delay`` = theta, deadband (start, and stop where the
+        hysteresis is significant), ``noise_sigma`` (sensor noise estimate), normalised valve
+        (``v_max = 1``).
+    rule : AdrcTuning
+        The rule's tuning (Table 3.2 or the delay-aware rule): its order and b0 anchor the
+        grid, and it is a candidate itself.
+    delay_samples : int
+        ESO input delay offered besides 0 (the identified delay in samples; 0: none).
+    g : float
+        Window of the practical inverse (3.5).
+    uncertainty : Uncertainty, optional
+        Perturbation of the robustness check; default :class:`Uncertainty()`.
+    config : SearchConfig
+        Grid and constraints.
+    reference : ndarray, optional
+        Design reference sampled at ``model.Ts``; default the thesis sweep of
+        ``config.sweep_duration``.
+
+    Raises
+    ------
+    SearchError
+        On bad input.
+    """
+    if not isinstance(model, PlantConfig):
+        raise SearchError(f'model must be a PlantConfig, got {type(model).__name__}')
+    if model.v_max != 1.0:
+        raise SearchError(f'model must have a normalised valve (v_max = 1), got {model.v_max}')
+    if not isinstance(rule, AdrcTuning):
+        raise SearchError(f'rule must be an AdrcTuning, got {type(rule).__name__}')
+    if isinstance(delay_samples, bool) or not isinstance(delay_samples, (int, np.integer)) \
+            or delay_samples < 0:
+        raise SearchError(f'delay_samples must be a non-negative int, got {delay_samples!r}')
+    if not isinstance(config, SearchConfig):
+        raise SearchError(f'config must be a SearchConfig, got {type(config).__name__}')
+    unc = uncertainty if uncertainty is not None else Uncertainty()
+    if not isinstance(unc, Uncertainty):
+        raise SearchError(f'uncertainty must be an Uncertainty, got {type(unc).__name__}')
+    if reference is None:
+        _, reference = sine_sweep(model.Ts, duration=config.sweep_duration)
+    rows = candidate_grid(rule, model.K, model.tau, delay_samples, config)
+    hfr_max, sat_max = config.hfr_max, config.saturation_max
+    # 1. every candidate on the nominal plant
+    nom = _simulate(replace(model, seed=config.seed), rows, model, g, reference, rule.half_gain)
+    margin = config.nominal_margin
+    ok = (nom['hfr'] <= margin * hfr_max) & (nom['saturation'] < margin * sat_max)
+    ok[0] = False                       # the rule is checked regardless, below
+    order = np.flatnonzero(ok)[np.argsort(nom['nrmse'][ok], kind='stable')]
+    checked = [0] + [int(j) for j in order[:config.n_robust]]
+    # 2. the rule and the best nominal candidates on every perturbed plant, in one batch
+    plants = perturbed_plants(model, unc, config.seed + 1)
+    rm = config.robust_margin
+
+    def robust(cands):
+        res = _simulate([p for _ in cands for p in plants], [c for c in cands for _ in plants],
+                        model, g, reference, rule.half_gain)
+        per = {key: res[key].reshape(len(cands), len(plants)) for key in res}
+        ok = (per['hfr'].max(axis=1) <= rm * hfr_max) & \
+            (per['saturation'].max(axis=1) < rm * sat_max)
+        return per, ok
+
+    cands = [rows[j] for j in checked]
+    per, ok = robust(cands)
+    rule_nrmse = float(per['nrmse'][0].mean()) if ok[0] else float('nan')
+    # 3. refine around the winner: b0, omega_CL and the deadband scale half a grid step either way
+    if ok[1:].any() and config.refine:
+        i = 1 + int(np.flatnonzero(ok[1:])[np.argmin(per['nrmse'][1:][ok[1:]].mean(axis=1))])
+        local = _neighbours(cands[i], config)
+        per_l, ok_l = robust(local)
+        cands += local
+        per = {key: np.vstack([per[key], per_l[key]]) for key in per}
+        ok = np.concatenate([ok, ok_l])
+    mean = per['nrmse'].mean(axis=1)
+    if ok.any():
+        # constraints on the worst plant, objective the mean: robust, not the most pessimistic
+        i = int(np.flatnonzero(ok)[np.argmin(mean[ok])])
+        reason = '' if i else 'no candidate did better than the rule over the perturbed plants'
+    else:
+        i = 0
+        reason = (f'no candidate met HFR <= {rm * hfr_max:g} and saturation < '
+                  f'{100 * rm * sat_max:g} % on every perturbed plant')
+    order_, b0, omega, k_eso, n, scale = cands[i]
+    if i == 0:
+        tuning, scale = rule, 1.0
+    else:
+        tuning = AdrcTuning(order=int(order_), b0=float(b0), omega_cl=float(omega),
+                            k_eso=float(k_eso), half_gain=rule.half_gain,
+                            rule=f'search around {rule.rule}', input_delay=int(n))
+    worst = {key: float(per[key][i].max()) for key in ('nrmse', 'hfr', 'saturation')}
+    return SearchResult(tuning=tuning, deadband_scale=float(scale), nrmse=float(mean[i]),
+                        nrmse_worst=worst['nrmse'], hfr=worst['hfr'],
+                        saturation=worst['saturation'],
+                        nrmse_nominal=float(per['nrmse'][i][0]), rule_nrmse=rule_nrmse,
+                        n_candidates=len(rows) + len(cands) - len(checked),
+                        n_checked=len(cands), from_rule=(i == 0), reason=reason, rule=rule,
+                        uncertainty=unc)
+
+
+def _half_step(values) -> float:
+    """Half the geometric grid step of `values` (a ratio > 1), 1.1 for a one-point grid."""
+    v = np.sort(np.asarray(values, dtype=float))
+    if v.size < 2:
+        return 1.1
+    return float(np.sqrt(np.exp(np.mean(np.diff(np.log(v))))))
+
+
+def _neighbours(row, config: "SearchConfig") -> list:
+    """Rows half a grid step around `row` in b0, omega_CL and the deadband scale."""
+    order, b0, omega, k, n, scale = row
+    fb = _half_step(config.b0_factors)
+    fw = _half_step(config.omega_factors)
+    ds = config.deadband_scales
+    hs = 0.5 * (max(ds) - min(ds)) / (len(ds) - 1) if len(ds) > 1 else 0.025
+    out = []
+    for bb, ww, ss in itertools.product((b0 / fb, b0, b0 * fb), (omega / fw, omega, omega * fw),
+                                        (scale - hs, scale, scale + hs)):
+        if (bb, ww, ss) != (b0, omega, scale) and ss >= 1.0:
+            out.append((order, bb, ww, k, n, ss))
+    return out

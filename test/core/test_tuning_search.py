@@ -1,0 +1,162 @@
+"""Tests for steertune_ros.core.tuning_search (robust closed-loop search on the identified plant).
+
+The searches here use a 40 s sweep and small grids so that they take a second or two; the
+default 200 s search is exercised by the pipeline tests and the benchmark.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from steertune_ros.core.plant import PlantConfig
+from steertune_ros.core.reference import sine_sweep
+from steertune_ros.core.simulate import batch_closed_loop
+from steertune_ros.core.tuning_rule import AdrcTuning, delay_aware_rule, thesis_rule
+from steertune_ros.core.tuning_search import (SearchConfig, SearchError, SearchResult,
+                                              Uncertainty, candidate_grid, perturbed_plants,
+                                              search_tuning)
+
+MODEL = PlantConfig(K=0.145, tau=0.11, delay=0.17, d_pos=0.54, d_neg=0.52, noise_sigma=0.002)
+SMALL = SearchConfig(b0_factors=(1.0, 2.0), omega_factors=(0.8, 1.4, 2.2), k_eso=(3.0, 5.0),
+                     deadband_scales=(1.0, 1.1), n_robust=6, sweep_duration=40.0)
+
+
+@pytest.fixture(scope="module")
+def rule():
+    return delay_aware_rule(MODEL.K, MODEL.tau, MODEL.delay)
+
+
+@pytest.fixture(scope="module")
+def result(rule):
+    return search_tuning(MODEL, rule, delay_samples=17, config=SMALL)
+
+
+def rows_of(res: SearchResult):
+    t = res.tuning
+    return dict(order=t.order, b0=t.b0, omega_cl=t.omega_cl, k_eso=t.k_eso,
+                input_delay=t.input_delay, half_gain=t.half_gain, g=0.1,
+                d_hat=MODEL.d_pos * res.deadband_scale, d_hat_neg=MODEL.d_neg * res.deadband_scale)
+
+
+def test_selected_tuning_meets_constraints_on_every_perturbed_plant(result):
+    """Independent re-run of the winner on the plants the search claims it works on."""
+    _, r = sine_sweep(0.01, duration=40.0)
+    plants = perturbed_plants(MODEL, result.uncertainty, SMALL.seed + 1)
+    out = batch_closed_loop(plants, rows_of(result), r)
+    assert np.all(out["hfr"] <= SMALL.robust_margin * SMALL.hfr_max)
+    assert np.all(out["saturation"] < SMALL.robust_margin * SMALL.saturation_max)
+    assert result.nrmse == pytest.approx(float(np.mean(out["nrmse"])), rel=1e-12)
+    assert result.nrmse_worst == pytest.approx(float(np.max(out["nrmse"])), rel=1e-12)
+    assert result.hfr == pytest.approx(float(np.max(out["hfr"])), rel=1e-9)
+
+
+def test_search_result_counts(result):
+    assert not result.from_rule and result.reason == ""
+    grid = 1 + 2 * 3 * 2 * 2 * 2          # the rule + b0 x omega x k_eso x delays x scales
+    refined = result.n_checked - 7          # 6 best + the rule, then the winner's neighbours
+    assert 0 < refined <= 26 and result.n_candidates == grid + refined
+    assert result.tuning.rule.startswith("search around delay-aware rule")
+
+
+def test_search_is_no_worse_than_the_rule():
+    """On a delay-free plant the rule qualifies; the search's mean NRMSE is at most the rule's."""
+    model = dataclasses.replace(MODEL, delay=0.0, tau=0.05)
+    rule = thesis_rule(model.K, model.tau)
+    res = search_tuning(model, rule, config=dataclasses.replace(SMALL, hfr_max=0.02))
+    assert math.isfinite(res.rule_nrmse)
+    assert res.nrmse <= res.rule_nrmse
+    assert res.tuning.input_delay == 0
+
+
+def test_search_is_deterministic(rule, result):
+    again = search_tuning(MODEL, rule, delay_samples=17, config=SMALL)
+    assert again.tuning == result.tuning
+    np.testing.assert_equal(again.as_dict(), result.as_dict())     # NaN-aware
+
+
+def test_rule_is_kept_when_nothing_qualifies(rule):
+    strict = dataclasses.replace(SMALL, hfr_max=1e-6)
+    res = search_tuning(MODEL, rule, delay_samples=17, config=strict)
+    assert res.from_rule and res.tuning == rule and res.deadband_scale == 1.0
+    assert "no candidate met HFR" in res.reason and math.isnan(res.rule_nrmse)
+
+
+def test_result_dict_is_plain(result):
+    d = result.as_dict()
+    assert set(d) >= {"deadband_scale", "nrmse", "nrmse_worst", "hfr", "saturation",
+                      "rule_nrmse", "from_rule", "uncertainty"}
+    assert d["uncertainty"] == dataclasses.asdict(result.uncertainty)
+
+
+def test_candidate_grid_starts_with_the_rule_and_offers_both_delays(rule):
+    rows = candidate_grid(rule, MODEL.K, MODEL.tau, 17, SMALL)
+    assert rows[0] == (rule.order, rule.b0, rule.omega_cl, rule.k_eso, rule.input_delay, 1.0)
+    assert {row[4] for row in rows[1:]} == {0, 17}
+    omega_t = thesis_rule(MODEL.K, MODEL.tau).omega_cl
+    assert {round(row[2] / omega_t, 12) for row in rows[1:]} == set(SMALL.omega_factors)
+    assert {row[1] / rule.b0 for row in rows[1:]} == set(SMALL.b0_factors)
+    no_delay = candidate_grid(rule, MODEL.K, MODEL.tau, 0, SMALL)
+    assert {row[4] for row in no_delay[1:]} == {0} and len(no_delay) == 1 + len(rows[1:]) // 2
+
+
+def test_perturbed_plants_move_split_against_sum():
+    unc = Uncertainty(K_rel=0.05, theta=0.02, lag_sum=0.01, deadband_rel=0.01,
+                      hysteresis_rel=0.02)
+    model = dataclasses.replace(MODEL, d_stop_pos=0.5, d_stop_neg=0.5)
+    plants = perturbed_plants(model, unc, seed=10)
+    assert len(plants) == 7 and [p.seed for p in plants] == list(range(10, 17))
+    nominal, again, slow, fast, small_db, big_db, hyst = plants
+    assert dataclasses.replace(nominal, seed=0) == dataclasses.replace(model, seed=0)
+    assert dataclasses.replace(again, seed=0) == dataclasses.replace(model, seed=0)
+    lag = model.tau + model.delay
+    assert slow.delay == pytest.approx(model.delay + 0.03) and slow.K == pytest.approx(0.95 * model.K)
+    assert slow.tau + slow.delay == pytest.approx(lag + 0.01)
+    assert fast.tau + fast.delay == pytest.approx(lag - 0.01) and fast.K > model.K
+    assert small_db.d_pos == pytest.approx(0.99 * model.d_pos)
+    assert small_db.d_stop_pos == pytest.approx(0.99 * 0.5)
+    assert big_db.d_neg == pytest.approx(1.01 * model.d_neg)
+    assert hyst.d_stop_pos == pytest.approx(0.5 - 0.02 * model.d_pos)
+    assert hyst.d_stop_neg == pytest.approx(0.5 - 0.02 * model.d_neg)
+    assert hyst.d_pos == model.d_pos
+    # without delay the split has nothing to move; the sum error goes to the delay
+    free = perturbed_plants(dataclasses.replace(MODEL, delay=0.0), unc, seed=0)
+    assert free[2].tau == MODEL.tau and free[2].delay == pytest.approx(0.01)
+    assert free[3].delay == 0.0
+
+
+def test_uncertainty_from_fit_uses_three_standard_errors_with_floor():
+    u = Uncertainty.from_fit(K=0.145, K_se=0.0002, theta_se=0.009)
+    assert u.theta == pytest.approx(0.027) and u.K_rel == Uncertainty().K_rel
+    u = Uncertainty.from_fit(K=0.145, K_se=0.01, theta_se=float("nan"))
+    assert u.K_rel == pytest.approx(0.03 / 0.145) and u.theta == Uncertainty().theta
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(b0_factors=()), "b0_factors"),
+    (dict(k_eso=(3.0, float("nan"))), "k_eso"),
+    (dict(omega_factors=[1.0]), "omega_factors"),
+    (dict(hfr_max=0.0), "hfr_max"),
+    (dict(robust_margin=1.5), "robust_margin"),
+    (dict(n_robust=0), "n_robust"),
+    (dict(seed=-1), "seed"),
+    (dict(sweep_duration=5.0), "sweep_duration"),
+])
+def test_config_rejects_bad_values(kwargs, match):
+    with pytest.raises(SearchError, match=match):
+        SearchConfig(**kwargs)
+
+
+def test_search_rejects_bad_input(rule):
+    with pytest.raises(SearchError, match="PlantConfig"):
+        search_tuning({"K": 1.0}, rule)
+    with pytest.raises(SearchError, match="normalised valve"):
+        search_tuning(dataclasses.replace(MODEL, v_max=550.0), rule)
+    with pytest.raises(SearchError, match="AdrcTuning"):
+        search_tuning(MODEL, "rule")
+    with pytest.raises(SearchError, match="delay_samples"):
+        search_tuning(MODEL, rule, delay_samples=-1)
+    with pytest.raises(SearchError, match="theta"):
+        Uncertainty(theta=-0.01)
+    assert isinstance(rule, AdrcTuning)
