@@ -93,6 +93,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="name of the bag directory (default run_<UTC time>)")
     parser.add_argument("--rule", choices=("delay_aware", "thesis"), default="delay_aware",
                         help="tuning rule")
+    parser.add_argument("--no-search", dest="search", action="store_false",
+                        help="use the rule's tuning as it is, without the robust closed-loop "
+                             "search on the identified plant")
     parser.add_argument("--validation-duration", type=float, default=60.0,
                         help="length of the validation sine sweep in s (0: skip)")
     parser.add_argument("--v-max-ma", type=float, default=550.0, help="valve current limit")
@@ -202,6 +205,7 @@ class Autotune:
         self.controller = self._node(Controller)
         self.params_file = str(self.recorder.path / "controller.yaml")
         self.tuner = self._node(Tuner, Parameter("rule", value=a.rule),
+                                Parameter("search", value=bool(a.search)),
                                 Parameter("params_file", value=self.params_file))
         self.monitor = self._node(_Monitor)
         # The 100 Hz path (bridge, experiments, controller) gets an executor of its own so its
@@ -353,6 +357,12 @@ class Autotune:
         self._say(f"controller ({summary['rule']} rule): order {c['order']}  b0 {c['b0']:.4f}  "
                   f"omega_cl {c['omega_cl']:.3f} rad/s  k_eso {c['k_eso']:.2f}  "
                   f"input_delay {c['input_delay']}  g {c['g']}")
+        search = summary.get("search")
+        if search and not search["from_rule"]:
+            self._say(f"tuning search: compensator at {search['deadband_scale']:.3f} x the "
+                      f"identified deadband; simulated on {search['n_checked']} tunings x 7 "
+                      f"perturbed plants: NRMSE {search['nrmse']:.3f} (rule "
+                      f"{search['rule_nrmse']:.3f}), HFR <= {search['hfr']:.4f}")
         for w in summary.get("warnings", []):
             self._say(f"warning: {w}")
 

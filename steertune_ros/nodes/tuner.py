@@ -26,13 +26,14 @@ from std_msgs.msg import Float64MultiArray, String
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
 from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_plant,
                              response_lag_samples, tune)
+from ..core.tuning_search import SearchConfig
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
                          STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC)
 from .spin import spin_node
 
 __all__ = ["Tuner", "TUNING_PARAMETERS", "write_params_file", "main"]
 
-TUNING_PARAMETERS = ("rule", "fit_delay", "g", "Ts")
+TUNING_PARAMETERS = ("rule", "fit_delay", "search", "g", "Ts")
 """The tuner parameters a result depends on; a tuned summary carries them (for replay)."""
 
 
@@ -66,6 +67,10 @@ class Tuner(Node):
                         "delay) or 'thesis' (Table 3.2 on K and tau only)"))
         self.declare_parameter("fit_delay", True, ParameterDescriptor(
             description="Fit the transport delay in the step model (false: thesis fit 3.16)"))
+        self.declare_parameter("search", True, ParameterDescriptor(
+            description="Refine the rule's tuning by a robust closed-loop search on the "
+                        "identified plant (core/tuning_search.py; about 10 s of computing); "
+                        "false: the rule alone"))
         self.declare_parameter("g", 0.1, ParameterDescriptor(
             description="Window half-width of the practical deadband inverse (3.5)"))
         self.declare_parameter("Ts", 0.01, ParameterDescriptor(
@@ -122,7 +127,9 @@ class Tuner(Node):
             shift = response_lag_samples(plant, Ts)
             deadband = identify_deadband(self._ramp_records, delay_samples=shift) if shift \
                 else self._deadband
-            report = tune(deadband, plant, rule=rule, g=float(p("g").value), Ts=Ts)
+            search = SearchConfig() if p("search").value else None
+            report = tune(deadband, plant, rule=rule, g=float(p("g").value), Ts=Ts,
+                          search=search)
         except (ExperimentError, PipelineError) as exc:
             self._reject(getattr(exc, "stage", "plant"), str(exc))
             return

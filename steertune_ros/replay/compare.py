@@ -56,9 +56,13 @@ TOLERANCES = {
     "controller.k_eso": Tolerance(rel=0.01),
     "controller.half_gain": Tolerance(),
     "controller.input_delay": Tolerance(),
+    "controller.deadband_pos": Tolerance(abs=0.002),
+    "controller.deadband_neg": Tolerance(abs=0.002),
     "controller.deadband_stop_pos": Tolerance(abs=0.002),
     "controller.deadband_stop_neg": Tolerance(abs=0.002),
     "controller.g": Tolerance(),
+    "search.from_rule": Tolerance(),
+    "search.deadband_scale": Tolerance(abs=1e-9),
     "rule": Tolerance(),
 }
 """Compared value (``section.key`` of the tuner summary) -> tolerance."""

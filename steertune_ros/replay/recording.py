@@ -95,8 +95,14 @@ class Recording:
 
     @property
     def tuner_parameters(self) -> dict:
-        """Tuner parameters of the recorded result ({} if the summary predates them)."""
-        return dict(self.summary.get("tuner_parameters") or {})
+        """Tuner parameters of the recorded result ({} if the summary predates them).
+
+        A summary that predates the tuning search (no ``search`` key) was tuned without it.
+        """
+        params = dict(self.summary.get("tuner_parameters") or {})
+        if params:
+            params.setdefault("search", False)
+        return params
 
     def experiment(self, name: str) -> RecordedExperiment:
         return next(e for e in self.experiments if e.name == name)

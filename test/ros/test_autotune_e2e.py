@@ -16,6 +16,7 @@ from steertune_ros.autotune import Autotune, build_parser
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.config_paths import config_file
 from steertune_ros.core.tuning_rule import thesis_rule
+from steertune_ros.core.tuning_search import SearchConfig
 from steertune_ros.nodes.sim_vehicle import load_plant_config
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -35,6 +36,21 @@ def autotune(tmp_path_factory, vehicle: str, *extra: str):
     return _RUNS[key]
 
 
+def assert_search_configured(summary: dict) -> None:
+    """The controller runs the search's choice: the rule's, or one it checked on 7 plants."""
+    c, search, d = summary["controller"], summary["search"], summary["deadband"]
+    if search["from_rule"]:
+        assert {k: c[k] for k in search["rule"]} == search["rule"], search["reason"]
+        assert search["deadband_scale"] == 1.0
+    else:
+        cfg = SearchConfig()
+        m = cfg.robust_margin
+        assert search["hfr"] <= m * cfg.hfr_max and search["saturation"] < m * cfg.saturation_max
+        assert search["nrmse"] <= search["rule_nrmse"] or math.isnan(search["rule_nrmse"])
+    assert c["deadband_pos"] == pytest.approx(search["deadband_scale"] * d["d_pos"])
+    assert c["deadband_neg"] == pytest.approx(search["deadband_scale"] * d["d_neg"])
+
+
 def test_fast_plant_order_1_meets_thesis_thresholds(tmp_path_factory):
     result, plant = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
     assert result.ok, result.reason
@@ -46,11 +62,12 @@ def test_fast_plant_order_1_meets_thesis_thresholds(tmp_path_factory):
     assert abs(p["K"] - plant.K) < 0.03 * plant.K
     assert abs(p["tau"] - plant.tau) < max(4 * p["tau_se"], 0.02)
     assert p["theta"] < 0.03
-    c = s["controller"]
+    c, rule = s["controller"], s["search"]["rule"]
     expected = thesis_rule(p["K"], p["tau"])
-    assert c["order"] == 1 and c["b0"] == pytest.approx(p["K"])
+    assert rule["order"] == c["order"] == 1 and rule["b0"] == pytest.approx(p["K"])
     # The delay-aware rule on a (nearly) delay-free plant stays at the thesis's bandwidth.
-    assert c["omega_cl"] == pytest.approx(expected.omega_cl, rel=0.05)
+    assert rule["omega_cl"] == pytest.approx(expected.omega_cl, rel=0.05)
+    assert_search_configured(s)
     v = result.validation
     assert v["nrmse"] <= 0.5 and v["hfr"] <= 0.01, v
     assert v["saturation"] < 0.02
@@ -64,22 +81,24 @@ def test_slow_plant_order_2(tmp_path_factory):
     p, c, v = result.summary["plant"], result.summary["controller"], result.validation
     assert abs(p["K"] - plant.K) < 0.05 * plant.K
     assert abs(p["tau"] - plant.tau) < 0.15 * plant.tau
-    assert c["order"] == 2 and c["b0"] == pytest.approx(p["K"] / p["tau"])
-    assert c["omega_cl"] == pytest.approx(0.77 * p["tau"] ** 2 - 2.21 * p["tau"] + 3.23,
-                                          rel=1e-9)
-    # The thesis gives up NRMSE on slow plants (Appendix C.2); we report it. Its HFR <= 0.01
-    # anchor is not reproduced with this project's sweep amplitude law (HFR ~0.015-0.025 on
-    # the thesis rule for tau 0.6-0.8 s, also offline: docs/delay_aware_tuning.md), so the
-    # bound here is the measured level with margin.
-    assert v["hfr"] <= 0.06, v
+    rule = result.summary["search"]["rule"]
+    assert rule["order"] == c["order"] == 2 and rule["b0"] == pytest.approx(p["K"] / p["tau"])
+    assert rule["omega_cl"] == pytest.approx(0.77 * p["tau"] ** 2 - 2.21 * p["tau"] + 3.23,
+                                             rel=1e-9)
+    assert_search_configured(result.summary)
+    # The thesis gives up NRMSE on slow plants (Appendix C.2); we report it. Table 3.2 alone
+    # misses HFR <= 0.01 here (about 0.02 with this project's sweep amplitude law, also
+    # offline: docs/delay_aware_tuning.md); the tuning search keeps it.
+    assert v["hfr"] <= 0.01, v
     assert math.isfinite(v["nrmse"]) and v["saturation"] < 0.02
     print(f"order-2 plant: NRMSE {v['nrmse']:.3f}, HFR {v['hfr']:.4f}")
 
 
 def test_delayed_vehicle_delay_aware_tracks_where_thesis_rule_fails(tmp_path_factory):
     new, plant = autotune(tmp_path_factory, "sim_vehicle", "--validation-duration", "60")
+    # the thesis's pipeline: Table 3.2 as it is, no search
     old, _ = autotune(tmp_path_factory, "sim_vehicle", "--validation-duration", "60",
-                      "--rule", "thesis")
+                      "--rule", "thesis", "--no-search")
     assert new.ok and old.ok, (new.reason, old.reason)
     p = new.summary["plant"]
     assert abs(p["theta"] - plant.delay) < 0.03
