@@ -32,7 +32,8 @@ from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
 from .plant import PlantConfig, SteeringPlant
 from .plant_id import PlantIdentificationError, fit_step
 from .tuning_rule import AdrcTuning, TuningError
-from .tuning_search import SearchConfig, SearchError, SearchResult, Uncertainty
+from .tuning_search import (COMPENSATOR_MAX, SearchConfig, SearchError, SearchResult,
+                            Uncertainty)
 
 __all__ = [
     "PipelineError",
@@ -44,7 +45,6 @@ __all__ = [
     "identify_plant",
     "tune",
     "search_model",
-    "COMPENSATOR_MAX",
     "response_lag_samples",
     "significant_delay",
     "run_experiment",
@@ -370,10 +370,6 @@ class TuningReport:
         if self.search is not None:
             out["search"] = self.search.as_dict()
         return _plain(out)
-
-
-COMPENSATOR_MAX = 0.99
-"""Largest compensator half-width the controller accepts [V_max]."""
 
 
 def _compensated(d: float, scale: float) -> float:

@@ -38,6 +38,7 @@ from .simulate import batch_closed_loop
 from .tuning_rule import AdrcTuning, thesis_rule
 
 __all__ = [
+    'COMPENSATOR_MAX',
     'SearchError',
     'SearchConfig',
     'Uncertainty',
@@ -46,6 +47,10 @@ __all__ = [
     'candidate_grid',
     'search_tuning',
 ]
+
+
+COMPENSATOR_MAX = 0.99
+"""Largest compensator half-width [V_max] (the controller's parameter range)."""
 
 
 class SearchError(ValueError):
@@ -303,8 +308,8 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
     scale = a[:, 5]
     tun = dict(order=a[:, 0].astype(int), b0=a[:, 1], omega_cl=a[:, 2], k_eso=a[:, 3],
                input_delay=a[:, 4].astype(int), half_gain=half_gain, g=g,
-               d_hat=np.minimum(model.d_pos * scale, 0.999 * model.v_max),
-               d_hat_neg=np.minimum(model.d_neg * scale, 0.999 * model.v_max))
+               d_hat=np.minimum(model.d_pos * scale, COMPENSATOR_MAX),
+               d_hat_neg=np.minimum(model.d_neg * scale, COMPENSATOR_MAX))
     if model.d_stop_pos is not None or model.d_stop_neg is not None:
         tun['d_stop'] = np.minimum(model.stop_pos * scale, tun['d_hat'])
         tun['d_stop_neg'] = np.minimum(model.stop_neg * scale, tun['d_hat_neg'])
