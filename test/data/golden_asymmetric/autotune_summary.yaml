@@ -64,22 +64,48 @@ tuning:
         model: lag_delay
   controller:
     order: 1
-    b0: 0.20001404352459118
-    omega_cl: 2.0
-    k_eso: 5.0
+    b0: 0.951432494639631
+    omega_cl: 7.965793368643143
+    k_eso: 3.0
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.44865
-    deadband_neg: 0.35009999999999997
-    deadband_stop_pos: 0.44865
-    deadband_stop_neg: 0.35009999999999997
+    deadband_pos: 0.5271637499999999
+    deadband_neg: 0.4113674999999999
+    deadband_stop_pos: 0.5271637499999999
+    deadband_stop_neg: 0.4113674999999999
     g: 0.1
   warnings:
   - identified delay 0.000 s (standard error 0.007 s) is not significant; tuned as
     0
+  search:
+    deadband_scale: 1.1749999999999998
+    nrmse: 0.13710515441193824
+    nrmse_worst: 0.1496045911851843
+    hfr: 0.008693708658870414
+    saturation: 0.0
+    nrmse_nominal: 0.1389401124757948
+    rule_nrmse: .nan
+    n_candidates: 1027
+    n_checked: 51
+    from_rule: false
+    reason: ''
+    rule:
+      order: 1
+      b0: 0.20001404352459118
+      omega_cl: 2.0
+      k_eso: 5.0
+      half_gain: true
+      input_delay: 0
+    uncertainty:
+      K_rel: 0.05
+      theta: 0.021128984947099458
+      lag_sum: 0.01
+      deadband_rel: 0.01
+      hysteresis_rel: 0.02
   tuner_parameters:
     rule: delay_aware
     fit_delay: true
+    search: true
     g: 0.1
     Ts: 0.01
 validation: {}

@@ -64,20 +64,46 @@ tuning:
         model: lag_delay
   controller:
     order: 1
-    b0: 0.14803220821017626
-    omega_cl: 2.0
-    k_eso: 5.0
+    b0: 0.20724509149424675
+    omega_cl: 4.326748710922226
+    k_eso: 3.0
     half_gain: true
     input_delay: 19
-    deadband_pos: 0.54
-    deadband_neg: 0.54
-    deadband_stop_pos: 0.5073
-    deadband_stop_neg: 0.5149499999999999
+    deadband_pos: 0.5940000000000001
+    deadband_neg: 0.5940000000000001
+    deadband_stop_pos: 0.55803
+    deadband_stop_neg: 0.566445
     g: 0.1
   warnings: []
+  search:
+    deadband_scale: 1.1
+    nrmse: 0.20924951168824787
+    nrmse_worst: 0.2338408088911047
+    hfr: 0.008184174955050473
+    saturation: 0.0
+    nrmse_nominal: 0.21505549469607818
+    rule_nrmse: 0.3273965491022511
+    n_candidates: 2027
+    n_checked: 51
+    from_rule: false
+    reason: ''
+    rule:
+      order: 1
+      b0: 0.14803220821017626
+      omega_cl: 2.0
+      k_eso: 5.0
+      half_gain: true
+      input_delay: 19
+    uncertainty:
+      K_rel: 0.05
+      theta: 0.02573832226595074
+      lag_sum: 0.01
+      deadband_rel: 0.01
+      hysteresis_rel: 0.02
   tuner_parameters:
     rule: delay_aware
     fit_delay: true
+    search: true
     g: 0.1
     Ts: 0.01
 validation: {}

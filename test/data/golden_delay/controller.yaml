@@ -1,13 +1,13 @@
 controller:
   ros__parameters:
-    b0: 0.14803220821017626
-    deadband_neg: 0.54
-    deadband_pos: 0.54
-    deadband_stop_neg: 0.5149499999999999
-    deadband_stop_pos: 0.5073
+    b0: 0.20724509149424675
+    deadband_neg: 0.5940000000000001
+    deadband_pos: 0.5940000000000001
+    deadband_stop_neg: 0.566445
+    deadband_stop_pos: 0.55803
     g: 0.1
     half_gain: true
     input_delay: 19
-    k_eso: 5.0
-    omega_cl: 2.0
+    k_eso: 3.0
+    omega_cl: 4.326748710922226
     order: 1

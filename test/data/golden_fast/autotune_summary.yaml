@@ -64,22 +64,48 @@ tuning:
         model: lag_delay
   controller:
     order: 1
-    b0: 0.14787406678913603
-    omega_cl: 2.0
+    b0: 0.7034115694001126
+    omega_cl: 6.240251469155714
     k_eso: 5.0
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.38639999999999997
-    deadband_neg: 0.38760000000000006
-    deadband_stop_pos: 0.38639999999999997
-    deadband_stop_neg: 0.38760000000000006
+    deadband_pos: 0.4733399999999999
+    deadband_neg: 0.47481
+    deadband_stop_pos: 0.4733399999999999
+    deadband_stop_neg: 0.47481
     g: 0.1
   warnings:
   - identified delay 0.000 s (standard error 0.010 s) is not significant; tuned as
     0
+  search:
+    deadband_scale: 1.2249999999999999
+    nrmse: 0.09341959047244693
+    nrmse_worst: 0.10310715989930341
+    hfr: 0.008907173225159824
+    saturation: 0.0
+    nrmse_nominal: 0.09396225900300152
+    rule_nrmse: 0.16914367130271576
+    n_candidates: 1027
+    n_checked: 51
+    from_rule: false
+    reason: ''
+    rule:
+      order: 1
+      b0: 0.14787406678913603
+      omega_cl: 2.0
+      k_eso: 5.0
+      half_gain: true
+      input_delay: 0
+    uncertainty:
+      K_rel: 0.05
+      theta: 0.030052028860368778
+      lag_sum: 0.01
+      deadband_rel: 0.01
+      hysteresis_rel: 0.02
   tuner_parameters:
     rule: delay_aware
     fit_delay: true
+    search: true
     g: 0.1
     Ts: 0.01
 validation: {}

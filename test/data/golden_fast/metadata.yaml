@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 70440000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 28294
+  message_count: 28295
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 6944
+    message_count: 6945
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -346,6 +346,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 70440000000
-    message_count: 28294
+    message_count: 28295
   custom_data: {}
   ros_distro: ''

@@ -64,22 +64,48 @@ tuning:
         model: lag_delay
   controller:
     order: 2
-    b0: 0.37931018014434026
-    omega_cl: 1.96097079880163
+    b0: 0.3189605707526164
+    omega_cl: 1.107782763904462
     k_eso: 3.0
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.396
-    deadband_neg: 0.39675
-    deadband_stop_pos: 0.396
-    deadband_stop_neg: 0.39675
+    deadband_pos: 0.4851
+    deadband_neg: 0.48601874999999994
+    deadband_stop_pos: 0.4851
+    deadband_stop_neg: 0.48601874999999994
     g: 0.1
   warnings:
   - identified delay 0.000 s (standard error 0.006 s) is not significant; tuned as
     0
+  search:
+    deadband_scale: 1.2249999999999999
+    nrmse: 0.3851180086693473
+    nrmse_worst: 0.40286083572099823
+    hfr: 0.008681821635723175
+    saturation: 0.0
+    nrmse_nominal: 0.386574962594448
+    rule_nrmse: .nan
+    n_candidates: 1027
+    n_checked: 51
+    from_rule: false
+    reason: ''
+    rule:
+      order: 2
+      b0: 0.37931018014434026
+      omega_cl: 1.96097079880163
+      k_eso: 3.0
+      half_gain: true
+      input_delay: 0
+    uncertainty:
+      K_rel: 0.05
+      theta: 0.01778408095558541
+      lag_sum: 0.01
+      deadband_rel: 0.01
+      hysteresis_rel: 0.02
   tuner_parameters:
     rule: delay_aware
     fit_delay: true
+    search: true
     g: 0.1
     Ts: 0.01
 validation: {}
