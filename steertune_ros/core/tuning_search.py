@@ -117,6 +117,8 @@ class SearchConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 < v <= 1.0):
                 raise SearchError(f'{name} must lie in (0, 1], got {v!r}')
+        if not isinstance(self.refine, bool):
+            raise SearchError(f'refine must be a bool, got {self.refine!r}')
         if isinstance(self.n_robust, bool) or not isinstance(self.n_robust, int) \
                 or self.n_robust < 1:
             raise SearchError(f'n_robust must be a positive int, got {self.n_robust!r}')

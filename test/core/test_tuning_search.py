@@ -140,6 +140,7 @@ def test_uncertainty_from_fit_uses_three_standard_errors_with_floor():
     (dict(hfr_max=0.0), "hfr_max"),
     (dict(robust_margin=1.5), "robust_margin"),
     (dict(n_robust=0), "n_robust"),
+    (dict(refine=1), "refine"),
     (dict(seed=-1), "seed"),
     (dict(sweep_duration=5.0), "sweep_duration"),
 ])
@@ -160,3 +161,12 @@ def test_search_rejects_bad_input(rule):
     with pytest.raises(SearchError, match="theta"):
         Uncertainty(theta=-0.01)
     assert isinstance(rule, AdrcTuning)
+
+
+def test_without_refinement_the_winner_is_a_grid_row(rule):
+    res = search_tuning(MODEL, rule, delay_samples=17,
+                        config=dataclasses.replace(SMALL, refine=False))
+    assert res.n_checked == 7 and res.n_candidates == 49
+    t = res.tuning
+    row = (t.order, t.b0, t.omega_cl, t.k_eso, t.input_delay, res.deadband_scale)
+    assert row in candidate_grid(rule, MODEL.K, MODEL.tau, 17, SMALL)
