@@ -11,8 +11,8 @@ simulated time covered is the result bag's duration; the lockstep samples are th
 ``/steering/angle`` messages (one per simulated sample).
 
 The baseline is the same work without ROS, CAN or bag: `identify_offline` on the plant of
-``config/sim_vehicle.yaml`` plus a closed-loop sine sweep of the same length with
-`simulate_closed_loop`. Its sample count is the number of plant steps, counted in a separate
+``config/sim_vehicle.yaml`` (with the tuning search, as the tuner runs it, unless
+``--no-search``) plus a closed-loop sine sweep of the same length with `simulate_closed_loop`. Its sample count is the number of plant steps, counted in a separate
 untimed pass. Prints a table; not part of the test suite.
 """
 
@@ -38,6 +38,7 @@ from steertune_ros.core.deadband import Deadband, HysteresisInverse  # noqa: E40
 from steertune_ros.core.plant import SteeringPlant  # noqa: E402
 from steertune_ros.core.reference import SineSweep  # noqa: E402
 from steertune_ros.core.simulate import simulate_closed_loop  # noqa: E402
+from steertune_ros.core.tuning_search import SearchConfig  # noqa: E402
 from steertune_ros.nodes.sim_vehicle import load_plant_config  # noqa: E402
 
 SEED = 0  # the autotune default (--seed 0)
@@ -76,10 +77,11 @@ def _sweep_closed_loop(plant_config, report, duration):
     return res, sweep.f_ref_max
 
 
-def offline_once(plant_config, duration):
+def offline_once(plant_config, duration, search):
     """Time identify_offline and the sweep once; return the times and the results."""
     t0 = time.perf_counter()
-    report = pipeline.identify_offline(plant_config, seed=SEED)
+    report = pipeline.identify_offline(plant_config, seed=SEED,
+                                       search=SearchConfig() if search else None)
     t1 = time.perf_counter()
     res, f_max = (_sweep_closed_loop(plant_config, report, duration) if duration > 0
                   else (None, None))
@@ -102,14 +104,15 @@ def offline_samples(plant_config) -> int:
 
 
 # ---------------------------------------------------------------------------------------- ROS
-def ros_run(duration):
+def ros_run(duration, search):
     """One in-process autotune run; return wall time, simulated time, samples and the result."""
     from steertune_ros.autotune import Autotune, build_parser
     from steertune_ros.bag.reader import BagReader
 
     with tempfile.TemporaryDirectory(prefix="bench_autotune_") as tmp:
         args = build_parser().parse_args(["--validation-duration", f"{duration:g}", "--quiet",
-                                          "--output-dir", tmp])
+                                          "--output-dir", tmp] + ([] if search else
+                                                                  ["--no-search"]))
         t0 = time.perf_counter()
         result = Autotune(args).run()
         wall = time.perf_counter() - t0
@@ -126,6 +129,8 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3, help="autotune runs (default 3)")
     ap.add_argument("--validation-duration", type=float, default=60.0,
                     help="validation sweep length in s (default 60; 0 skips it)")
+    ap.add_argument("--no-search", dest="search", action="store_false",
+                    help="tune with the rule alone (autotune --no-search), offline too")
     a = ap.parse_args(argv)
     if a.repeats < 1:
         ap.error("--repeats must be >= 1")
@@ -141,11 +146,12 @@ def main(argv=None):
     load0 = _load()
     # One offline pass before each ROS run (at least 3), so both see the same load drift.
     n_base = max(3, a.repeats)
-    bases = [offline_once(plant_config, a.validation_duration) for _ in range(n_base - a.repeats)]
+    bases = [offline_once(plant_config, a.validation_duration, a.search)
+             for _ in range(n_base - a.repeats)]
     runs = []
     for i in range(a.repeats):
-        bases.append(offline_once(plant_config, a.validation_duration))
-        run = ros_run(a.validation_duration)
+        bases.append(offline_once(plant_config, a.validation_duration, a.search))
+        run = ros_run(a.validation_duration, a.search)
         run["load"] = os.getloadavg()[0]
         runs.append(run)
         if not run["result"].ok:
@@ -156,7 +162,8 @@ def main(argv=None):
                 samples=offline_samples(plant_config) + bases[-1]["sweep_samples"])
 
     print(f"Simulated autotune: default vehicle ({path.name}), seed {SEED}, validation sweep "
-          f"{a.validation_duration:g} s, Python {sys.version.split()[0]}, "
+          f"{a.validation_duration:g} s, tuning search {'on' if a.search else 'off'}, "
+          f"Python {sys.version.split()[0]}, "
           f"RMW {rmw}")
     print(f"load average (1/5/15 min) at start {load0}, at end {load1}, {os.cpu_count()} CPUs")
     print()
@@ -177,7 +184,8 @@ def main(argv=None):
     print(f"{f'offline baseline median of {n_base}':<34} {'':>3} {base['t']:8.3f} "
           f"{sim_base:8.2f} {base['samples']:8d} {base['samples'] / base['t']:15.0f} "
           f"{sim_base / base['t']:13.1f}")
-    print(f"{'  identify_offline':<34} {'':>3} {base['t_id']:8.3f}")
+    print(f"{'  identify_offline' + (' + search' if a.search else ''):<34} {'':>3} "
+          f"{base['t_id']:8.3f}")
     print(f"{'  simulate_closed_loop sweep':<34} {'':>3} {base['t_cl']:8.3f}")
     print()
     print(f"ROS / offline: wall time x{wall / base['t']:.0f}, "

@@ -9,9 +9,13 @@ Sections
    theta = 0.17 s, deadband 0.54): Table 3.2 on the delay-folded fit (tau = 0.288 s) and the
    thesis's manual detune (omega_CL = 0.3, k_ESO = 3).
 2. The oracle: the best NRMSE of any plain thesis-family ADRC (no ESO input delay) on an
-   exhaustive grid, subject to HFR <= 0.01 and < 2 % of samples at the command limit.
-3. The delay-aware rule with the true plant and with the parameters the pipeline identifies.
-4. Delay-free plants: the delay-aware rule on the identified (~0) delay against Table 3.2.
+   exhaustive grid, subject to HFR <= 0.01 and < 2 % of samples at the command limit; and the
+   same grid with the ESO fed the command delayed by the true delay (the compensated family).
+3. The delay-aware rule with the true plant and with the parameters the pipeline identifies,
+   and the whole pipeline with the robust tuning search (core/tuning_search.py), which is what
+   the tuner node runs, against the oracle.
+4. Delay-free plants: the delay-aware rule on the identified (~0) delay, and the pipeline with
+   the search, against Table 3.2.
 ``--calibrate`` adds the sweep that fixes the design phase margins of the rule.
 """
 
@@ -27,6 +31,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from steertune_ros.core.pipeline import identify_offline  # noqa: E402
 from steertune_ros.core.plant import PlantConfig, SteeringPlant  # noqa: E402
 from steertune_ros.core.plant_id import fit_step  # noqa: E402
 from steertune_ros.core.reference import SineSweep, sine_sweep  # noqa: E402
@@ -34,6 +39,7 @@ from steertune_ros.core.simulate import batch_closed_loop  # noqa: E402
 from steertune_ros.core.tuning_rule import (  # noqa: E402
     PM_DESIGN_COMPENSATED, PM_DESIGN_UNCOMPENSATED, TuningError, delay_aware_rule, loop_margins,
     thesis_rule)
+from steertune_ros.core.tuning_search import SearchConfig  # noqa: E402
 
 TS = 0.01
 SIGMA = 0.002
@@ -104,23 +110,27 @@ def section_failure(r, seed):
 
 
 # ------------------------------------------------------------------------------ section 2
-def oracle_grid(quick: bool, d_extra=()):
+def oracle_grid(quick: bool, d_extra=(), input_delay: int = 0):
+    """Exhaustive grid of the thesis family; ``input_delay > 0``: the compensated family."""
     K, tau = K_452, TAU_452
     if quick:
-        b0_1 = K * np.array([0.8, 1.0, 1.6, 2.5])
+        b0_1 = K * np.array([0.8, 1.0, 1.6, 2.5, 3.6])
         b0_2 = K / tau * np.array([0.5, 1.0])
-        omegas = np.geomspace(0.1, 6.0, 16)
+        omegas = np.geomspace(0.3, 9.0, 16)
         keso = [3.0, 5.0, 8.0]
-        ds = [0.52, 0.54, 0.56]
+        ds = [0.54, 0.58, 0.62]
     else:
-        b0_1 = K * np.unique(np.r_[np.geomspace(0.5, 3.2, 9), 1.0])
+        b0_1 = K * np.unique(np.r_[np.geomspace(0.5, 4.5, 11), 1.0])
         b0_2 = K / tau * np.unique(np.r_[np.geomspace(0.3, 2.0, 6), 1.0])
-        omegas = np.geomspace(0.1, 6.0, 40)
-        keso = [3.0, 4.0, 5.0, 6.0, 8.0, 10.0]
-        ds = [0.50, 0.52, 0.54, 0.56, 0.58]
+        omegas = np.geomspace(0.3, 9.0, 30)
+        keso = [3.0, 4.0, 5.0, 6.0, 8.0]
+        ds = [0.50, 0.52, 0.54, 0.56, 0.58, 0.60, 0.62, 0.64, 0.66]
     ds = sorted(set(ds) | {round(float(d), 4) for d in d_extra})
-    rows = [(1, b0, w, k, 0, d) for b0, w, k, d in itertools.product(b0_1, omegas, keso, ds)]
-    rows += [(2, b0, w, k, 0, d) for b0, w, k, d in itertools.product(b0_2, omegas, keso, ds)]
+    n = int(input_delay)
+    rows = [(1, b0, w, k, n, d) for b0, w, k, d in itertools.product(b0_1, omegas, keso, ds)]
+    if n == 0:      # the second-order family only for the plain oracle (tau < 0.5 s: order 1)
+        rows += [(2, b0, w, k, 0, d) for b0, w, k, d in itertools.product(b0_2, omegas, keso,
+                                                                          ds)]
     return rows
 
 
@@ -136,36 +146,83 @@ def best(rows, res, mask=None):
 
 def section_oracle(r, seed, quick, d_extra):
     hr('=')
-    print('2. Oracle: best plain thesis-family ADRC (input_delay 0, half-gain) on the 4.5.2 '
-          f'plant, seed {seed}, subject to HFR <= {HFR_MAX} and sat < {100 * SAT_MAX:g} %')
+    print('2. Oracle: best thesis-family ADRC (half-gain) on the 4.5.2 plant, true plant known, '
+          f'seed {seed}, subject to HFR <= {HFR_MAX} and sat < {100 * SAT_MAX:g} %')
     hr('=')
-    rows = oracle_grid(quick, d_extra)
-    t0 = time.perf_counter()
-    res = batch_closed_loop(plant_452(seed), tuning_dict(rows), r, seed=seed, chunk=2500)
-    el = time.perf_counter() - t0
-    a = np.array(rows)
-    print(f'grid: {len(rows)} tunings (orders 1-2, {len(np.unique(a[:, 1]))} b0, '
-          f'{len(np.unique(a[:, 2]))} omega_CL in [0.1, 6], k_ESO {sorted(set(a[:, 3].tolist()))}, '
-          f'd_hat {sorted(set(a[:, 5].tolist()))}), simulated in {el:.0f} s; '
-          f'{int(feasible(res).sum())} feasible')
     out = {}
-    masks = {'all d_hat': None}
-    for d in d_extra:
-        masks[f'd_hat = {d:.4f}'] = np.isclose(a[:, 5], round(float(d), 4))
-        masks[f'd_hat = {d:.4f}, b0 = K (Table 3.2 b0)'] = (
-            np.isclose(a[:, 5], round(float(d), 4)) & (a[:, 0] == 1) & np.isclose(a[:, 1], K_452))
-    print(f"{'oracle subset':44s} {'N':>2s} {'b0':>7s} {'w_CL':>6s} {'k':>4s} {'d_hat':>6s} "
-          f"{'NRMSE':>7s} {'HFR':>7s} {'sat%':>6s}")
-    for name, m in masks.items():
-        b = best(rows, res, m)
-        out[name] = b
-        if b is None:
-            print(f'{name:44s}  no feasible tuning')
-            continue
-        _, row, nr, hf, sat = b
-        print(f'{name:44s} {int(row[0]):2d} {row[1]:7.4f} {row[2]:6.3f} {row[3]:4.0f} '
-              f'{row[5]:6.4f} {nr:7.4f} {hf:7.4f} {100 * sat:6.2f}')
+    n_true = int(round(THETA_452 / TS))
+    for family, n in (('plain (input_delay 0)', 0), (f'compensated (input_delay {n_true})',
+                                                     n_true)):
+        rows = oracle_grid(quick, d_extra, n)
+        t0 = time.perf_counter()
+        res = batch_closed_loop(plant_452(seed), tuning_dict(rows), r, seed=seed, chunk=2500)
+        el = time.perf_counter() - t0
+        a = np.array(rows)
+        print(f'{family}: {len(rows)} tunings (orders {sorted(set(a[:, 0].astype(int)))}, '
+              f'{len(np.unique(a[:, 1]))} b0 in [{a[:, 1].min():.3f}, {a[:, 1].max():.3f}], '
+              f'{len(np.unique(a[:, 2]))} omega_CL in [{a[:, 2].min():g}, {a[:, 2].max():g}], '
+              f'k_ESO {sorted(set(a[:, 3].tolist()))}, d_hat {sorted(set(a[:, 5].tolist()))}), '
+              f'simulated in {el:.0f} s; {int(feasible(res).sum())} feasible')
+        masks = {'all d_hat': None}
+        for d in d_extra:
+            masks[f'd_hat = {d:.4f}'] = np.isclose(a[:, 5], round(float(d), 4))
+            masks[f'd_hat = {d:.4f}, b0 = K (Table 3.2 b0)'] = (
+                np.isclose(a[:, 5], round(float(d), 4)) & (a[:, 0] == 1)
+                & np.isclose(a[:, 1], K_452))
+        print(f"  {'oracle subset':44s} {'N':>2s} {'b0':>7s} {'w_CL':>6s} {'k':>4s} "
+              f"{'d_hat':>6s} {'NRMSE':>7s} {'HFR':>7s} {'sat%':>6s}")
+        for name, m in masks.items():
+            b = best(rows, res, m)
+            out[name if n == 0 else f'compensated, {name}'] = b
+            if b is None:
+                print(f'  {name:44s}  no feasible tuning')
+                continue
+            _, row, nr, hf, sat = b
+            print(f'  {name:44s} {int(row[0]):2d} {row[1]:7.4f} {row[2]:6.3f} {row[3]:4.0f} '
+                  f'{row[5]:6.4f} {nr:7.4f} {hf:7.4f} {100 * sat:6.2f}')
     return out
+
+
+def params_tunings(params: dict) -> dict:
+    """Batch tunings of the controller's parameters (asymmetric, direction-aware inverse)."""
+    return dict(order=params['order'], b0=params['b0'], omega_cl=params['omega_cl'],
+                k_eso=params['k_eso'], half_gain=params['half_gain'],
+                input_delay=params['input_delay'], g=params['g'], d_hat=params['deadband_pos'],
+                d_hat_neg=params['deadband_neg'], d_stop=params['deadband_stop_pos'],
+                d_stop_neg=params['deadband_stop_neg'])
+
+
+def section_search(r, oracle, seeds):
+    hr('=')
+    print('3b. The whole pipeline on the 4.5.2 plant, as the tuner node runs it: ramp + step '
+          'identification, delay-aware rule, robust tuning search (tuner parameter search=true)')
+    hr('=')
+    plain = oracle['all d_hat'][2]
+    comp = oracle['compensated, all d_hat'][2]
+    print(f'oracle NRMSE: plain {plain:.4f}, compensated {comp:.4f} (seed {seeds[0]}); ratio = '
+          'NRMSE / plain oracle (the yardstick); each seed identifies afresh and is validated '
+          'on its own noise')
+    print(f"{'seed':>4s} {'case':14s} {'theta^':>6s} {'tau^':>6s} {'N':>1s} {'b0':>6s} "
+          f"{'w_CL':>6s} {'k':>3s} {'n':>3s} {'d_comp':>6s} {'NRMSE':>7s} {'HFR':>7s} "
+          f"{'sat%':>5s} {'ratio':>6s} {'vs comp':>7s} {'search s':>8s}  verdict")
+    ratios = []
+    for seed in seeds:
+        for case, search in (('rule only', None), ('rule + search', SearchConfig())):
+            t0 = time.perf_counter()
+            rep = identify_offline(plant_452(seed), seed=seed, search=search)
+            el = time.perf_counter() - t0
+            c = rep.controller_parameters()
+            res = batch_closed_loop(plant_452(seed), params_tunings(c), r, seed=seed)
+            nr, hf, sat = res['nrmse'][0], res['hfr'][0], res['saturation'][0]
+            if search is not None:
+                ratios.append(nr / plain)
+            print(f'{seed:4d} {case:14s} {rep.plant.theta:6.3f} {rep.plant.tau:6.3f} '
+                  f'{c["order"]:1d} {c["b0"]:6.3f} {c["omega_cl"]:6.3f} {c["k_eso"]:3.0f} '
+                  f'{c["input_delay"]:3d} {c["deadband_pos"]:6.4f} {nr:7.4f} {hf:7.4f} '
+                  f'{100 * sat:5.2f} {nr / plain:6.3f} {nr / comp:7.3f} '
+                  f'{el if search else 0.0:8.1f}  {verdict(nr, hf, sat)}')
+    print(f'rule + search: NRMSE / plain oracle median {np.median(ratios):.3f}, worst '
+          f'{max(ratios):.3f} (5 % target: {"met" if max(ratios) <= 1.05 else "MISSED"})')
 
 
 # ------------------------------------------------------------------------------ section 3
@@ -266,7 +323,11 @@ def section_rule(r, seed, oracle, seeds):
 
 
 # ------------------------------------------------------------------------------ section 4
-DELAY_FREE = [(1.0, tau, 0.0) for tau in (0.05, 0.1, 0.2, 0.4, 0.8, 1.5)] + [(0.1478, 0.0734, 0.39)]
+DELAY_FREE = ([(1.0, tau, 0.0) for tau in (0.05, 0.1, 0.2, 0.4, 0.8, 1.5)]
+              + [(K_452, tau, D_452) for tau in (0.05, 0.118, 0.3, 0.8)]
+              + [(1.0, 0.1, 0.4), (1.0, 0.8, 0.4), (0.1478, 0.0734, 0.39)])
+"""(K, tau, deadband) of the delay-free plants; the pipeline with search needs a deadband (its
+ramp must start below one), so it runs on the plants with d > 0."""
 
 
 def section_delay_free(r, seed, quick):
@@ -275,9 +336,10 @@ def section_delay_free(r, seed, quick):
           'thesis fit (3.16) (no delay term)')
     hr('=')
     print(f"{'plant':28s} {'K^':>6s} {'tau^':>6s} {'theta^':>6s} {'thesis w/NRMSE/HFR':>22s} "
-          f"{'delay-aware w/n/NRMSE/HFR':>28s} {'ratio':>6s}  verdict")
+          f"{'delay-aware w/n/NRMSE/HFR':>28s} {'ratio':>6s} {'+search NRMSE/HFR':>18s} "
+          f"{'ratio':>6s}  verdict")
     plants = DELAY_FREE[:-1][::2] + DELAY_FREE[-1:] if quick else DELAY_FREE
-    worst = 0.0
+    worst = worst_search = 0.0
     for K, tau, d in plants:
         cfg = PlantConfig(K=K, tau=tau, delay=0.0, d_pos=d, d_neg=d, noise_sigma=SIGMA, Ts=TS,
                           seed=seed)
@@ -297,14 +359,24 @@ def section_delay_free(r, seed, quick):
         res = batch_closed_loop(cfg, tun, r, seed=seed)
         ratio = res['nrmse'][1] / res['nrmse'][0]
         worst = max(worst, ratio)
+        srch = '                 -       -'
+        if d > 0:   # the pipeline (ramp + step) needs a deadband to find
+            rep = identify_offline(cfg, seed=seed, search=SearchConfig())
+            rs = batch_closed_loop(cfg, params_tunings(rep.controller_parameters()), r,
+                                   seed=seed)
+            ratio_s = rs['nrmse'][0] / res['nrmse'][0]
+            worst_search = max(worst_search, ratio_s)
+            srch = f'{rs["nrmse"][0]:11.4f}/{rs["hfr"][0]:.4f} {ratio_s:6.3f}'
+            ratio = max(ratio, ratio_s)
         v = 'ok' if ratio <= 1.05 else 'WORSE by > 5 %'
         v += '' if feasible(res)[1] or not feasible(res)[0] else ' (infeasible, thesis feasible)'
         name = f'K={K:g} tau={tau:g}' + (f' d={d:g}' if d else '')
         print(f'{name:28s} {K_i:6.3f} {tau_i:6.3f} {th_i:6.3f} '
               f'{t_thesis.omega_cl:6.3f}/{res["nrmse"][0]:.4f}/{res["hfr"][0]:.4f} '
               f'{t_new.omega_cl:9.3f}/{t_new.input_delay:d}/{res["nrmse"][1]:.4f}/'
-              f'{res["hfr"][1]:.4f} {ratio:6.3f}  {v}')
-    print(f'worst NRMSE ratio delay-aware / thesis: {worst:.3f}')
+              f'{res["hfr"][1]:.4f} {res["nrmse"][1] / res["nrmse"][0]:6.3f} {srch}  {v}')
+    print(f'worst NRMSE ratio delay-aware / thesis: {worst:.3f}; pipeline with search / thesis: '
+          f'{worst_search:.3f}')
 
 
 # ------------------------------------------------------------------------------ calibration
@@ -406,6 +478,7 @@ def main(argv=None):
         oracle = section_oracle(r, args.seed, args.quick, (round(1.01 * D_452, 4), d_i))
         seeds = (args.seed,) if args.quick else (args.seed, args.seed + 1, args.seed + 2)
         section_rule(r, args.seed, oracle, seeds)
+        section_search(r, oracle, seeds)
         section_delay_free(r, args.seed, args.quick)
     if args.calibrate or args.only_calibrate:
         section_calibrate(r, args.quick)
