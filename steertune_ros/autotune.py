@@ -13,6 +13,7 @@ On Ctrl-C, SIGTERM or any fault the valve goes to zero and the bag is finalised.
 from __future__ import annotations
 
 import argparse
+import math
 import signal
 import sys
 import threading
@@ -359,10 +360,13 @@ class Autotune:
                   f"input_delay {c['input_delay']}  g {c['g']}")
         search = summary.get("search")
         if search and not search["from_rule"]:
+            rule = search["rule_nrmse"]
+            rule = (f"rule {rule:.3f}" if math.isfinite(rule)
+                    else "the rule's tuning misses the HFR/saturation limits there")
             self._say(f"tuning search: compensator at {search['deadband_scale']:.3f} x the "
                       f"identified deadband; simulated on {search['n_checked']} tunings x 7 "
-                      f"perturbed plants: NRMSE {search['nrmse']:.3f} (rule "
-                      f"{search['rule_nrmse']:.3f}), HFR <= {search['hfr']:.4f}")
+                      f"perturbed plants: NRMSE {search['nrmse']:.3f} ({rule}), "
+                      f"HFR <= {search['hfr']:.4f}")
         for w in summary.get("warnings", []):
             self._say(f"warning: {w}")
 
