@@ -68,11 +68,13 @@ def _fdesc(description, lo, hi):
 
 
 TUNING = {
-    "b0": (0.145, "ADRC critical gain b0 (K for order 1, K/tau for order 2)", 1e-4, 1e4),
+    "b0": (0.145, "ADRC critical gain b0 (rule: K for order 1, K/tau for order 2; the tuning "
+           "search scales it)", 1e-4, 1e4),
     "omega_cl": (2.0, "Closed-loop bandwidth omega_CL [rad/s]", 0.01, 50.0),
     "k_eso": (5.0, "Observer bandwidth ratio k_ESO", 1.0, 50.0),
-    "deadband_pos": (0.0, "Deadband start half-width, positive side [normalised]", 0.0, 0.99),
-    "deadband_neg": (0.0, "Deadband start half-width, negative side [normalised]", 0.0, 0.99),
+    "deadband_pos": (0.0, "Compensated start half-width, positive side [normalised] (the "
+                     "identified deadband, times the tuning search's scale)", 0.0, 0.99),
+    "deadband_neg": (0.0, "Compensated start half-width, negative side [normalised]", 0.0, 0.99),
     "deadband_stop_pos": (0.0, "Deadband stop half-width, positive side [normalised]; 0 = "
                           "same as the start half-width", 0.0, 0.99),
     "deadband_stop_neg": (0.0, "Deadband stop half-width, negative side [normalised]; 0 = "
