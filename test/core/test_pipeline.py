@@ -19,10 +19,11 @@ from steertune_ros.core.experiments import (RampConfig, RampExperiment, Record, 
                                             StepConfig, StepExperiment)
 from steertune_ros.core.pipeline import (RULES, DeadbandResult, PipelineError, PlantResult,
                                          TuningReport, identify_deadband, identify_offline,
-                                         identify_plant, run_experiment, tune)
+                                         identify_plant, run_experiment, search_model, tune)
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
 from steertune_ros.core.plant_id import StepFit
 from steertune_ros.core.tuning_rule import thesis_rule
+from steertune_ros.core.tuning_search import SearchConfig
 
 TS = 0.01
 SIGMA = 0.002
@@ -463,3 +464,40 @@ def test_run_experiment_did_not_finish():
 def test_run_experiment_returns_records():
     recs = records("asym", "step")
     assert [(r.segment, r.direction) for r in recs] == [(Segment.STEP, 1), (Segment.STEP, -1)]
+
+
+# ------------------------------------------------------------------------------ tuning search
+SMALL_SEARCH = SearchConfig(b0_factors=(1.0, 2.0), omega_factors=(0.8, 1.4), k_eso=(5.0,),
+                            deadband_scales=(1.0, 1.1), n_robust=4, sweep_duration=40.0)
+
+
+def test_search_model_is_the_identified_plant():
+    db = DeadbandResult(Deadband(0.5, 0.48, 1.0), Deadband(0.44, 0.47, 1.0))
+    plant = plant_result(K=0.145, tau=0.11, theta=0.17, k_pos=0.145, k_neg=0.145)
+    model = search_model(db, plant, TS)
+    assert (model.K, model.tau, model.delay) == (0.145, 0.11, 0.17)
+    assert (model.d_pos, model.d_neg, model.d_stop_pos, model.d_stop_neg) == (0.5, 0.48, 0.44,
+                                                                             0.47)
+    assert model.noise_sigma == pytest.approx(plant.fits["pos"].rmse)
+    # no significant hysteresis: no stop half-widths; an insignificant delay: none
+    flat = search_model(DeadbandResult(Deadband(0.5, 0.5, 1.0), Deadband(0.499, 0.5, 1.0)),
+                        plant_result(K=0.145, tau=0.11, theta=0.004), TS, noise_sigma=0.003)
+    assert flat.d_stop_pos is None and flat.delay == 0.0 and flat.noise_sigma == 0.003
+
+
+def test_tune_with_search_sets_the_searched_controller():
+    db = DeadbandResult(Deadband(0.54, 0.52, 1.0), None)
+    plant = plant_result(K=0.145, tau=0.11, theta=0.17, k_pos=0.145, k_neg=0.145)
+    rep = tune(db, plant, rule="delay_aware", search=SMALL_SEARCH)
+    assert rep.search is not None and rep.tuning == rep.search.tuning
+    params = rep.controller_parameters()
+    assert params["b0"] == rep.search.tuning.b0
+    assert params["input_delay"] == rep.search.tuning.input_delay
+    assert params["deadband_pos"] == pytest.approx(0.54 * rep.deadband_scale)
+    assert params["deadband_stop_neg"] == pytest.approx(0.52 * rep.deadband_scale)
+    d = yaml.safe_load(yaml.safe_dump(rep.as_dict()))
+    assert d["search"]["rule"]["b0"] == pytest.approx(0.145)
+    assert d["search"]["deadband_scale"] == rep.deadband_scale
+    plain = tune(db, plant, rule="delay_aware")
+    assert plain.search is None and plain.deadband_scale == 1.0
+    assert "search" not in plain.as_dict()
