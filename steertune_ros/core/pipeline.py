@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -378,7 +378,8 @@ def _compensated(d: float, scale: float) -> float:
 
 def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_aware",
          g: float = 0.1, Ts: float = 0.01, search: Optional[SearchConfig] = None,
-         noise_sigma: Optional[float] = None) -> TuningReport:
+         noise_sigma: Optional[float] = None,
+         search_runner: Optional[Callable[..., SearchResult]] = None) -> TuningReport:
     """Apply a tuning rule to the identified plant, and optionally refine it by search.
 
     Parameters
@@ -393,6 +394,9 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
     noise_sigma : float, optional
         Sensor noise standard deviation [rad] for the search; default the step fits' residual
         RMS.
+    search_runner : callable, optional
+        Runs the search, with the signature of `tuning_search.search_tuning` (the default);
+        e.g. `tuning_search.search_tuning_in_subprocess` to keep it out of the caller's process.
 
     Raises
     ------
@@ -423,7 +427,8 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
                             "ESO absorbs the difference as disturbance")
     result = None
     if search is not None:
-        result = _search(deadband, plant, tuning, rule, g, Ts, search, noise_sigma)
+        result = _search(deadband, plant, tuning, rule, g, Ts, search, noise_sigma,
+                         search_runner or tuning_search.search_tuning)
         if result.from_rule:
             warnings.append(f"tuning search kept the rule's tuning: {result.reason}")
         tuning = result.tuning
@@ -445,13 +450,12 @@ def search_model(deadband: DeadbandResult, plant: PlantResult, Ts: float,
                        noise_sigma=noise_sigma, Ts=Ts, **stop)
 
 
-def _search(deadband, plant, tuning, rule, g, Ts, config, noise_sigma) -> SearchResult:
+def _search(deadband, plant, tuning, rule, g, Ts, config, noise_sigma, runner) -> SearchResult:
     try:
         model = search_model(deadband, plant, Ts, noise_sigma)
         unc = Uncertainty.from_fit(plant.K, plant.K_se, plant.theta_se)
         n = int(round(model.delay / Ts)) if rule != "thesis" else 0
-        return tuning_search.search_tuning(model, tuning, delay_samples=n, g=g,
-                                           uncertainty=unc, config=config)
+        return runner(model, tuning, delay_samples=n, g=g, uncertainty=unc, config=config)
     except (SearchError, ValueError) as exc:
         raise PipelineError("tuning", f"tuning search failed: {exc}") from None
 

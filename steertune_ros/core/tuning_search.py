@@ -27,8 +27,9 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+import multiprocessing
 from dataclasses import dataclass, field, replace
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -46,6 +47,7 @@ __all__ = [
     'perturbed_plants',
     'candidate_grid',
     'search_tuning',
+    'search_tuning_in_subprocess',
 ]
 
 
@@ -445,3 +447,71 @@ def _neighbours(row, config: "SearchConfig") -> list:
         if (bb, ww, ss) != (b0, omega, scale) and ss >= 1.0:
             out.append((order, bb, ww, k, n, ss))
     return out
+
+
+def _search_child(conn, model, rule, kwargs) -> None:
+    """Body of the search process: run the search, send ("ok", result) or ("error", text)."""
+    try:
+        conn.send(('ok', search_tuning(model, rule, **kwargs)))
+    except BaseException as exc:  # noqa: BLE001 - everything goes back to the caller
+        conn.send(('error', f'{type(exc).__name__}: {exc}'))
+    finally:
+        conn.close()
+
+
+def search_tuning_in_subprocess(model: PlantConfig, rule: AdrcTuning, *,
+                                cancelled: Optional[Callable[[], bool]] = None,
+                                poll: float = 0.1, **kwargs) -> SearchResult:
+    """Run :func:`search_tuning` in a fresh process and return its result.
+
+    The search is ten seconds of numpy calls from a Python loop; in the calling process it
+    would hold the GIL for most of that time, and a 100 Hz loop in another thread of the same
+    process (the CAN bridge, an experiment returning the vehicle to centre) would be late by up
+    to tens of milliseconds (``bench/bench_search_isolation.py``). In its own process it only
+    takes a core. The result is the same object :func:`search_tuning` returns (same inputs,
+    same code, same numbers).
+
+    Parameters
+    ----------
+    model, rule, **kwargs
+        As for :func:`search_tuning`.
+    cancelled : callable, optional
+        Polled every `poll` seconds; when it returns True the search process is terminated and
+        `SearchError` raised (a node shutting down).
+    poll : float
+        Polling period [s].
+
+    Raises
+    ------
+    SearchError
+        If the search fails (its message), is cancelled, or its process dies.
+    """
+    ctx = multiprocessing.get_context('spawn')
+    receiver, sender = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_search_child, args=(sender, model, rule, kwargs),
+                       name='steertune-tuning-search', daemon=True)
+    proc.start()
+    sender.close()
+    try:
+        while True:
+            if receiver.poll(poll):
+                try:
+                    status, value = receiver.recv()
+                except EOFError:
+                    raise SearchError('the tuning search process ended without a result') \
+                        from None
+                break
+            if not proc.is_alive():
+                raise SearchError(f'the tuning search process died (exit code {proc.exitcode})')
+            if cancelled is not None and cancelled():
+                raise SearchError('tuning search cancelled')
+    finally:
+        if proc.is_alive():
+            proc.join(timeout=1.0)
+        if proc.is_alive():
+            proc.terminate()
+            proc.join(timeout=5.0)
+        receiver.close()
+    if status == 'error':
+        raise SearchError(f'tuning search failed: {value}')
+    return value

@@ -26,7 +26,7 @@ from std_msgs.msg import Float64MultiArray, String
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
 from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_plant,
                              response_lag_samples, tune)
-from ..core.tuning_search import SearchConfig
+from ..core.tuning_search import SearchConfig, search_tuning_in_subprocess
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
                          STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC)
 from .spin import spin_node
@@ -129,7 +129,7 @@ class Tuner(Node):
                 else self._deadband
             search = SearchConfig() if p("search").value else None
             report = tune(deadband, plant, rule=rule, g=float(p("g").value), Ts=Ts,
-                          search=search)
+                          search=search, search_runner=self._run_search)
         except (ExperimentError, PipelineError) as exc:
             self._reject(getattr(exc, "stage", "plant"), str(exc))
             return
@@ -173,6 +173,13 @@ class Tuner(Node):
             else:
                 self._publish({**summary, "status": "apply_failed", "reason": result.reason})
         future.add_done_callback(done)
+
+    def _run_search(self, *args, **kwargs):
+        """The tuning search, in a process of its own: ten seconds of numpy in this process
+        would hold the GIL and delay the 100 Hz nodes that share it (autotune runs them all in
+        one process). Cancelled when the node's context shuts down."""
+        return search_tuning_in_subprocess(*args, cancelled=lambda: not self.context.ok(),
+                                           **kwargs)
 
     # --------------------------------------------------------------------------- reporting
     def _reject(self, stage: str, reason: str) -> None:

@@ -6,6 +6,7 @@ default 200 s search is exercised by the pipeline tests and the benchmark.
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from steertune_ros.core.simulate import batch_closed_loop
 from steertune_ros.core.tuning_rule import AdrcTuning, delay_aware_rule, thesis_rule
 from steertune_ros.core.tuning_search import (SearchConfig, SearchError, SearchResult,
                                               Uncertainty, candidate_grid, perturbed_plants,
-                                              search_tuning)
+                                              search_tuning, search_tuning_in_subprocess)
 
 MODEL = PlantConfig(K=0.145, tau=0.11, delay=0.17, d_pos=0.54, d_neg=0.52, noise_sigma=0.002)
 SMALL = SearchConfig(b0_factors=(1.0, 2.0), omega_factors=(0.8, 1.4, 2.2), k_eso=(3.0, 5.0),
@@ -170,3 +171,19 @@ def test_without_refinement_the_winner_is_a_grid_row(rule):
     t = res.tuning
     row = (t.order, t.b0, t.omega_cl, t.k_eso, t.input_delay, res.deadband_scale)
     assert row in candidate_grid(rule, MODEL.K, MODEL.tau, 17, SMALL)
+
+
+def test_subprocess_search_returns_the_same_result(rule, result):
+    """The tuner's isolated search (a spawned process) gives exactly the in-process result."""
+    out = search_tuning_in_subprocess(MODEL, rule, delay_samples=17, config=SMALL)
+    assert out.tuning == result.tuning
+    np.testing.assert_equal(out.as_dict(), result.as_dict())
+
+
+def test_subprocess_search_reports_errors_and_cancellation(rule):
+    with pytest.raises(SearchError, match="delay_samples must be"):
+        search_tuning_in_subprocess(MODEL, rule, delay_samples=-1, config=SMALL)
+    t0 = time.monotonic()
+    with pytest.raises(SearchError, match="cancelled"):
+        search_tuning_in_subprocess(MODEL, rule, delay_samples=17, cancelled=lambda: True)
+    assert time.monotonic() - t0 < 5.0      # the default 200 s search would take ~10 s
