@@ -247,7 +247,8 @@ _TUNING_KEYS = ('order', 'b0', 'omega_cl', 'k_eso', 'half_gain', 'input_delay', 
 _DEADBAND_KEYS = ('d_hat', 'd_hat_neg', 'd_stop', 'd_stop_neg')
 
 
-def _tuning_arrays(tunings: Mapping) -> dict:
+def _tuning_arrays(tunings: Mapping, columns: Optional[int] = None) -> dict:
+    """Validate `tunings` and broadcast them to a common length (to `columns` if given)."""
     if not isinstance(tunings, Mapping):
         raise SimulationError(f'tunings must be a mapping of arrays, got {type(tunings).__name__}')
     unknown = sorted(set(tunings) - set(_TUNING_KEYS))
@@ -286,6 +287,11 @@ def _tuning_arrays(tunings: Mapping) -> dict:
         arrays = np.broadcast_arrays(*[np.atleast_1d(a) for a in raw.values()])
     except ValueError as exc:
         raise SimulationError(f'tuning arrays do not broadcast to a common length: {exc}') from None
+    if columns is not None and arrays[0].size != columns:
+        if arrays[0].size != 1:
+            raise SimulationError(f'{columns} plants for {arrays[0].size} tunings: give one '
+                                  'plant, or one per tuning')
+        arrays = [np.repeat(a, columns) for a in arrays]
     out = dict(zip(raw.keys(), [np.array(a) for a in arrays]))
     order = out['order']
     if not (np.issubdtype(order.dtype, np.integer) or np.issubdtype(order.dtype, np.floating)):
@@ -519,10 +525,10 @@ def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndar
     return out
 
 
-def _plant_configs(plant_config, tun: dict) -> list:
-    """Return one plant per tuning column (broadcasting a single plant or a single tuning)."""
+def _plant_list(plant_config) -> Optional[list]:
+    """Return the plants of a per-column batch, or None for one `PlantConfig` shared by all."""
     if isinstance(plant_config, PlantConfig):
-        return [plant_config] * tun['b0'].size
+        return None
     if isinstance(plant_config, (str, bytes, Mapping)) or not isinstance(plant_config, Sequence):
         raise SimulationError(f'plant_config must be a PlantConfig or a sequence of them, got '
                               f'{type(plant_config).__name__}')
@@ -530,14 +536,6 @@ def _plant_configs(plant_config, tun: dict) -> list:
     bad = [type(c).__name__ for c in configs if not isinstance(c, PlantConfig)]
     if not configs or bad:
         raise SimulationError(f'plant_config must hold PlantConfig instances, got {bad or "none"}')
-    M = tun['b0'].size
-    if M == 1 and len(configs) > 1:
-        for key, value in tun.items():
-            if isinstance(value, np.ndarray):
-                tun[key] = np.repeat(value, len(configs))
-    elif len(configs) != M:
-        raise SimulationError(f'{len(configs)} plants for {M} tunings: give one plant, or one '
-                              'per tuning')
     for c in configs[1:]:
         if c.Ts != configs[0].Ts or c.v_max != configs[0].v_max:
             raise SimulationError('all plants of a batch must share Ts and v_max, got '
@@ -602,9 +600,11 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         If a tuning is not a valid ADRC (e.g. ``b0 <= 0``).
     """
     r = _reference(reference)
-    tun = _tuning_arrays(tunings)
-    configs = _plant_configs(plant_config, tun)
+    configs = _plant_list(plant_config)
+    tun = _tuning_arrays(tunings, None if configs is None else len(configs))
     M = tun['b0'].size
+    if configs is None:
+        configs = [plant_config] * M
     if tun['compensate']:
         v_max = float(configs[0].v_max)
         g = tun['g']
