@@ -32,8 +32,7 @@ from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
 from .plant import PlantConfig, SteeringPlant
 from .plant_id import PlantIdentificationError, fit_step
 from .tuning_rule import AdrcTuning, TuningError
-from .tuning_search import (COMPENSATOR_MAX, SearchConfig, SearchError, SearchResult,
-                            Uncertainty)
+from .tuning_search import COMPENSATOR_MAX, SearchConfig, SearchResult, Uncertainty
 
 __all__ = [
     "PipelineError",
@@ -456,7 +455,7 @@ def _search(deadband, plant, tuning, rule, g, Ts, config, noise_sigma, runner) -
         unc = Uncertainty.from_fit(plant.K, plant.K_se, plant.theta_se)
         n = int(round(model.delay / Ts)) if rule != "thesis" else 0
         return runner(model, tuning, delay_samples=n, g=g, uncertainty=unc, config=config)
-    except (SearchError, ValueError) as exc:
+    except ValueError as exc:       # SearchError, and PlantError from the model's values
         raise PipelineError("tuning", f"tuning search failed: {exc}") from None
 
 

@@ -163,14 +163,11 @@ class Uncertainty:
     hysteresis_rel: float = 0.02
 
     def __post_init__(self) -> None:
-        for name in ('K_rel', 'deadband_rel', 'hysteresis_rel'):
+        for name, unit in (('K_rel', ''), ('deadband_rel', ''), ('hysteresis_rel', ''),
+                           ('theta', ' s'), ('lag_sum', ' s')):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and 0.0 <= v < 1.0):
-                raise SearchError(f'{name} must lie in [0, 1), got {v!r}')
-        for name in ('theta', 'lag_sum'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and 0.0 <= v < 1.0):
-                raise SearchError(f'{name} must lie in [0, 1) s, got {v!r}')
+                raise SearchError(f'{name} must lie in [0, 1){unit}, got {v!r}')
 
     @classmethod
     def from_fit(cls, K: float, K_se: float, theta_se: float,
