@@ -1,9 +1,10 @@
 """``ros2 run steertune_ros autotune``: the standstill auto-tuning run, end to end.
 
 ramp -> deadband -> step -> K, tau, delay -> tuning rule -> controller configured -> validation
-sweep (NRMSE, HFR) -> summary. All nodes of the stack run in this process on one executor, and
-every step goes through their ROS interfaces (services, parameters, topics), exactly as it would
-with the nodes in separate processes. With no arguments it runs against the built-in simulated
+sweep (NRMSE, HFR) -> summary. The bus side of the stack (simulated vehicle, CAN bridge,
+recorder) runs in this process, the experiment, controller and tuner nodes in a child process
+(`nodes.node_process`), and every step goes through the nodes' ROS interfaces (services,
+parameters, topics), as it would with each node in a process of its own. With no arguments it runs against the built-in simulated
 vehicle on a python-can virtual bus, on simulated time (deterministic: the same seed gives the
 same tuning). ``--interface socketcan --channel can0 --yes`` runs it on a vehicle.
 
@@ -40,11 +41,13 @@ from .config_paths import config_file
 from .core.plant import PlantError
 from .nodes.can_bridge import CanBridge
 from .nodes.controller import HFR_MAX, NRMSE_MAX, VALIDATION_TOPIC, Controller
-from .nodes.interfaces import (LATCHED_QOS, NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC,
+from .nodes.interfaces import (ANGLE_TOPIC, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
+                               NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC,
                                status_values)
 from .nodes.ramp_experiment import RampExperimentNode
 from .nodes.recorder import Recorder
 from .nodes.sim_vehicle import SimVehicle, load_plant_config
+from .nodes.node_process import NodeProcess, NodeProcessError, endpoints_matched
 from .nodes.spin import ExecutorThreads, destroy_nodes
 from .nodes.step_experiment import StepExperimentNode
 from .nodes.tuner import Tuner
@@ -163,12 +166,13 @@ class Autotune:
                                         if args.interface == "virtual" else "can0")
         self.context = Context()
         params_file = args.params_file or str(config_file("steertune.yaml") or "")
-        init_args = ["autotune", "--ros-args"] + (["--params-file", params_file]
-                                                  if params_file else []) + list(ros_args or [])
-        rclpy.init(args=init_args, context=self.context,
+        self.init_args = ["autotune", "--ros-args"] + (["--params-file", params_file]
+                                                       if params_file else []) + list(ros_args or [])
+        rclpy.init(args=self.init_args, context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.nodes = []
         self.executors = None     # ExecutorThreads once started
+        self.node_process = None  # NodeProcess of the experiment, controller and tuner nodes
         self.sim = None
         self.bridge = None
         self.recorder = None
@@ -201,19 +205,32 @@ class Autotune:
                                    Parameter("bag_name", value=a.bag_name))
         self.bridge = self._node(CanBridge, *self._bus_params(),
                                  Parameter("v_max_ma", value=a.v_max_ma))
-        self.ramp = self._node(RampExperimentNode)
-        self.step = self._node(StepExperimentNode)
-        self.controller = self._node(Controller)
         self.params_file = str(self.recorder.path / "controller.yaml")
-        self.tuner = self._node(Tuner, Parameter("rule", value=a.rule),
-                                Parameter("search", value=bool(a.search)),
-                                Parameter("params_file", value=self.params_file))
         self.monitor = self._node(_Monitor)
-        # The 100 Hz path (bridge, experiments, controller) gets an executor of its own so its
-        # wait set stays small; recording, tuning and monitoring run beside it.
-        own = [self.bridge, self.ramp, self.step, self.controller, self.recorder]
-        rest = [node for node in self.nodes if node not in own]
-        self.executors = ExecutorThreads(self.context, [[node] for node in own] + [rest])
+        # The bus side (vehicle, bridge, recorder) stays in this process: a virtual CAN bus
+        # exists only inside one. The nodes that talk ROS only run in a process of their own,
+        # so the recorder's work does not queue behind the control step for the GIL. The
+        # three nodes that take every angle sample share one executor: one wake per sample.
+        sim_time = ("use_sim_time", self.simulated)
+        self.node_process = NodeProcess(self.init_args, [
+            [(f"{RampExperimentNode.__module__}.RampExperimentNode", [sim_time]),
+             (f"{StepExperimentNode.__module__}.StepExperimentNode", [sim_time]),
+             (f"{Controller.__module__}.Controller", [sim_time])],
+            [(f"{Tuner.__module__}.Tuner", [sim_time, ("rule", a.rule),
+                                             ("search", bool(a.search)),
+                                             ("params_file", self.params_file)])],
+        ], expect={("pub", VALVE_CMD_TOPIC): 2, ("pub", CONTROLLER_OUTPUT_TOPIC): 1,
+                   ("pub", "/diagnostics"): 1, ("sub", ANGLE_TOPIC): 1})
+        self.executors = ExecutorThreads(self.context, [[self.bridge], [self.recorder],
+                                                        [n for n in self.nodes if n not in
+                                                         (self.bridge, self.recorder)]])
+        # Everything that must hear the first sample and every command is matched before
+        # the vehicle's first frame: in lockstep a lost message would stop simulated time.
+        self._wait("the experiment, controller and tuner nodes",
+                   lambda: self.node_process.reported("ready"), 60.0)
+        self._wait("discovery", lambda: endpoints_matched([self.bridge, self.recorder], {
+            ("pub", ANGLE_TOPIC): 4, ("sub", VALVE_CMD_TOPIC): 3,
+            ("sub", CONTROLLER_OUTPUT_TOPIC): 1}), 30.0)
         if self.sim is not None:
             self.sim.start_background()
 
@@ -231,6 +248,11 @@ class Autotune:
                 return value
             if self.executors is not None and self.executors.error is not None:
                 raise AutotuneError(f"executor failed: {self.executors.error}")
+            if self.node_process is not None:
+                try:
+                    self.node_process.check()
+                except NodeProcessError as exc:
+                    raise AutotuneError(str(exc)) from None
             self._progress(what)
             time.sleep(0.02)
         raise AutotuneError(f"timed out waiting for {what}")
@@ -303,7 +325,7 @@ class Autotune:
                 # e.g. an unwritable output directory: nothing may move that cannot be recorded
                 raise AutotuneError(f"cannot start: {exc}") from None
             result.bag = str(self.recorder.path)
-            self._wait("angle", self._angle_seen, 20.0)
+            self._wait("angle", lambda: self.node_process.reported("angle"), 20.0)
             if not self.simulated and not self.args.yes:
                 raise AutotuneError("refusing to move a real vehicle without --yes")
             self._require_recording()
@@ -347,9 +369,6 @@ class Autotune:
         """Refuse to move the vehicle for anything that cannot be recorded (disk full, ...)."""
         if not self.recorder.healthy:
             raise AutotuneError(f"cannot record: {self.recorder.last_error}")
-
-    def _angle_seen(self) -> bool:
-        return self.ramp.status().get("phase") is not None and self.ramp.has_angle
 
     def _report_tuning(self, summary: dict) -> None:
         p, c = summary["plant"], summary["controller"]
@@ -399,6 +418,8 @@ class Autotune:
             self.bridge.close()          # zero current now, ignore later commands
         if self.sim is not None:
             self.sim.stop()
+        if self.node_process is not None and not self.node_process.stop(timeout=10.0):
+            print("autotune: the node process did not stop; terminated", file=sys.stderr)
         if self.executors is not None:
             for name in self.executors.stop(timeout=10.0):
                 print(f"autotune: {name} did not stop", file=sys.stderr)

@@ -1,0 +1,66 @@
+"""NodeProcess: nodes in a child process, ready only once matched, gone with their parent."""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+
+import pytest
+from sensor_msgs.msg import JointState
+
+from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CONTROL_QOS, VALVE_CMD_TOPIC,
+                                            angle_message, sec_to_stamp)
+from steertune_ros.nodes.node_process import NodeProcess, NodeProcessError
+
+from .conftest import wait_for
+
+RAMP = "steertune_ros.nodes.ramp_experiment.RampExperimentNode"
+
+
+def test_ready_only_once_matched_then_angle_once_a_sample_arrived(ros):
+    proc = NodeProcess(["test"], [[(RAMP, [])]], expect={("pub", VALVE_CMD_TOPIC): 1,
+                                                         ("sub", ANGLE_TOPIC): 1})
+    try:
+        time.sleep(3.0)                     # built and spinning long before this
+        assert not proc.reported("ready")   # nobody subscribes to its valve command yet
+        node = ros.plain_node("peer")
+        node.create_subscription(JointState, VALVE_CMD_TOPIC, lambda m: None, CONTROL_QOS)
+        angle = node.create_publisher(JointState, ANGLE_TOPIC, CONTROL_QOS)
+        ros.spin(node)
+        wait_for(lambda: proc.reported("ready"), "ready", 30.0)
+        assert not proc.reported("angle")
+        angle.publish(angle_message(sec_to_stamp(1.0), 0.0, 0.0, 0.0))
+        wait_for(lambda: proc.reported("angle"), "angle", 30.0)
+    finally:
+        assert proc.stop(timeout=20.0)      # stopped on request, not terminated
+
+
+def test_a_node_that_cannot_be_built_is_reported():
+    proc = NodeProcess(["test"], [[("steertune_ros.nodes.no_such_module.Node", [])]],
+                       expect={})
+    try:
+        with pytest.raises(NodeProcessError, match="no_such_module"):
+            wait_for(lambda: proc.reported("ready"), "the failure", 60.0)
+    finally:
+        proc.stop(timeout=20.0)
+
+
+def test_unmatched_endpoints_time_out_with_an_error():
+    proc = NodeProcess(["test"], [[(RAMP, [])]], expect={("pub", VALVE_CMD_TOPIC): 1},
+                       match_timeout=1.0)
+    try:
+        with pytest.raises(NodeProcessError, match="not matched within 1 s"):
+            wait_for(lambda: proc.reported("ready"), "the failure", 60.0)
+    finally:
+        proc.stop(timeout=20.0)
+
+
+def test_the_process_ends_when_its_parent_is_gone():
+    """The pipe's end is the parent's death (even kill -9): the child stops by itself."""
+    proc = NodeProcess(["test"], [[(RAMP, [])]], expect={})
+    wait_for(lambda: proc.reported("ready"), "ready", 60.0)
+    child = proc._proc
+    proc._conn.close()                      # what the parent's death does to the pipe
+    child.join(20.0)
+    assert not child.is_alive() and child.exitcode == 0
+    assert not multiprocessing.active_children() or child not in multiprocessing.active_children()
