@@ -4,15 +4,18 @@ Run (rclpy needs a private network namespace)::
 
     cd /work/main && tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_autotune.py
 
-The ROS run is `Autotune(...).run()` in-process with the default simulated vehicle: ramp,
-deadband, step, plant fit, tuning, validation sweep, all through the nodes' ROS interfaces on a
-python-can virtual bus, the simulator advancing one sample per answered valve frame. The
+The ROS run is `Autotune(...).run()` with the default simulated vehicle (vehicle, bridge and
+recorder in this process, the experiment, controller and tuner nodes in autotune's child
+process): ramp, deadband, step, plant fit, tuning, validation sweep, all through the nodes' ROS
+interfaces on a python-can virtual bus, the simulator advancing one sample per answered valve
+frame. The
 simulated time covered is the result bag's duration; the lockstep samples are the bag's
 ``/steering/angle`` messages (one per simulated sample).
 
 The baseline is the same work without ROS, CAN or bag: `identify_offline` on the plant of
 ``config/sim_vehicle.yaml`` (with the tuning search, as the tuner runs it, unless
-``--no-search``) plus a closed-loop sine sweep of the same length with `simulate_closed_loop`. Its sample count is the number of plant steps, counted in a separate
+``--no-search``) plus a closed-loop sine sweep of the same length with
+`simulate_closed_loop`. Its sample count is the number of plant steps, counted in a separate
 untimed pass. Prints a table; not part of the test suite.
 """
 

@@ -211,6 +211,8 @@ class Autotune:
         # exists only inside one. The nodes that talk ROS only run in a process of their own,
         # so the recorder's work does not queue behind the control step for the GIL. The
         # three nodes that take every angle sample share one executor: one wake per sample.
+        # The bridge keeps an executor of its own: a recorder flush (fsync) must not delay a
+        # valve command.
         sim_time = ("use_sim_time", self.simulated)
         self.node_process = NodeProcess(self.init_args, [
             [(f"{RampExperimentNode.__module__}.RampExperimentNode", [sim_time]),
