@@ -201,3 +201,50 @@ def test_a_bus_that_cannot_be_opened_is_a_clear_error(tmp_path, capsys):
     assert done.returncode == 1
     assert f"CanBridge: {opening}" in done.stdout
     assert "Traceback" not in done.stdout + done.stderr
+
+
+def test_node_process_dying_mid_ramp_stops_the_run_at_zero_current(tmp_path):
+    """The experiment, controller and tuner nodes run in autotune's child process: if it dies
+    while the ramp drives the valve, autotune notices, says why, ends at 0 mA and finalises the
+    bag (on a vehicle the bridge's command timeout zeroes the valve even before)."""
+    import threading
+
+    from steertune_ros.autotune import Autotune, build_parser
+
+    channel = f"node_process_death_{os.getpid()}"
+    tap = open_bus("virtual", channel)
+    args = build_parser().parse_args(["--output-dir", str(tmp_path), "--validation-duration",
+                                      "0", "--channel", channel, "--quiet"])
+    run = Autotune(args)
+    out = {}
+    thread = threading.Thread(target=lambda: out.update(result=run.run()), daemon=True)
+    thread.start()
+    protocol = SteeringProtocol()
+    frames, driven = [], 0
+    try:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:             # 2 s into the ramp driving the valve
+            msg = tap.recv(timeout=0.5)
+            if msg is not None:
+                frames.append(msg)
+                if msg.arbitration_id == protocol.valve_frame_id \
+                        and abs(protocol.decode_valve(msg).current_ma) > 100.0:
+                    driven += 1
+                    if driven >= 200:
+                        break
+        else:
+            pytest.fail("the ramp never drove the valve")
+        run.node_process._proc.kill()
+        thread.join(60.0)
+        assert not thread.is_alive()
+        while (msg := tap.recv(timeout=0.0)) is not None:
+            frames.append(msg)
+    finally:
+        tap.shutdown()
+    result = out["result"]
+    assert not result.ok and "node process ended" in result.reason
+    valve = [protocol.decode_valve(m).current_ma for m in frames
+             if m.arbitration_id == protocol.valve_frame_id]
+    assert max(abs(c) for c in valve) > 100.0 and valve[-1] == 0.0
+    reader = BagReader(result.bag)                        # finalised: no recovery needed
+    assert reader.message_counts["/can/tx"] > 100
