@@ -29,6 +29,9 @@ def test_ready_only_once_matched_then_angle_once_a_sample_arrived(ros):
         ros.spin(node)
         wait_for(lambda: proc.reported("ready"), "ready", 30.0)
         assert not proc.reported("angle")
+        # "ready" is the child's side of the match; a message is delivered once this side's
+        # writer has matched too (autotune waits for both).
+        wait_for(lambda: angle.get_subscription_count() >= 1, "the writer's match", 30.0)
         angle.publish(angle_message(sec_to_stamp(1.0), 0.0, 0.0, 0.0))
         wait_for(lambda: proc.reported("angle"), "angle", 30.0)
     finally:
