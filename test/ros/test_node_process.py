@@ -38,21 +38,14 @@ def test_ready_only_once_matched_then_angle_once_a_sample_arrived(ros):
         assert proc.stop(timeout=20.0)      # stopped on request, not terminated
 
 
-def test_a_node_that_cannot_be_built_is_reported():
-    proc = NodeProcess(["test"], [[("steertune_ros.nodes.no_such_module.Node", [])]],
-                       expect={})
+@pytest.mark.parametrize("groups, expect, match", [
+    ([[("steertune_ros.nodes.no_such_module.Node", [])]], {}, "no_such_module"),
+    ([[(RAMP, [])]], {("pub", VALVE_CMD_TOPIC): 1}, "not matched within 1 s"),
+], ids=["node-cannot-be-built", "endpoints-never-matched"])
+def test_a_failure_in_the_process_is_reported(groups, expect, match):
+    proc = NodeProcess(["test"], groups, expect=expect, match_timeout=1.0)
     try:
-        with pytest.raises(NodeProcessError, match="no_such_module"):
-            wait_for(lambda: proc.reported("ready"), "the failure", 60.0)
-    finally:
-        proc.stop(timeout=20.0)
-
-
-def test_unmatched_endpoints_time_out_with_an_error():
-    proc = NodeProcess(["test"], [[(RAMP, [])]], expect={("pub", VALVE_CMD_TOPIC): 1},
-                       match_timeout=1.0)
-    try:
-        with pytest.raises(NodeProcessError, match="not matched within 1 s"):
+        with pytest.raises(NodeProcessError, match=match):
             wait_for(lambda: proc.reported("ready"), "the failure", 60.0)
     finally:
         proc.stop(timeout=20.0)
