@@ -4,9 +4,10 @@ ramp -> deadband -> step -> K, tau, delay -> tuning rule -> controller configure
 sweep (NRMSE, HFR) -> summary. The bus side of the stack (simulated vehicle, CAN bridge,
 recorder) runs in this process, the experiment, controller and tuner nodes in a child process
 (`nodes.node_process`), and every step goes through the nodes' ROS interfaces (services,
-parameters, topics), as it would with each node in a process of its own. With no arguments it runs against the built-in simulated
-vehicle on a python-can virtual bus, on simulated time (deterministic: the same seed gives the
-same tuning). ``--interface socketcan --channel can0 --yes`` runs it on a vehicle.
+parameters, topics), as it would with each node in a process of its own. With no arguments it
+runs against the built-in simulated vehicle on a python-can virtual bus, on simulated time
+(deterministic: the same seed gives the same tuning). ``--interface socketcan --channel can0
+--yes`` runs it on a vehicle.
 
 On Ctrl-C, SIGTERM or any fault the valve goes to zero and the bag is finalised.
 """
@@ -44,10 +45,10 @@ from .nodes.controller import HFR_MAX, NRMSE_MAX, VALIDATION_TOPIC, Controller
 from .nodes.interfaces import (ANGLE_TOPIC, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                                NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC,
                                status_values)
+from .nodes.node_process import NodeProcess, NodeProcessError, endpoints_matched
 from .nodes.ramp_experiment import RampExperimentNode
 from .nodes.recorder import Recorder
 from .nodes.sim_vehicle import SimVehicle, load_plant_config
-from .nodes.node_process import NodeProcess, NodeProcessError, endpoints_matched
 from .nodes.spin import ExecutorThreads, destroy_nodes
 from .nodes.step_experiment import StepExperimentNode
 from .nodes.tuner import Tuner
@@ -166,8 +167,8 @@ class Autotune:
                                         if args.interface == "virtual" else "can0")
         self.context = Context()
         params_file = args.params_file or str(config_file("steertune.yaml") or "")
-        self.init_args = ["autotune", "--ros-args"] + (["--params-file", params_file]
-                                                       if params_file else []) + list(ros_args or [])
+        self.init_args = ["autotune", "--ros-args", *(["--params-file", params_file]
+                                                      if params_file else []), *(ros_args or [])]
         rclpy.init(args=self.init_args, context=self.context,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.nodes = []
@@ -215,12 +216,10 @@ class Autotune:
         # valve command.
         sim_time = ("use_sim_time", self.simulated)
         self.node_process = NodeProcess(self.init_args, [
-            [(f"{RampExperimentNode.__module__}.RampExperimentNode", [sim_time]),
-             (f"{StepExperimentNode.__module__}.StepExperimentNode", [sim_time]),
-             (f"{Controller.__module__}.Controller", [sim_time])],
-            [(f"{Tuner.__module__}.Tuner", [sim_time, ("rule", a.rule),
-                                             ("search", bool(a.search)),
-                                             ("params_file", self.params_file)])],
+            [(RampExperimentNode, [sim_time]), (StepExperimentNode, [sim_time]),
+             (Controller, [sim_time])],
+            [(Tuner, [sim_time, ("rule", a.rule), ("search", bool(a.search)),
+                      ("params_file", self.params_file)])],
         ], expect={("pub", VALVE_CMD_TOPIC): 2, ("pub", CONTROLLER_OUTPUT_TOPIC): 1,
                    ("pub", "/diagnostics"): 1, ("sub", ANGLE_TOPIC): 1})
         self.executors = ExecutorThreads(self.context, [[self.bridge], [self.recorder],

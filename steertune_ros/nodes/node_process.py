@@ -20,22 +20,23 @@ a running experiment aborts and commands zero.
 
 from __future__ import annotations
 
-import importlib
 import multiprocessing
 import signal
 import time
 import traceback
+
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from .spin import ExecutorThreads, destroy_nodes
 
 __all__ = ["NodeProcess", "NodeProcessError", "endpoints_matched"]
 
 
 class NodeProcessError(RuntimeError):
     """The node process failed to start, died or reported an error."""
-
-
-def _node_class(path: str):
-    module, _, name = path.rpartition(".")
-    return getattr(importlib.import_module(module), name)
 
 
 def endpoints_matched(nodes, expect: dict) -> bool:
@@ -57,13 +58,6 @@ def endpoints_matched(nodes, expect: dict) -> bool:
 def _serve(conn, init_args, groups, expect, timeout) -> None:
     """Body of the node process (see the module docstring)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.parameter import Parameter
-    from rclpy.signals import SignalHandlerOptions
-
-    from .spin import ExecutorThreads, destroy_nodes
-
     context = Context()
     nodes, executors = [], None
 
@@ -76,8 +70,8 @@ def _serve(conn, init_args, groups, expect, timeout) -> None:
         built = []
         for group in groups:
             built.append([])
-            for path, overrides in group:
-                node = _node_class(path)(context=context, parameter_overrides=[
+            for cls, overrides in group:
+                node = cls(context=context, parameter_overrides=[
                     Parameter(name, value=value) for name, value in overrides])
                 nodes.append(node)
                 built[-1].append(node)
@@ -101,8 +95,9 @@ def _serve(conn, init_args, groups, expect, timeout) -> None:
     except (EOFError, OSError, KeyboardInterrupt):
         pass
     except Exception as exc:  # noqa: BLE001 - everything goes back to the parent
+        traceback.print_exc()             # the whole story on stderr, the gist to the parent
         try:
-            conn.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
+            conn.send(("error", f"{type(exc).__name__}: {exc}"))
         except (OSError, ValueError):
             pass
     finally:
@@ -120,9 +115,9 @@ class NodeProcess:
     ----------
     init_args : list of str
         rclpy init arguments (``--ros-args`` with a params file, remappings...).
-    groups : list of list of (str, list of (str, value))
-        Nodes by executor: each node as the dotted path of its class and its parameter
-        overrides. Each group is spun by an executor thread of its own.
+    groups : list of list of (type, list of (str, value))
+        Nodes by executor: each node as its class (importable: the child imports it by name)
+        and its parameter overrides. Each group is spun by an executor thread of its own.
     expect : dict
         ``{("pub" | "sub", topic): n}``: the process reports ``ready`` once each of its
         publishers (subscriptions) on that topic is matched to at least n subscriptions

@@ -11,10 +11,11 @@ from sensor_msgs.msg import JointState
 from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CONTROL_QOS, VALVE_CMD_TOPIC,
                                             angle_message, sec_to_stamp)
 from steertune_ros.nodes.node_process import NodeProcess, NodeProcessError
+from steertune_ros.nodes.ramp_experiment import RampExperimentNode
 
 from .conftest import wait_for
 
-RAMP = "steertune_ros.nodes.ramp_experiment.RampExperimentNode"
+RAMP = RampExperimentNode
 
 
 def test_ready_only_once_matched_then_angle_once_a_sample_arrived(ros):
@@ -39,7 +40,7 @@ def test_ready_only_once_matched_then_angle_once_a_sample_arrived(ros):
 
 
 @pytest.mark.parametrize("groups, expect, match", [
-    ([[("steertune_ros.nodes.no_such_module.Node", [])]], {}, "no_such_module"),
+    ([[(RAMP, [("margin", "wide")])]], {}, "margin"),
     ([[(RAMP, [])]], {("pub", VALVE_CMD_TOPIC): 1}, "not matched within 1 s"),
 ], ids=["node-cannot-be-built", "endpoints-never-matched"])
 def test_a_failure_in_the_process_is_reported(groups, expect, match):
