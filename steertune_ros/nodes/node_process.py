@@ -20,6 +20,7 @@ a running experiment aborts and commands zero.
 
 from __future__ import annotations
 
+import atexit
 import multiprocessing
 import signal
 import time
@@ -138,6 +139,10 @@ class NodeProcess:
         child.close()
         self._seen = set()
         self.error = None
+        # At exit multiprocessing joins the child, which ends when the pipe does: close the
+        # pipe first (atexit runs this before multiprocessing's hook, registered earlier),
+        # so an owner that never called stop() cannot hang its own exit.
+        atexit.register(self._conn.close)
 
     def _poll(self) -> None:
         try:
@@ -176,4 +181,5 @@ class NodeProcess:
             self._proc.terminate()
             self._proc.join(5.0)
         self._conn.close()
+        atexit.unregister(self._conn.close)
         return clean

@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
 from sensor_msgs.msg import JointState
@@ -16,6 +20,7 @@ from steertune_ros.nodes.ramp_experiment import RampExperimentNode
 from .conftest import wait_for
 
 RAMP = RampExperimentNode
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_ready_only_once_matched_then_angle_once_a_sample_arrived(ros):
@@ -61,3 +66,20 @@ def test_the_process_ends_when_its_parent_is_gone():
     child.join(20.0)
     assert not child.is_alive() and child.exitcode == 0
     assert not multiprocessing.active_children() or child not in multiprocessing.active_children()
+
+
+def test_an_owner_that_never_stops_it_still_exits(tmp_path):
+    """multiprocessing joins the child at exit; the pipe is closed before, so the child ends."""
+    script = tmp_path / "owner.py"
+    script.write_text(
+        "import time\n"
+        "from steertune_ros.nodes.node_process import NodeProcess\n"
+        "from steertune_ros.nodes.ramp_experiment import RampExperimentNode\n"
+        "if __name__ == '__main__':\n"
+        "    proc = NodeProcess(['owner'], [[(RampExperimentNode, [])]], expect={})\n"
+        "    while not proc.reported('ready'):\n"
+        "        time.sleep(0.05)\n"
+        "    print('ready', flush=True)\n")           # and exits without proc.stop()
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=60, cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0 and "ready" in done.stdout, done.stderr[-2000:]
