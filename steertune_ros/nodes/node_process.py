@@ -13,9 +13,9 @@ The child reports over a pipe: ``ready`` once each of its endpoints named in ``e
 matched to enough peers (a reliable volatile message sent before the match would be lost, and in
 lockstep simulation a lost valve command stops simulated time), ``angle`` once every node that
 waits for an angle sample has one, ``error`` when building or spinning failed. It stops on
-``stop``, on the end of the pipe (its parent died, even by ``kill -9``) and on SIGTERM; it
-ignores SIGINT, which the parent handles (valve to zero first). Stopping destroys its nodes, so
-a running experiment aborts and commands zero.
+``stop``, on the end of the pipe (its parent died, even by ``kill -9``, or exited without
+stopping it) and on SIGTERM; it ignores SIGINT, which the parent handles (valve to zero
+first). Stopping destroys its nodes, so a running experiment aborts and commands zero.
 """
 
 from __future__ import annotations
