@@ -32,7 +32,7 @@ from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
 from .plant import PlantConfig, SteeringPlant
 from .plant_id import PlantIdentificationError, fit_step
 from .tuning_rule import AdrcTuning, TuningError
-from .tuning_search import COMPENSATOR_MAX, SearchConfig, SearchResult, Uncertainty
+from .tuning_search import SearchConfig, SearchResult, Uncertainty, compensated
 
 __all__ = [
     "PipelineError",
@@ -354,10 +354,10 @@ class TuningReport:
             "k_eso": float(self.tuning.k_eso),
             "half_gain": bool(self.tuning.half_gain),
             "input_delay": int(getattr(self.tuning, "input_delay", 0)),
-            "deadband_pos": _compensated(self.deadband.start.d_pos, c),
-            "deadband_neg": _compensated(self.deadband.start.d_neg, c),
-            "deadband_stop_pos": _compensated(stop.d_pos, c),
-            "deadband_stop_neg": _compensated(stop.d_neg, c),
+            "deadband_pos": float(compensated(self.deadband.start.d_pos, c)),
+            "deadband_neg": float(compensated(self.deadband.start.d_neg, c)),
+            "deadband_stop_pos": float(compensated(stop.d_pos, c)),
+            "deadband_stop_neg": float(compensated(stop.d_neg, c)),
             "g": float(self.g),
         }
 
@@ -369,10 +369,6 @@ class TuningReport:
         if self.search is not None:
             out["search"] = self.search.as_dict()
         return _plain(out)
-
-
-def _compensated(d: float, scale: float) -> float:
-    return float(min(d * scale, COMPENSATOR_MAX))
 
 
 def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_aware",

@@ -40,6 +40,7 @@ from .tuning_rule import AdrcTuning, thesis_rule
 
 __all__ = [
     'COMPENSATOR_MAX',
+    'compensated',
     'SearchError',
     'SearchConfig',
     'Uncertainty',
@@ -53,6 +54,15 @@ __all__ = [
 
 COMPENSATOR_MAX = 0.99
 """Largest compensator half-width [V_max] (the controller's parameter range)."""
+
+
+def compensated(d, scale):
+    """Compensator half-width(s) for identified half-width(s) `d` at deadband `scale`.
+
+    What the search simulates is what the controller is given (`TuningReport`): ``d * scale``,
+    capped at `COMPENSATOR_MAX`. Scalars or arrays.
+    """
+    return np.minimum(np.asarray(d, dtype=float) * scale, COMPENSATOR_MAX)
 
 
 class SearchError(ValueError):
@@ -309,11 +319,10 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
     scale = a[:, 5]
     tun = dict(order=a[:, 0].astype(int), b0=a[:, 1], omega_cl=a[:, 2], k_eso=a[:, 3],
                input_delay=a[:, 4].astype(int), half_gain=half_gain, g=g,
-               d_hat=np.minimum(model.d_pos * scale, COMPENSATOR_MAX),
-               d_hat_neg=np.minimum(model.d_neg * scale, COMPENSATOR_MAX))
+               d_hat=compensated(model.d_pos, scale), d_hat_neg=compensated(model.d_neg, scale))
     if model.d_stop_pos is not None or model.d_stop_neg is not None:
-        tun['d_stop'] = np.minimum(model.stop_pos * scale, tun['d_hat'])
-        tun['d_stop_neg'] = np.minimum(model.stop_neg * scale, tun['d_hat_neg'])
+        tun['d_stop'] = np.minimum(compensated(model.stop_pos, scale), tun['d_hat'])
+        tun['d_stop_neg'] = np.minimum(compensated(model.stop_neg, scale), tun['d_hat_neg'])
     return batch_closed_loop(plants, tun, reference, chunk=2500)
 
 
