@@ -137,7 +137,8 @@ class NodeProcess:
                                        float(match_timeout)))
         self._proc.start()
         child.close()
-        self._seen = set()
+        self._seen = set()        # the kinds of report received
+        self._stopping = False    # stop() called: the process ending is no failure
         self.error = None
         # At exit multiprocessing joins the child, which ends when the pipe does: close the
         # pipe first (atexit runs this before multiprocessing's hook, registered earlier),
@@ -153,23 +154,23 @@ class NodeProcess:
                 self._seen.add(kind)
         except (EOFError, OSError):
             pass
-        if self.error is None and not self._proc.is_alive() and "stopped" not in self._seen:
+        if self.error is None and not self._stopping and not self._proc.is_alive():
             self.error = f"node process ended (exit code {self._proc.exitcode})"
-
-    def reported(self, kind: str) -> bool:
-        """True once the process reported `kind` ("ready", "angle"); raises on a failure."""
-        self._poll()
-        if self.error is not None:
-            raise NodeProcessError(self.error)
-        return kind in self._seen
 
     def check(self) -> None:
         """Raise NodeProcessError if the process failed or died."""
-        self.reported("")
+        self._poll()
+        if self.error is not None:
+            raise NodeProcessError(self.error)
+
+    def reported(self, kind: str) -> bool:
+        """True once the process reported `kind` ("ready", "angle"); raises on a failure."""
+        self.check()
+        return kind in self._seen
 
     def stop(self, timeout: float = 10.0) -> bool:
         """Stop the process (idempotent); False if it had to be terminated."""
-        self._seen.add("stopped")
+        self._stopping = True
         if self._proc.is_alive():
             try:
                 self._conn.send(("stop", ""))

@@ -65,7 +65,7 @@ def test_the_process_ends_when_its_parent_is_gone():
     proc._conn.close()                      # what the parent's death does to the pipe
     child.join(20.0)
     assert not child.is_alive() and child.exitcode == 0
-    assert not multiprocessing.active_children() or child not in multiprocessing.active_children()
+    assert child not in multiprocessing.active_children()
 
 
 def test_an_owner_that_never_stops_it_still_exits(tmp_path):
