@@ -176,8 +176,9 @@ class Tuner(Node):
 
     def _run_search(self, *args, **kwargs):
         """The tuning search, in a process of its own: ten seconds of numpy in this process
-        would hold the GIL and delay the 100 Hz nodes that share it (autotune runs them all in
-        one process). Cancelled when the node's context shuts down."""
+        would hold the GIL and delay the 100 Hz nodes that share it (autotune runs the tuner
+        with the experiment and controller nodes, replay with the bridge). Cancelled when the
+        node's context shuts down."""
         return search_tuning_in_subprocess(*args, cancelled=lambda: not self.context.ok(),
                                            **kwargs)
 
