@@ -37,6 +37,7 @@ __all__ = [
     "array_from_message",
     "RECORD_FIELDS",
     "RETURN_BASE_MAX",
+    "MAX_STEP_REPEATS",
 ]
 
 
@@ -332,6 +333,10 @@ class RampConfig:
         _check_safety(self.safety)
 
 
+MAX_STEP_REPEATS = 10
+"""Most steps per direction a `StepConfig` accepts."""
+
+
 @dataclass(frozen=True)
 class StepConfig:
     """Step to ``u_step`` of useful actuation and back to zero (3.6.1) in each direction.
@@ -342,6 +347,13 @@ class StepConfig:
     Attributes
     ----------
     directions : tuple of int
+    repeats : int
+        Steps per direction, run in turn (``+ - + - ...`` for the default directions). The
+        split of the response into delay and lag is read off the first few tenths of a second
+        after each onset, so each further step adds an onset and narrows that split: its
+        standard error falls as ``1/sqrt(steps)`` (8.9 -> 5.1 ms on the 4.5.2 plant from 1 to 3
+        steps per direction, ``bench/bench_plant_id_fig_3_11.py``), and the tuning search
+        checks its tuning against delays three standard errors away.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     duration : float
@@ -361,6 +373,7 @@ class StepConfig:
     """
 
     directions: tuple = (1, -1)
+    repeats: int = 3
     u_step: float = 0.8
     duration: float = 2.5
     pre_time: float = 0.5
@@ -373,6 +386,10 @@ class StepConfig:
 
     def validate(self) -> None:
         _check_directions(self.directions)
+        if isinstance(self.repeats, bool) or not isinstance(self.repeats, (int, np.integer)) \
+                or not 1 <= self.repeats <= MAX_STEP_REPEATS:
+            raise ExperimentError(f"repeats must be an integer in [1, {MAX_STEP_REPEATS}], "
+                                  f"got {self.repeats!r}")
         _check("u_step", self.u_step, 0.0, 1.0, lo_open=True)
         _check("duration", self.duration, 0.0, lo_open=True)
         _check("pre_time", self.pre_time, 0.0)
@@ -691,7 +708,7 @@ class StepExperiment(_Experiment):
 
     def __init__(self, config: StepConfig = StepConfig()):
         config.validate()
-        super().__init__(config.safety, config.directions)
+        super().__init__(config.safety, tuple(config.directions) * int(config.repeats))
         self.config = config
         self._record = None
         self._onset = 0.0
@@ -733,7 +750,8 @@ class StepExperiment(_Experiment):
             travel = sign * (angle - self._start_angle)
             low, high = self._safety.window
             near_edge = angle >= high if sign > 0 else angle <= low
-            if t - self._onset >= c.duration or travel >= c.travel_limit or near_edge:
+            # (1e-9: sample times are sums of periods; a later step must not gain a sample)
+            if t - self._onset >= c.duration - 1e-9 or travel >= c.travel_limit or near_edge:
                 if travel < c.motion_threshold:
                     return self.abort(f"no motion: the step in direction {sign:+d} moved the "
                                       f"angle only {travel:.4f} rad in {c.duration} s")
@@ -744,7 +762,7 @@ class StepExperiment(_Experiment):
                 self._record.append(t - self._onset, u, angle)
             return u
         if self.phase is Phase.HOLD:
-            if t - self._t_phase >= c.post_time:
+            if t - self._t_phase >= c.post_time - 1e-9:
                 d = c.d_pos if sign > 0 else c.d_neg
                 self._start_return(t, d, angle)
             return 0.0

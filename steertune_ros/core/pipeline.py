@@ -201,11 +201,12 @@ class PlantResult:
     Attributes
     ----------
     K, tau, theta : float
-        Inverse-variance weighted estimates over the step directions.
+        Inverse-variance weighted estimates over the steps.
     K_se, tau_se, theta_se : float
         Their standard errors.
     fits : dict
-        The per-direction `StepFit` keyed ``"pos"``/``"neg"``.
+        The `StepFit` of each step, keyed ``"pos"``/``"neg"`` for the first step in each
+        direction and ``"pos_2"``, ``"neg_2"``, ... for the repeats (`StepConfig.repeats`).
     notes : tuple of str
         What the fit had to decide (e.g. a direction whose delay and lag were not separable).
     """
@@ -223,6 +224,11 @@ class PlantResult:
         return {"K": self.K, "tau": self.tau, "theta": self.theta, "K_se": self.K_se,
                 "tau_se": self.tau_se, "theta_se": self.theta_se,
                 "fits": {k: f.as_dict() for k, f in self.fits.items()}}
+
+
+def _side(key: str) -> str:
+    """Direction ``"pos"``/``"neg"`` of a `PlantResult.fits` key (``"pos"``, ``"neg_3"``...)."""
+    return key.split("_")[0]
 
 
 def _combine(values, ses):
@@ -256,7 +262,7 @@ def _resolved(fit, max_rel_se: float, Ts: float) -> bool:
 
 def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
                    Ts: float = 0.01, max_rel_se: float = 0.25) -> PlantResult:
-    """Fit ``K``, ``tau`` (and ``theta``) to each step record and combine the directions.
+    """Fit ``K``, ``tau`` (and ``theta``) to each step record and combine them.
 
     Parameters
     ----------
@@ -269,52 +275,69 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
     Ts : float
         Sample time [s] (delay grid).
     max_rel_se : float
-        Reject a fit whose ``K`` or ``tau`` standard error exceeds this fraction of the estimate
-        (for ``tau``, or two samples if that is larger).
+        Reject a plant whose combined ``K`` or ``tau`` standard error exceeds this fraction of
+        the estimate (for ``tau``, or two samples if that is larger). A single step whose split
+        is poor does not reject the plant: its weight in the combination is small.
 
     Raises
     ------
     PipelineError
         With stage ``"plant"``.
     """
-    fits = {}
-    notes = []
+    steps = {}                          # key -> (label, t, y, u_lti)
     for rec in records:
         if rec.segment is not Segment.STEP:
             continue
+        side = "pos" if rec.direction > 0 else "neg"
+        repeat = sum(_side(k) == side for k in steps) + 1
+        label = f"step in direction {rec.direction:+d}" + (f" (repeat {repeat})"
+                                                             if repeat > 1 else "")
         t, _, y = rec.arrays()
-        key = "pos" if rec.direction > 0 else "neg"
-        try:
-            fit = fit_step(t, y, rec.u_lti, fit_delay=fit_delay, theta_max=theta_max, Ts=Ts)
-            if (fit_delay and fit.theta + fit.tau <= SPLIT_FALLBACK_MAX
-                    and not _resolved(fit, max_rel_se, Ts)):
-                # The split of a short total lag into lag and delay is not identifiable (the
-                # lag at its lower bound, or delay and lag trading off within their errors):
-                # describe the response by the lag alone, which fits it as well, and say so.
-                # Only for short totals: folding a long delay into the lag is the thesis's
-                # Chapter 4 failure, so there an unresolved split is rejected below.
-                lag = fit_step(t, y, rec.u_lti, fit_delay=False, Ts=Ts)
-                if _resolved(lag, max_rel_se, Ts):
-                    notes.append(f"step in direction {rec.direction:+d}: delay and lag not "
-                                 f"separable (delay fit theta {fit.theta:.3f} s, tau "
-                                 f"{fit.tau:.4f} s); used the lag-only fit, tau {lag.tau:.3f} s")
-                    fit = lag
-        except PlantIdentificationError as exc:
-            raise PipelineError("plant", f"step in direction {rec.direction:+d} "
-                                f"({exc.reason}): {exc}") from None
-        for name, val, se in _uncertain(fit, max_rel_se, Ts):
-            raise PipelineError("plant", f"step in direction {rec.direction:+d}: {name} = "
-                                f"{val:.4g} is too uncertain (standard error {se:.3g})")
-        fits[key] = fit
-    if not fits:
+        steps[side if repeat == 1 else f"{side}_{repeat}"] = (label, t, y, rec.u_lti)
+    if not steps:
         raise PipelineError("plant", "no step record in the experiment data")
+
+    def fit_all(with_delay):
+        out = {}
+        for key, (label, t, y, u) in steps.items():
+            try:
+                out[key] = fit_step(t, y, u, fit_delay=with_delay, theta_max=theta_max, Ts=Ts)
+            except PlantIdentificationError as exc:
+                raise PipelineError("plant", f"{label} ({exc.reason}): {exc}") from None
+        return out
+
+    fits = fit_all(fit_delay)
+    notes = []
+    unresolved = [key for key, f in fits.items()
+                  if f.theta + f.tau <= SPLIT_FALLBACK_MAX and not _resolved(f, max_rel_se, Ts)]
+    if fit_delay and unresolved:
+        # The split of a short total lag into lag and delay is not identifiable (the lag at its
+        # lower bound, or delay and lag trading off within their errors): describe the response
+        # by the lag alone, which fits it as well, and say so. One model for every step, so
+        # the combined lag is not a mix of lags with and without the delay taken out. Only for
+        # short totals: folding a long delay into the lag is the thesis's Chapter 4 failure, so
+        # there an unresolved split is rejected below.
+        lag = fit_all(False)
+        if all(_resolved(f, max_rel_se, Ts) for f in lag.values()):
+            first = fits[unresolved[0]]
+            more = f" and {len(unresolved) - 1} more" if len(unresolved) > 1 else ""
+            lag_tau = _combine([f.tau for f in lag.values()], [f.tau_se for f in lag.values()])[0]
+            notes.append(f"{steps[unresolved[0]][0]}{more}: delay and lag not separable (delay "
+                         f"fit theta {first.theta:.3f} s, tau {first.tau:.4f} s); used the "
+                         f"lag-only fit for every step, tau {lag_tau:.3f} s")
+            fits = lag
     K, K_se = _combine([f.K for f in fits.values()], [f.K_se for f in fits.values()])
     tau, tau_se = _combine([f.tau for f in fits.values()], [f.tau_se for f in fits.values()])
-    delay_fits = [f for f in fits.values() if f.model == "lag_delay"]
-    if delay_fits:
-        theta, theta_se = _combine([f.theta for f in delay_fits], [f.theta_se for f in delay_fits])
+    if all(f.model == "lag_delay" for f in fits.values()):
+        theta, theta_se = _combine([f.theta for f in fits.values()],
+                                   [f.theta_se for f in fits.values()])
     else:
         theta, theta_se = 0.0, float("nan")
+    combined = PlantResult(K, tau, theta, K_se, tau_se, theta_se)
+    for name, val, se in _uncertain(combined, max_rel_se, Ts):
+        over = f" over {len(fits)} steps" if len(fits) > 1 else f" ({steps[next(iter(fits))][0]})"
+        raise PipelineError("plant", f"{name} = {val:.4g} is too uncertain{over} (standard "
+                            f"error {se:.3g})")
     return PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits, tuple(notes))
 
 
@@ -415,8 +438,11 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
             tuning = tuning_rule.delay_aware_rule(plant.K, plant.tau, theta, Ts=Ts)
     except TuningError as exc:
         raise PipelineError("tuning", str(exc)) from None
-    if len(plant.fits) == 2:
-        k_pos, k_neg = plant.fits["pos"].K, plant.fits["neg"].K
+    k_side = {side: _combine(*zip(*[(f.K, f.K_se) for k, f in plant.fits.items()
+                                    if _side(k) == side]))[0]
+              for side in {_side(k) for k in plant.fits}}
+    if len(k_side) == 2:
+        k_pos, k_neg = k_side["pos"], k_side["neg"]
         if abs(k_pos - k_neg) > 0.3 * max(k_pos, k_neg):
             warnings.append(f"gain differs by direction (K+ {k_pos:.4g}, K- {k_neg:.4g}); the "
                             "ESO absorbs the difference as disturbance")

@@ -1,9 +1,10 @@
-"""Step experiment node: deadband-compensated step and return in each direction (thesis 3.6.1)."""
+"""Step experiment node: repeated deadband-compensated steps in each direction (thesis 3.6.1)."""
 
 from __future__ import annotations
 
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 
-from ..core.experiments import StepConfig, StepExperiment
+from ..core.experiments import MAX_STEP_REPEATS, StepConfig, StepExperiment
 from .experiment_base import ExperimentNode
 from .spin import spin_node
 from .interfaces import STEP_DATA_TOPIC
@@ -30,9 +31,16 @@ class StepExperimentNode(ExperimentNode):
     def __init__(self, **kwargs):
         super().__init__("step_experiment", **kwargs)
 
+    def _declare_extra(self) -> None:
+        self.declare_parameter("repeats", StepConfig.repeats, ParameterDescriptor(
+            description="Steps per direction, run in turn; each adds an onset to the fit of "
+                        "delay and lag",
+            integer_range=[IntegerRange(from_value=1, to_value=MAX_STEP_REPEATS, step=1)]))
+
     def _make_experiment(self) -> StepExperiment:
         p = self.get_parameter
         config = StepConfig(directions=self._directions(), safety=self._safety(),
+                            repeats=int(p("repeats").value),
                             **{k: float(p(k).value) for k in self.EXPERIMENT_PARAMS})
         return StepExperiment(config)
 

@@ -85,6 +85,7 @@ BAD_STEP = [
     ("d_neg", -0.1), ("d_neg", 0.995), ("d_neg", None),
     ("travel_limit", 0.0), ("travel_limit", -0.1), ("travel_limit", math.nan),
     ("motion_threshold", 0.0), ("motion_threshold", math.inf),
+    ("repeats", 0), ("repeats", 11), ("repeats", 2.0), ("repeats", True), ("repeats", None),
 ]
 
 BAD_SAFETY = [
@@ -461,14 +462,33 @@ def test_step_valve_is_ideal_inverse(step_run):
         expected = direction * (d + cfg.u_step * (1.0 - d))
         assert exp.valve_for(direction) == pytest.approx(expected, abs=1e-15)
         assert exp.valve_for(direction) == pytest.approx(inv.ideal_inverse(direction * cfg.u_step))
+    # repeats = 3: the directions in turn, three times
     assert [(r.segment, r.direction, r.u_lti) for r in exp.records] == [
-        (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)]
+        (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)] * cfg.repeats
     for rec in exp.records:
         t, u, _ = rec.arrays()
         np.testing.assert_array_equal(u[t > 0], exp.valve_for(rec.direction))
     # Outside the returns every command sent is 0 or one of the two valve values.
     sent = [u for u, ph in zip(log["u"], log["phase"]) if ph is not Phase.RETURN]
     assert set(sent) == {0.0, exp.valve_for(1), exp.valve_for(-1)}
+
+
+def test_step_repeats_start_each_step_from_the_start_angle(step_run):
+    exp, cfg, log = step_run
+    home = log["y"][0]
+    starts = [np.mean(rec.arrays()[2][rec.arrays()[0] <= 0]) for rec in exp.records]
+    assert len(starts) == 6
+    # every step, the repeats too, begins back at the start angle (within the return tolerance)
+    assert np.all(np.abs(np.array(starts) - home) < cfg.safety.return_tol + 4 * SIGMA)
+
+
+@pytest.mark.parametrize("repeats", [1, 2])
+def test_step_repeats_count(repeats):
+    cfg = StepConfig(d_pos=0.45, d_neg=0.35, repeats=repeats)
+    exp = StepExperiment(cfg)
+    drive(exp, make_plant(**ASYM))
+    assert exp.done, exp.reason
+    assert [r.direction for r in exp.records] == [1, -1] * repeats
 
 
 def test_step_pre_onset_samples(step_run):
@@ -489,7 +509,7 @@ def test_step_stops_at_travel_limit(step_run):
     exp, cfg, log = step_run
     onsets = [i for i, old, new in transitions(log) if new is Phase.STEP]
     holds = [i for i, old, new in transitions(log) if new is Phase.HOLD]
-    assert len(holds) == len(onsets) == 2
+    assert len(holds) == len(onsets) == 2 * cfg.repeats
     for i0, i, rec in zip(onsets, holds, exp.records):
         t, _, y = rec.arrays()
         y0 = np.mean(y[t <= 0])
@@ -543,7 +563,7 @@ def test_step_finishes_and_returns(step_run):
     exp, cfg, log = step_run
     assert exp.progress() == 1.0 and np.all(np.diff(log["progress"]) >= 0)
     ends = [i for i, old, new in transitions(log) if old is Phase.RETURN]
-    assert len(ends) == 2
+    assert len(ends) == 2 * cfg.repeats
     home = log["y"][0]  # the step returns to the first angle it saw
     for i in ends:
         assert abs(log["y"][i] - home) <= cfg.safety.return_tol
@@ -610,14 +630,15 @@ def test_records_from_array_allows_nan_u_lti():
 
 
 def test_records_of_the_same_kind_back_to_back_stay_apart():
-    exp = StepExperiment(StepConfig(directions=(1,), d_pos=0.45, d_neg=0.35))
+    # one direction, three repeats: three step records of the same kind in a row
+    exp = StepExperiment(StepConfig(directions=(1,), repeats=3, d_pos=0.45, d_neg=0.35))
     drive(exp, make_plant(**ASYM))
-    assert exp.done and len(exp.records) == 1
-    twice = np.vstack([records_to_array(exp.records)] * 2)
-    back = records_from_array(twice)
-    assert len(back) == 2
-    for rec in back:
-        assert np.array_equal(rec.arrays()[0], exp.records[0].arrays()[0])
+    assert exp.done and len(exp.records) == 3
+    back = records_from_array(records_to_array(exp.records))
+    assert len(back) == 3
+    for rec, orig in zip(back, exp.records):
+        for a, b in zip(rec.arrays(), orig.arrays()):
+            assert np.array_equal(a, b)
 
 
 # -------------------------------------------------------------------------------- determinism

@@ -7,6 +7,7 @@ spread of 0.0014 at low noise for a ramp of 0.002/s; the ramp here is 5x steeper
 adds a lag bias of about ``slope * (tau + theta)`` (<= 0.003 for the plants below).
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -21,7 +22,7 @@ from steertune_ros.core.pipeline import (RULES, DeadbandResult, PipelineError, P
                                          TuningReport, identify_deadband, identify_offline,
                                          identify_plant, run_experiment, search_model, tune)
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
-from steertune_ros.core.plant_id import StepFit
+from steertune_ros.core.plant_id import StepFit, fit_step
 from steertune_ros.core.tuning_rule import thesis_rule
 from steertune_ros.core.tuning_search import SearchConfig
 
@@ -306,7 +307,8 @@ def two_noise_levels():
     for direction, sigma in ((1, 0.001), (-1, 0.004)):
         pc = PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54,
                          noise_sigma=sigma, seed=5)
-        exp = StepExperiment(StepConfig(directions=(direction,), d_pos=0.54, d_neg=0.54))
+        exp = StepExperiment(StepConfig(directions=(direction,), repeats=1, d_pos=0.54,
+                                        d_neg=0.54))
         out += run_experiment(SteeringPlant(pc), exp)
     return out
 
@@ -328,12 +330,48 @@ def test_plant_inverse_variance_combination():
 
 
 def test_plant_single_direction_is_that_fit():
-    recs = [r for r in records("thesis", "step") if r.direction < 0]
+    recs = [r for r in records("thesis", "step", repeats=1) if r.direction < 0]
     res = identify_plant(recs)
     (fit,) = res.fits.values()
     assert set(res.fits) == {"neg"}
     assert (res.K, res.tau, res.theta) == (fit.K, fit.tau, fit.theta)
     assert (res.K_se, res.tau_se, res.theta_se) == (fit.K_se, fit.tau_se, fit.theta_se)
+
+
+def test_plant_repeated_steps_combine_every_step():
+    """Three steps per direction (the default): six fits, keyed by direction and repeat, all
+    in the inverse-variance combination, which is tighter than any one of them."""
+    res = identify_plant(records("thesis", "step"))
+    assert list(res.fits) == ["pos", "neg", "pos_2", "neg_2", "pos_3", "neg_3"]
+    for name in ("K", "tau", "theta"):
+        v = np.array([getattr(f, name) for f in res.fits.values()])
+        se = np.array([getattr(f, name + "_se") for f in res.fits.values()])
+        w = 1.0 / se ** 2
+        np.testing.assert_allclose(getattr(res, name), np.sum(w * v) / np.sum(w), rtol=1e-12)
+        assert getattr(res, name + "_se") < se.min() / 2.0
+    single = identify_plant(records("thesis", "step", repeats=1))
+    assert res.theta_se < 0.7 * single.theta_se
+
+
+def test_plant_combined_uncertainty_rejects_the_plant():
+    with pytest.raises(PipelineError, match="too uncertain over 6 steps"):
+        identify_plant(records("thesis", "step"), max_rel_se=1e-4)
+
+
+def test_plant_mixed_split_uses_one_model_for_every_step():
+    """A short total lag whose split only some steps resolve: every step gets the lag-only
+    fit (no combined tau mixing lags with and without the delay taken out)."""
+    pc = PlantConfig(K=0.145, tau=0.05, d_pos=0.54, d_neg=0.54, noise_sigma=SIGMA, seed=2)
+    plant = SteeringPlant(pc)
+    plant.reset(seed=2)
+    recs = run_experiment(plant, StepExperiment(StepConfig(d_pos=0.54, d_neg=0.54)))
+    alone = [fit_step(*rec.arrays()[::2], rec.u_lti, fit_delay=True, Ts=TS) for rec in recs]
+    resolved = [f.tau_se <= max(0.25 * f.tau, 2 * TS) for f in alone]
+    assert resolved.count(False) == 1       # this seed: one of the six steps does not split
+    res = identify_plant(recs)
+    assert {f.model for f in res.fits.values()} == {"lag"}
+    assert res.theta == 0.0 and math.isnan(res.theta_se)
+    assert len(res.notes) == 1 and "every step" in res.notes[0]
 
 
 def test_plant_without_delay_fit():
@@ -396,6 +434,14 @@ def test_tune_thesis_rule_warns_about_delay(theta, warned):
 def test_tune_direction_gain_warning(k_pos, k_neg, warned):
     rep = tune(DB, plant_result(k_pos=k_pos, k_neg=k_neg), rule="thesis")
     assert any("gain differs by direction" in w for w in rep.warnings) is warned
+
+
+def test_tune_direction_gain_warning_combines_the_repeats():
+    """The repeats of a direction are combined before the directions are compared."""
+    plant = plant_result(k_pos=1.0, k_neg=0.9)
+    fits = {**plant.fits, "pos_2": fit(1.0), "neg_2": fit(0.5), "neg_3": fit(0.5)}
+    rep = tune(DB, dataclasses.replace(plant, fits=fits), rule="thesis")
+    assert any("gain differs by direction" in w for w in rep.warnings)
 
 
 PARAM_TYPES = {"order": int, "b0": float, "omega_cl": float, "k_eso": float, "half_gain": bool,
@@ -463,7 +509,7 @@ def test_run_experiment_did_not_finish():
 
 def test_run_experiment_returns_records():
     recs = records("asym", "step")
-    assert [(r.segment, r.direction) for r in recs] == [(Segment.STEP, 1), (Segment.STEP, -1)]
+    assert [(r.segment, r.direction) for r in recs] == [(Segment.STEP, 1), (Segment.STEP, -1)] * 3
 
 
 # ------------------------------------------------------------------------------ tuning search
