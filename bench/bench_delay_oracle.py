@@ -11,9 +11,10 @@ Sections
 2. The oracle: the best NRMSE of any plain thesis-family ADRC (no ESO input delay) on an
    exhaustive grid, subject to HFR <= 0.01 and < 2 % of samples at the command limit; and the
    same grid with the ESO fed the command delayed by the true delay (the compensated family).
-3. The delay-aware rule with the true plant and with the parameters the pipeline identifies,
-   and the whole pipeline with the robust tuning search (core/tuning_search.py), which is what
-   the tuner node runs, against the oracle.
+3. The delay-aware rule with the true plant and with the parameters the pipeline identifies;
+   the identification's accuracy over 12 seeds with 1 and 3 steps per direction; and the whole
+   pipeline with the robust tuning search (core/tuning_search.py), which is what the tuner
+   node runs, against the plain oracle of each of 6 seeds.
 4. Delay-free plants: the delay-aware rule on the identified (~0) delay, and the pipeline with
    the search, against Table 3.2.
 ``--calibrate`` adds the sweep that fixes the design phase margins of the rule.
@@ -31,6 +32,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from steertune_ros.core.experiments import StepConfig  # noqa: E402
 from steertune_ros.core.pipeline import identify_offline  # noqa: E402
 from steertune_ros.core.plant import PlantConfig, SteeringPlant  # noqa: E402
 from steertune_ros.core.plant_id import fit_step  # noqa: E402
@@ -192,21 +194,48 @@ def params_tunings(params: dict) -> dict:
                 d_stop_neg=params['deadband_stop_neg'])
 
 
-def section_search(r, oracle, seeds):
+def section_identification(seeds, repeats=(1, 3)):
+    hr('=')
+    print('3a. Identification of the 4.5.2 plant by the standstill pipeline (ramp + steps) '
+          f'against steps per direction (StepConfig.repeats), {len(seeds)} seeds')
+    hr('=')
+    print(f"{'repeats':>7s} {'theta mean':>10s} {'std':>6s} {'mean SE':>7s} {'max err':>7s} "
+          f"{'tau mean':>8s} {'std':>6s} {'mean SE':>7s} {'max err':>7s} {'d err std':>9s} "
+          f"{'n = 17':>6s}")
+    for n in repeats:
+        th, ths, ta, tas, dd, ns = [], [], [], [], [], []
+        for seed in seeds:
+            rep = identify_offline(plant_452(seed), seed=seed, step=StepConfig(repeats=n))
+            p = rep.plant
+            th.append(p.theta), ths.append(p.theta_se), ta.append(p.tau), tas.append(p.tau_se)
+            dd += [rep.deadband.start.d_pos - D_452, rep.deadband.start.d_neg - D_452]
+            ns.append(int(round(p.theta / TS)) == round(THETA_452 / TS))
+        th, ta = np.array(th), np.array(ta)
+        print(f'{n:7d} {th.mean():10.4f} {th.std():6.4f} {np.mean(ths):7.4f} '
+              f'{np.abs(th - THETA_452).max():7.4f} {ta.mean():8.4f} {ta.std():6.4f} '
+              f'{np.mean(tas):7.4f} {np.abs(ta - TAU_452).max():7.4f} {np.std(dd):9.4f} '
+              f'{sum(ns):3d}/{len(ns)}')
+    print('(true theta 0.17 s, tau 0.118 s, d 0.54; "n = 17": seeds whose ESO input delay '
+          'round(theta^/Ts) is the true 17 samples)')
+
+
+def section_search(r, oracle, seeds, quick):
     hr('=')
     print('3b. The whole pipeline on the 4.5.2 plant, as the tuner node runs it: ramp + step '
           'identification, delay-aware rule, robust tuning search (tuner parameter search=true)')
     hr('=')
-    plain = oracle['all d_hat'][2]
     comp = oracle['compensated, all d_hat'][2]
-    print(f'oracle NRMSE: plain {plain:.4f}, compensated {comp:.4f} (seed {seeds[0]}); ratio = '
-          'NRMSE / plain oracle (the yardstick); each seed identifies afresh and is validated '
-          'on its own noise')
+    print(f'ratio = NRMSE / plain oracle of the same seed (the yardstick; each seed identifies '
+          f'afresh and is validated on its own noise); compensated oracle {comp:.4f} '
+          f'(seed {seeds[0]})')
     print(f"{'seed':>4s} {'case':14s} {'theta^':>6s} {'tau^':>6s} {'N':>1s} {'b0':>6s} "
           f"{'w_CL':>6s} {'k':>3s} {'n':>3s} {'d_comp':>6s} {'NRMSE':>7s} {'HFR':>7s} "
-          f"{'sat%':>5s} {'ratio':>6s} {'vs comp':>7s} {'search s':>8s}  verdict")
+          f"{'sat%':>5s} {'oracle':>6s} {'ratio':>6s} {'vs comp':>7s} {'search s':>8s}  verdict")
     ratios = []
+    rows = oracle_grid(quick)
     for seed in seeds:
+        res = batch_closed_loop(plant_452(seed), tuning_dict(rows), r, seed=seed, chunk=2500)
+        plain = best(rows, res)[2]
         for case, search in (('rule only', None), ('rule + search', SearchConfig())):
             t0 = time.perf_counter()
             rep = identify_offline(plant_452(seed), seed=seed, search=search)
@@ -219,10 +248,11 @@ def section_search(r, oracle, seeds):
             print(f'{seed:4d} {case:14s} {rep.plant.theta:6.3f} {rep.plant.tau:6.3f} '
                   f'{c["order"]:1d} {c["b0"]:6.3f} {c["omega_cl"]:6.3f} {c["k_eso"]:3.0f} '
                   f'{c["input_delay"]:3d} {c["deadband_pos"]:6.4f} {nr:7.4f} {hf:7.4f} '
-                  f'{100 * sat:5.2f} {nr / plain:6.3f} {nr / comp:7.3f} '
+                  f'{100 * sat:5.2f} {plain:6.4f} {nr / plain:6.3f} {nr / comp:7.3f} '
                   f'{el if search else 0.0:8.1f}  {verdict(nr, hf, sat)}')
-    print(f'rule + search: NRMSE / plain oracle median {np.median(ratios):.3f}, worst '
-          f'{max(ratios):.3f} (5 % target: {"met" if max(ratios) <= 1.05 else "MISSED"})')
+    met = sum(x <= 1.05 for x in ratios)
+    print(f'rule + search: NRMSE / plain oracle of the seed: median {np.median(ratios):.3f}, '
+          f'worst {max(ratios):.3f}; within 5 % on {met} of {len(ratios)} seeds')
 
 
 # ------------------------------------------------------------------------------ section 3
@@ -478,7 +508,9 @@ def main(argv=None):
         oracle = section_oracle(r, args.seed, args.quick, (round(1.01 * D_452, 4), d_i))
         seeds = (args.seed,) if args.quick else (args.seed, args.seed + 1, args.seed + 2)
         section_rule(r, args.seed, oracle, seeds)
-        section_search(r, oracle, seeds)
+        section_identification(range(args.seed, args.seed + (4 if args.quick else 12)))
+        section_search(r, oracle, (args.seed,) if args.quick else
+                       tuple(range(args.seed, args.seed + 6)), args.quick)
         section_delay_free(r, args.seed, args.quick)
     if args.calibrate or args.only_calibrate:
         section_calibrate(r, args.quick)

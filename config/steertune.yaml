@@ -15,6 +15,7 @@ ramp_experiment:
     margin: 0.1
 step_experiment:
   ros__parameters:
+    repeats: 3          # steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
     u_step: 0.8
     duration: 2.5
     travel_limit: 0.3

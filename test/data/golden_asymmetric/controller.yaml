@@ -1,6 +1,6 @@
 controller:
   ros__parameters:
-    b0: 0.951432494639631
+    b0: 0.9511086845473915
     deadband_neg: 0.4113674999999999
     deadband_pos: 0.5271637499999999
     deadband_stop_neg: 0.4113674999999999

@@ -1,13 +1,13 @@
 controller:
   ros__parameters:
-    b0: 0.20724509149424675
+    b0: 0.20735479248075547
     deadband_neg: 0.5940000000000001
     deadband_pos: 0.5940000000000001
     deadband_stop_neg: 0.566445
     deadband_stop_pos: 0.55803
     g: 0.1
     half_gain: true
-    input_delay: 19
+    input_delay: 18
     k_eso: 3.0
     omega_cl: 4.326748710922226
     order: 1

@@ -1,0 +1,53 @@
+"""Step experiment parameters through the ROS parameter services, as ``ros2 param set`` uses them."""
+
+from __future__ import annotations
+
+import pytest
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.parameter import Parameter, parameter_value_to_python
+
+from steertune_ros.core.experiments import MAX_STEP_REPEATS, StepConfig
+from steertune_ros.nodes.step_experiment import StepExperimentNode
+
+
+@pytest.fixture
+def step_node(ros):
+    node = ros.node(StepExperimentNode)
+    client = ros.plain_node("test_client")
+    setter = client.create_client(SetParameters, "/step_experiment/set_parameters")
+    getter = client.create_client(GetParameters, "/step_experiment/get_parameters")
+    ros.spin(node, client)
+
+    def set_(name, value):
+        request = SetParameters.Request(parameters=[Parameter(name, value=value)
+                                                    .to_parameter_msg()])
+        (result,) = ros.call(setter, request).results
+        return result
+
+    def get(name):
+        (value,) = ros.call(getter, GetParameters.Request(names=[name])).values
+        return parameter_value_to_python(value)
+
+    return node, set_, get
+
+
+def test_repeats_default_and_range(step_node):
+    node, set_, get = step_node
+    assert get("repeats") == StepConfig.repeats == 3
+    (desc,) = node.describe_parameters(["repeats"])
+    assert (desc.integer_range[0].from_value, desc.integer_range[0].to_value) == \
+        (1, MAX_STEP_REPEATS)
+    for bad in (0, MAX_STEP_REPEATS + 1):
+        result = set_("repeats", bad)
+        assert not result.successful and result.reason
+        assert get("repeats") == 3
+    assert not set_("repeats", 2.5).successful          # a double is not an integer
+    assert set_("repeats", 2).successful and get("repeats") == 2
+
+
+def test_repeats_sets_the_step_sequence(step_node):
+    node, set_, _ = step_node
+    assert set_("repeats", 2).successful
+    exp = node._make_experiment()
+    assert exp.config.repeats == 2
+    assert exp._directions == [1, -1, 1, -1]
