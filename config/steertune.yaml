@@ -15,8 +15,9 @@ ramp_experiment:
     margin: 0.1
 step_experiment:
   ros__parameters:
-    repeats: 3          # steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
+    repeats: 4          # steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
     u_step: 0.8
+    u_step_low: 0.4     # the last repeat: a second valve current for the flow line (deadband)
     duration: 2.5
     travel_limit: 0.3
     angle_min: -0.7

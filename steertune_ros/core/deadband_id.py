@@ -44,6 +44,8 @@ __all__ = [
     "identify_avel",
     "identify_threshold",
     "identify_deadband",
+    "FlowLineFit",
+    "identify_flow_line",
 ]
 
 # Family-wise false-alarm probability of the "did the angle move" F-test over all breakpoints.
@@ -700,3 +702,94 @@ def identify_deadband(u_valve: Any, angle: Any, *, method: str = "apos", **kw: A
     except TypeError as exc:
         raise DeadbandIdentificationError(f"bad arguments for method {method!r}: {exc}") from None
     return fn(u_valve, angle, **kw)
+
+
+# ------------------------------------------------------------------- flow line from step rates
+FLOW_LINE_MIN_ROOT = 0.1
+"""A flow line whose root lies further below zero than this [V_max] is rejected; a root just
+below zero is a zero half-width seen through noise."""
+
+@dataclass(frozen=True)
+class FlowLineFit:
+    """Valve flow line ``rate = a (v - d)`` through steady rates at several valve currents.
+
+    Attributes
+    ----------
+    d_hat, d_se : float
+        Half-width where the flow line starts (valve units) and its standard error.
+    K, K_se : float
+        Rate at full valve, ``a (1 - d)`` (the useful-actuation gain of the deadband model
+        (3.3) with a normalised valve), and its standard error.
+    n_levels : int
+        Distinct valve currents.
+    """
+
+    d_hat: float
+    d_se: float
+    K: float
+    K_se: float
+    n_levels: int
+
+
+def identify_flow_line(valves: Any, rates: Any, rate_ses: Any) -> FlowLineFit:
+    """Fit the flow line of the deadband model to steady rates measured at valve currents.
+
+    In the deadband model (3.3) with a normalised valve the plant is driven by
+    ``u_LTI = (v - d) / (1 - d)`` while open, so the steady angle rate of a step to current
+    ``v`` is ``K (v - d) / (1 - d) = a v + b`` with ``a = K / (1 - d)`` and ``b = -a d``: a
+    straight line in ``v`` whose root is the half-width. Weighted least squares on
+    ``(v_i, rate_i)`` with weights ``1 / rate_se_i^2`` gives ``(a, b)`` and their covariance;
+    ``d = -b / a`` and ``K = a + b`` (the rate at ``v = 1``), with standard errors by the delta
+    method.
+
+    Parameters
+    ----------
+    valves : array_like
+        Valve currents of the steps (one direction, mirrored to positive), normalised.
+    rates : array_like
+        Their steady angle rates (mirrored to positive) [rad/s].
+    rate_ses : array_like
+        Standard errors of the rates, > 0.
+
+    Raises
+    ------
+    DeadbandIdentificationError
+        Fewer than two distinct currents, non-finite or non-positive values, a line that does
+        not rise with the current, or a root below ``-FLOW_LINE_MIN_ROOT``.
+    """
+    try:
+        v = np.asarray(valves, dtype=float).ravel()
+        r = np.asarray(rates, dtype=float).ravel()
+        se = np.asarray(rate_ses, dtype=float).ravel()
+    except (TypeError, ValueError) as exc:
+        raise DeadbandIdentificationError(f"valves, rates and rate_ses must be numeric ({exc})") \
+            from None
+    if not v.size == r.size == se.size:
+        raise DeadbandIdentificationError(
+            f"valves, rates and rate_ses differ in length ({v.size}, {r.size}, {se.size})")
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(r)) and np.all(np.isfinite(se))):
+        raise DeadbandIdentificationError("valves, rates and rate_ses must be finite")
+    if np.any(v <= 0) or np.any(v > 1) or np.any(r <= 0) or np.any(se <= 0):
+        raise DeadbandIdentificationError(
+            "valves must lie in (0, 1] and rates and their standard errors be positive")
+    levels = np.unique(np.round(v, 9))
+    if levels.size < 2:
+        raise DeadbandIdentificationError(
+            f"the flow line needs steps at two or more valve currents, got {levels.size}")
+    sw = 1.0 / se
+    A = np.column_stack([v, np.ones_like(v)]) * sw[:, None]
+    (a, b), *_ = np.linalg.lstsq(A, r * sw, rcond=None)
+    if not a > 0:
+        raise DeadbandIdentificationError(
+            f"the steady rate does not rise with the valve current (slope {a:.4g})")
+    cov = np.linalg.inv(A.T @ A)
+    d = -b / a          # below the smallest current, as every rate is positive
+    if d < -FLOW_LINE_MIN_ROOT:
+        raise DeadbandIdentificationError(
+            f"the flow line would start at a current of {d:.4f}: the rates do not scale with "
+            "the valve opening as the deadband model (3.3) says")
+    grad_d = np.array([b / a ** 2, -1.0 / a])
+    grad_k = np.array([1.0, 1.0])
+    return FlowLineFit(d_hat=float(d), d_se=float(math.sqrt(grad_d @ cov @ grad_d)),
+                       K=float(a + b), K_se=float(math.sqrt(grad_k @ cov @ grad_k)),
+                       n_levels=int(levels.size))

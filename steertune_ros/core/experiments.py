@@ -357,8 +357,16 @@ class StepConfig:
         against delays three standard errors away, so a tighter delay buys bandwidth.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
+    u_step_low : float
+        Amplitude of every second repeat (``u_step, u_step_low, u_step, ...``), in
+        ``[0, u_step)``; 0 runs every step at `u_step`. Steps at two amplitudes pin the valve's
+        flow line: the steady rates ``K (v - d)/(1 - d)`` at two valve currents ``v`` give the
+        half-width ``d`` at which the flow line starts, 5x more precisely than the ramp on the
+        4.5.2 plant (`pipeline.deadband_from_steps`).
     duration : float
-        Step length [s]; the step ends earlier if the angle window would be left.
+        Length [s] of a step at `u_step`; a step at ``u`` lasts ``duration * u_step / u`` (the
+        same nominal travel). A step ends earlier if it would pass `travel_limit` or the
+        angle window.
     pre_time : float
         Zero-valve samples kept before the onset for the initial angle [s].
     post_time : float
@@ -374,8 +382,9 @@ class StepConfig:
     """
 
     directions: tuple = (1, -1)
-    repeats: int = 3
+    repeats: int = 4
     u_step: float = 0.8
+    u_step_low: float = 0.4
     duration: float = 2.5
     pre_time: float = 0.5
     post_time: float = 0.5
@@ -392,6 +401,9 @@ class StepConfig:
             raise ExperimentError(f"repeats must be an integer in [1, {MAX_STEP_REPEATS}], "
                                   f"got {self.repeats!r}")
         _check("u_step", self.u_step, 0.0, 1.0, lo_open=True)
+        if not 0.0 <= _check("u_step_low", self.u_step_low, 0.0, 1.0) < self.u_step:
+            raise ExperimentError(f"u_step_low must be 0 or below u_step={self.u_step}, got "
+                                  f"{self.u_step_low}")
         _check("duration", self.duration, 0.0, lo_open=True)
         _check("pre_time", self.pre_time, 0.0)
         _check("post_time", self.post_time, 0.0)
@@ -711,19 +723,37 @@ class StepExperiment(_Experiment):
         config.validate()
         super().__init__(config.safety, tuple(config.directions) * int(config.repeats))
         self.config = config
+        self._amps = self.amplitudes()
         self._record = None
         self._onset = 0.0
 
-    def valve_for(self, direction: int) -> float:
-        """Return the normalised valve command giving ``u_step`` past the deadband (3.4)."""
+    def amplitudes(self) -> list:
+        """Useful-actuation amplitude of each step, in the order the steps run."""
         c = self.config
+        n = len(tuple(c.directions))
+        low = c.u_step_low > 0 and c.repeats > 1
+        return [c.u_step_low if low and i // n == c.repeats - 1 else c.u_step
+                for i in range(n * c.repeats)]
+
+    def _amplitude(self) -> float:
+        return self._amps[min(self._dir_index, len(self._amps) - 1)]
+
+    def _duration(self) -> float:
+        c = self.config
+        return c.duration * c.u_step / self._amplitude()
+
+    def valve_for(self, direction: int, u_step: Optional[float] = None) -> float:
+        """Return the normalised valve command giving `u_step` (default: the current step's
+        amplitude) past the deadband (3.4)."""
+        c = self.config
+        u = self._amplitude() if u_step is None else u_step
         d = c.d_pos if direction > 0 else c.d_neg
-        return direction * (d + c.u_step * (1.0 - d))
+        return direction * (d + u * (1.0 - d))
 
     def _part_progress(self) -> float:
         c = self.config
         if self.phase is Phase.STEP and self._last is not None:
-            return 0.1 + 0.7 * min(1.0, (self._last[0] - self._onset) / c.duration)
+            return 0.1 + 0.7 * min(1.0, (self._last[0] - self._onset) / self._duration())
         if self.phase is Phase.HOLD:
             return 0.8
         if self.phase is Phase.RETURN:
@@ -741,7 +771,7 @@ class StepExperiment(_Experiment):
             self._onset = t
             pre = [(ts, a) for ts, a in self._settle if ts > t - c.pre_time - 1e-9] or \
                 self._settle[-1:]
-            self._record = Record(Segment.STEP, sign, sign * c.u_step)
+            self._record = Record(Segment.STEP, sign, sign * self._amplitude())
             self.records.append(self._record)
             for ts, a in pre:
                 self._record.append(ts - t, 0.0, a)
@@ -752,10 +782,11 @@ class StepExperiment(_Experiment):
             low, high = self._safety.window
             near_edge = angle >= high if sign > 0 else angle <= low
             # (1e-9: sample times are sums of periods; a later step must not gain a sample)
-            if t - self._onset >= c.duration - 1e-9 or travel >= c.travel_limit or near_edge:
+            duration = self._duration()
+            if t - self._onset >= duration - 1e-9 or travel >= c.travel_limit or near_edge:
                 if travel < c.motion_threshold:
                     return self.abort(f"no motion: the step in direction {sign:+d} moved the "
-                                      f"angle only {travel:.4f} rad in {c.duration} s")
+                                      f"angle only {travel:.4f} rad in {duration:g} s")
                 self._enter(Phase.HOLD, t)
                 return 0.0
             u = self.valve_for(sign)

@@ -19,14 +19,14 @@ tuner can refuse to publish and keep the previous good tuning.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Optional
 
 import numpy as np
 
 from . import tuning_rule, tuning_search
 from .deadband import Deadband
-from .deadband_id import DeadbandIdentificationError, identify_apos
+from .deadband_id import DeadbandIdentificationError, identify_apos, identify_flow_line
 from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
                           StepExperiment)
 from .plant import PlantConfig, SteeringPlant
@@ -42,6 +42,9 @@ __all__ = [
     "RULES",
     "identify_deadband",
     "identify_plant",
+    "deadband_from_steps",
+    "refine_deadband",
+    "identify_standstill",
     "tune",
     "search_model",
     "response_lag_samples",
@@ -52,6 +55,17 @@ __all__ = [
 
 HYSTERESIS_TOL = 0.005
 """Stop half-widths within this of the start half-widths count as no hysteresis [V_max]."""
+
+RAMP_DEADBAND_SE = 0.0033
+"""Error of the ramp's A-pos half-width [V_max] when the steps' flow line is fused with it:
+its spread over 24 ramps of the 4.5.2 plant (``bench/bench_delay_oracle.py`` section 3a). A-pos
+gives no standard error of its own."""
+
+STEP_DEADBAND_TOL = 0.02
+"""Largest difference [V_max] between the ramp's half-width and the steps' flow line that is
+still read as one quantity: the ramp's A-pos scatters by 0.0033 V_max on the 4.5.2 plant (at most
+0.0084 over 24 ramps, ``bench/bench_delay_oracle.py`` section 3a); a larger gap means the flow
+is not linear past the deadband, and the ramp's value (the thesis's) is kept."""
 
 RULES = ("thesis", "delay_aware")
 """Names of the tuning rules `tune` accepts."""
@@ -91,12 +105,16 @@ class DeadbandResult:
         ``"stop_neg"``.
     delay_shift : int
         Samples by which the command was shifted against the angle (the identified delay).
+    flow_lines : dict
+        `FlowLineFit` of the steps per side (``"pos"``/``"neg"``) that replaced the ramp's
+        half-width (`refine_deadband`); empty when the ramp's values stand.
     """
 
     start: Deadband
     stop: Optional[Deadband]
     fits: dict = field(default_factory=dict)
     delay_shift: int = 0
+    flow_lines: dict = field(default_factory=dict)
 
     @property
     def hysteresis(self) -> bool:
@@ -112,6 +130,10 @@ class DeadbandResult:
             out.update(d_stop_pos=self.stop.d_pos, d_stop_neg=self.stop.d_neg)
         out["fits"] = {k: {"d_hat": f.d_hat, "rmse": f.rmse, "n_samples": f.n_samples}
                        for k, f in self.fits.items()}
+        if self.flow_lines:
+            out["flow_lines"] = {side: {"d_hat": f.d_hat, "d_se": f.d_se, "K": f.K,
+                                        "K_se": f.K_se, "n_levels": f.n_levels}
+                                 for side, f in self.flow_lines.items()}
         return out
 
 
@@ -231,6 +253,19 @@ def _side(key: str) -> str:
     return key.split("_")[0]
 
 
+def _step_records(records):
+    """``(key, label, record)`` of the step records, keyed as `PlantResult.fits`."""
+    seen: dict = {}
+    for rec in records:
+        if rec.segment is not Segment.STEP:
+            continue
+        side = "pos" if rec.direction > 0 else "neg"
+        seen[side] = repeat = seen.get(side, 0) + 1
+        label = f"step in direction {rec.direction:+d}" + (f" (repeat {repeat})"
+                                                             if repeat > 1 else "")
+        yield (side if repeat == 1 else f"{side}_{repeat}"), label, rec
+
+
 def _combine(values, ses):
     values = np.asarray(values, float)
     ses = np.asarray(ses, float)
@@ -285,15 +320,9 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         With stage ``"plant"``.
     """
     steps = {}                          # key -> (label, t, y, u_lti)
-    for rec in records:
-        if rec.segment is not Segment.STEP:
-            continue
-        side = "pos" if rec.direction > 0 else "neg"
-        repeat = sum(_side(k) == side for k in steps) + 1
-        label = f"step in direction {rec.direction:+d}" + (f" (repeat {repeat})"
-                                                             if repeat > 1 else "")
+    for key, label, rec in _step_records(records):
         t, _, y = rec.arrays()
-        steps[side if repeat == 1 else f"{side}_{repeat}"] = (label, t, y, rec.u_lti)
+        steps[key] = (label, t, y, rec.u_lti)
     if not steps:
         raise PipelineError("plant", "no step record in the experiment data")
 
@@ -339,6 +368,103 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         raise PipelineError("plant", f"{name} = {val:.4g} is too uncertain{over} (standard "
                             f"error {se:.3g})")
     return PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits, tuple(notes))
+
+
+def deadband_from_steps(records, plant: PlantResult) -> dict:
+    """Return the valve flow line of each side whose steps ran at two or more currents.
+
+    A step record holds the valve current it sent and, through its fit in `plant`, the steady
+    rate it reached: ``K_fit * |u_lti|`` (the fit's gain is per unit of the useful actuation
+    the step assumed). `identify_flow_line` puts the line ``rate = a (v - d)`` through them.
+    Sides with a single current, a fit without a standard error, or a line without a root below
+    the currents are left out.
+    """
+    rows: dict = {}
+    for key, _, rec in _step_records(records):
+        fit = plant.fits.get(key)
+        if fit is None or not (math.isfinite(fit.K_se) and fit.K_se > 0):
+            continue
+        t, u, _ = rec.arrays()
+        if not np.any(t > 0):
+            continue
+        u_lti = abs(rec.u_lti)
+        rows.setdefault(_side(key), []).append(
+            (float(np.median(np.abs(u[t > 0]))), fit.K * u_lti, fit.K_se * u_lti))
+    lines = {}
+    for side, values in rows.items():
+        try:
+            lines[side] = identify_flow_line(*zip(*values))
+        except DeadbandIdentificationError:
+            continue
+    return lines
+
+
+def refine_deadband(deadband: DeadbandResult, plant: PlantResult, lines: dict,
+                    tol: float = STEP_DEADBAND_TOL, ramp_se: float = RAMP_DEADBAND_SE):
+    """Fuse the steps' flow lines with the ramp's half-widths where both agree.
+
+    The flow line starts where the valve passes flow while open: the stop (release) half-width
+    of the hysteresis model, the deadband itself without hysteresis. So without hysteresis the
+    fused value replaces start and stop; with hysteresis (identified by the ramp) only the stop,
+    capped at the start. Fusion is by inverse variance, the ramp's half-width counted with
+    error `ramp_se`: a line ten times as precise as the ramp (slow plants, long steps) all but
+    replaces it, one as noisy (fast plants, steps ended early by the travel limit) moves it
+    halfway. A side whose line is more than `tol` from the ramp's value keeps the ramp's, with a
+    note (a valve whose flow is not linear past the deadband). When every side with steps has
+    its line used, ``K`` becomes the lines' rate at full valve, ``a (1 - d)`` (the step fits'
+    gains assumed the ramp's half-widths). Returns ``(deadband, plant)``.
+    """
+    if not lines:
+        return deadband, plant
+    start = {"pos": deadband.start.d_pos, "neg": deadband.start.d_neg}
+    stop = ({"pos": deadband.stop.d_pos, "neg": deadband.stop.d_neg}
+            if deadband.stop is not None else dict(start))
+    hysteresis = deadband.hysteresis
+    used, notes = {}, []
+    for side, line in sorted(lines.items()):
+        ramp = stop[side] if hysteresis else start[side]
+        if abs(line.d_hat - ramp) > tol:
+            notes.append(f"{side} side: the steps' flow line starts at {line.d_hat:.4f} of V_max "
+                         f"and the ramp gives {ramp:.4f}, more than {tol:g} apart; kept the "
+                         "ramp's (flow not linear past the deadband?)")
+            continue
+        used[side] = line
+        fused = max(0.0, _combine([ramp, line.d_hat], [ramp_se, line.d_se])[0])
+        if hysteresis:
+            stop[side] = min(fused, start[side])
+        else:
+            start[side] = stop[side] = fused
+    if not used:
+        return deadband, replace(plant, notes=plant.notes + tuple(notes))
+    refined = replace(deadband, start=Deadband(start["pos"], start["neg"], 1.0),
+                      stop=Deadband(stop["pos"], stop["neg"], 1.0), flow_lines=used)
+    sides = sorted({_side(k) for k in plant.fits})
+    if set(sides) <= set(used):
+        K, K_se = _combine([used[s].K for s in sides], [used[s].K_se for s in sides])
+        plant = replace(plant, K=K, K_se=K_se)
+    return refined, replace(plant, notes=plant.notes + tuple(notes))
+
+
+def identify_standstill(ramp_records, step_records, *, fit_delay: bool = True,
+                        Ts: float = 0.01, deadband: Optional[DeadbandResult] = None):
+    """Identify deadband and plant from the ramp and step experiments: what the tuner runs.
+
+    The steps (compensated with the ramp's first half-widths, `deadband` if given) give the
+    plant; the ramp is re-fitted with the command shifted by the identified response lag; the
+    steps' flow lines then refine the half-widths (`refine_deadband`). ``fit_delay=False`` is
+    the thesis's pipeline: no flow line (its lag-only fit of a delayed plant mis-states the
+    rates of steps of different length). Returns ``(DeadbandResult, PlantResult)``; raises
+    `PipelineError`.
+    """
+    plant = identify_plant(step_records, fit_delay=fit_delay, Ts=Ts)
+    shift = response_lag_samples(plant, Ts)
+    if shift > 0:
+        deadband = identify_deadband(ramp_records, delay_samples=shift)
+    elif deadband is None:
+        deadband = identify_deadband(ramp_records)
+    if not fit_delay:
+        return deadband, plant
+    return refine_deadband(deadband, plant, deadband_from_steps(step_records, plant))
 
 
 # -------------------------------------------------------------------------------------- tuning
@@ -540,8 +666,6 @@ def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig
     step = StepConfig(**{**step.__dict__, "d_pos": deadband.start.d_pos,
                          "d_neg": deadband.start.d_neg})
     step_records = run_experiment(plant, StepExperiment(step), Ts=Ts)
-    plant_result = identify_plant(step_records, fit_delay=fit_delay, Ts=Ts)
-    shift = response_lag_samples(plant_result, Ts)
-    if shift > 0:
-        deadband = identify_deadband(ramp_records, delay_samples=shift)
+    deadband, plant_result = identify_standstill(ramp_records, step_records,
+                                                 fit_delay=fit_delay, Ts=Ts, deadband=deadband)
     return tune(deadband, plant_result, rule=rule, g=g, Ts=Ts, search=search)

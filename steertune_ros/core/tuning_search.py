@@ -297,14 +297,18 @@ def perturbed_plants(model: PlantConfig, unc: Uncertainty, seed: int) -> list:
     ]
 
 
-def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples: int,
+def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples,
                    config: SearchConfig) -> list:
     """Return candidate rows ``(order, b0, omega_cl, k_eso, input_delay, deadband_scale)``.
 
-    The first row is the rule's tuning at deadband scale 1.
+    The first row is the rule's tuning at deadband scale 1. `delay_samples` is the identified
+    delay in samples; a delay off the sample lattice offers both neighbouring sample counts
+    (17.5 samples: 17 and 18), none of which is the delay, so the search, not rounding,
+    decides which the ESO is fed.
     """
     omega_t = thesis_rule(K, tau).omega_cl
-    delays = sorted({0, int(delay_samples)})
+    q = float(delay_samples)
+    delays = sorted({0, math.floor(q + 1e-9), math.ceil(q - 1e-9)})
     rows = [(rule.order, rule.b0, rule.omega_cl, rule.k_eso, rule.input_delay, 1.0)]
     for b, w, k, n, s in itertools.product(config.b0_factors, config.omega_factors,
                                            config.k_eso, delays, config.deadband_scales):
@@ -374,7 +378,9 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
         raise SearchError(f'uncertainty must be an Uncertainty, got {type(unc).__name__}')
     if reference is None:
         _, reference = sine_sweep(model.Ts, duration=config.sweep_duration)
-    rows = candidate_grid(rule, model.K, model.tau, delay_samples, config)
+    frac = model.delay / model.Ts if delay_samples else 0.0
+    rows = candidate_grid(rule, model.K, model.tau,
+                          frac if abs(frac - delay_samples) < 1.0 else delay_samples, config)
     hfr_max, sat_max = config.hfr_max, config.saturation_max
     # 1. every candidate on the nominal plant
     nom = _simulate(replace(model, seed=config.seed), rows, model, g, reference, rule.half_gain)

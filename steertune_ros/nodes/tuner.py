@@ -24,8 +24,8 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
-from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_plant,
-                             response_lag_samples, tune)
+from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_standstill,
+                             tune)
 from ..core.tuning_search import SearchConfig, search_tuning_in_subprocess
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
                          STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC)
@@ -123,10 +123,9 @@ class Tuner(Node):
             return
         try:
             records = records_from_array(array_from_message(msg))
-            plant = identify_plant(records, fit_delay=bool(p("fit_delay").value), Ts=Ts)
-            shift = response_lag_samples(plant, Ts)
-            deadband = identify_deadband(self._ramp_records, delay_samples=shift) if shift \
-                else self._deadband
+            deadband, plant = identify_standstill(self._ramp_records, records,
+                                                  fit_delay=bool(p("fit_delay").value), Ts=Ts,
+                                                  deadband=self._deadband)
             search = SearchConfig() if p("search").value else None
             report = tune(deadband, plant, rule=rule, g=float(p("g").value), Ts=Ts,
                           search=search, search_runner=self._run_search)

@@ -6,6 +6,7 @@ import pytest
 from steertune_ros.core.deadband_id import (
     DeadbandFit,
     DeadbandIdentificationError,
+    identify_flow_line,
     apos_objective,
     identify_apos,
     identify_avel,
@@ -362,3 +363,63 @@ def test_dispatch_errors():
     with pytest.raises(DeadbandIdentificationError, match="bad arguments"):
         identify_deadband(u, y, method="apos", cutoff_hz=1.0)
     assert issubclass(DeadbandIdentificationError, ValueError)
+
+
+# ------------------------------------------------------------------- flow line from step rates
+def flow_rates(v, K=0.145, d=0.54):
+    """Steady rates of the deadband model (3.3): K (v - d) / (1 - d)."""
+    return K * (np.asarray(v, float) - d) / (1.0 - d)
+
+
+@pytest.mark.parametrize("v", [[0.632, 0.908], [0.6, 0.75, 0.9, 0.9], [0.55, 1.0]])
+def test_flow_line_exact_on_noise_free_rates(v):
+    fit = identify_flow_line(v, flow_rates(v), [1e-4] * len(v))
+    assert fit.d_hat == pytest.approx(0.54, abs=1e-12)
+    assert fit.K == pytest.approx(0.145, rel=1e-12)
+    assert fit.n_levels == len(set(v))
+
+
+def test_flow_line_two_points_is_the_closed_form_root():
+    """Independent derivation: through two points the root is (r2 v1 - r1 v2) / (r2 - r1)."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        v = np.sort(rng.uniform(0.3, 1.0, 2))
+        if v[1] - v[0] < 0.05:
+            continue
+        d = rng.uniform(0.0, v[0] - 0.01)
+        r = flow_rates(v, K=rng.uniform(0.05, 2.0), d=d) * (1 + 0.01 * rng.standard_normal(2))
+        if r[1] <= r[0] or r[0] <= 0:
+            continue
+        fit = identify_flow_line(v, r, [0.01, 0.02])
+        assert fit.d_hat == pytest.approx((r[1] * v[0] - r[0] * v[1]) / (r[1] - r[0]), rel=1e-9)
+        # K is the line's value at v = 1
+        assert fit.K == pytest.approx(r[0] + (r[1] - r[0]) * (1 - v[0]) / (v[1] - v[0]),
+                                      rel=1e-9)
+
+
+def test_flow_line_standard_errors_match_monte_carlo():
+    v = np.array([0.632, 0.632, 0.632, 0.816])
+    se = np.array([3.4e-4, 3.3e-4, 3.1e-4, 1.8e-4])
+    rng = np.random.default_rng(11)
+    fits = [identify_flow_line(v, flow_rates(v) + se * rng.standard_normal(4), se)
+            for _ in range(4000)]
+    d = np.array([f.d_hat for f in fits])
+    K = np.array([f.K for f in fits])
+    assert np.std(d) == pytest.approx(np.median([f.d_se for f in fits]), rel=0.08)
+    assert np.std(K) == pytest.approx(np.median([f.K_se for f in fits]), rel=0.08)
+    assert abs(np.mean(d) - 0.54) < 3 * np.std(d) / np.sqrt(d.size) + 1e-4
+
+
+@pytest.mark.parametrize("v, r, se, match", [
+    ([0.7, 0.7], [0.05, 0.05], [1e-3, 1e-3], "two or more valve currents"),
+    ([0.6, 0.8], [0.05], [1e-3, 1e-3], "differ in length"),
+    ([0.6, 0.8], [0.05, np.nan], [1e-3, 1e-3], "finite"),
+    ([0.6, 0.8], [0.05, 0.1], [1e-3, 0.0], "positive"),
+    ([0.6, 1.2], [0.05, 0.1], [1e-3, 1e-3], "positive"),
+    ([0.6, 0.8], [0.1, 0.05], [1e-3, 1e-3], "does not rise"),
+    ([0.6, 0.8], [0.1, 0.11], [1e-3, 1e-3], "would start at a current of -1.4"),
+    (["a", 0.8], [0.1, 0.11], [1e-3, 1e-3], "numeric"),
+])
+def test_flow_line_rejects_bad_input(v, r, se, match):
+    with pytest.raises(DeadbandIdentificationError, match=match):
+        identify_flow_line(v, r, se)

@@ -86,6 +86,7 @@ BAD_STEP = [
     ("travel_limit", 0.0), ("travel_limit", -0.1), ("travel_limit", math.nan),
     ("motion_threshold", 0.0), ("motion_threshold", math.inf),
     ("repeats", 0), ("repeats", 11), ("repeats", 2.0), ("repeats", True), ("repeats", None),
+    ("u_step_low", 0.8), ("u_step_low", 0.9), ("u_step_low", -0.1), ("u_step_low", math.nan),
 ]
 
 BAD_SAFETY = [
@@ -458,26 +459,49 @@ def test_step_valve_is_ideal_inverse(step_run):
     exp, cfg, log = step_run
     assert exp.done, exp.reason
     inv = Deadband(0.45, 0.35, 1.0)
-    for direction, d in ((1, 0.45), (-1, 0.35)):
-        expected = direction * (d + cfg.u_step * (1.0 - d))
-        assert exp.valve_for(direction) == pytest.approx(expected, abs=1e-15)
-        assert exp.valve_for(direction) == pytest.approx(inv.ideal_inverse(direction * cfg.u_step))
-    # repeats = 3: the directions in turn, three times
+    for u_step in (cfg.u_step, cfg.u_step_low):
+        for direction, d in ((1, 0.45), (-1, 0.35)):
+            expected = direction * (d + u_step * (1.0 - d))
+            assert exp.valve_for(direction, u_step) == pytest.approx(expected, abs=1e-15)
+            assert exp.valve_for(direction, u_step) == pytest.approx(
+                inv.ideal_inverse(direction * u_step))
+    # repeats = 4: the directions in turn, four times, the last at the low amplitude
+    assert exp.amplitudes() == [0.8] * 6 + [0.4] * 2
     assert [(r.segment, r.direction, r.u_lti) for r in exp.records] == [
-        (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)] * cfg.repeats
+        (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)] * 3 + [
+        (Segment.STEP, 1, 0.4), (Segment.STEP, -1, -0.4)]
     for rec in exp.records:
         t, u, _ = rec.arrays()
-        np.testing.assert_array_equal(u[t > 0], exp.valve_for(rec.direction))
-    # Outside the returns every command sent is 0 or one of the two valve values.
+        np.testing.assert_array_equal(u[t > 0], exp.valve_for(rec.direction, abs(rec.u_lti)))
+    # Outside the returns every command sent is 0 or one of the four valve values.
     sent = [u for u, ph in zip(log["u"], log["phase"]) if ph is not Phase.RETURN]
-    assert set(sent) == {0.0, exp.valve_for(1), exp.valve_for(-1)}
+    assert set(sent) == {0.0} | {exp.valve_for(d, a) for d in (1, -1)
+                                 for a in (cfg.u_step, cfg.u_step_low)}
+
+
+@pytest.mark.parametrize("repeats, low, expected", [
+    (4, 0.4, [0.8, 0.8, 0.8, 0.4]), (2, 0.3, [0.8, 0.3]), (1, 0.4, [0.8]),
+    (3, 0.0, [0.8, 0.8, 0.8])])
+def test_step_amplitude_schedule(repeats, low, expected):
+    exp = StepExperiment(StepConfig(directions=(1,), repeats=repeats, u_step_low=low))
+    assert exp.amplitudes() == expected
+
+
+def test_step_low_amplitude_lasts_for_the_same_travel():
+    """K = 0.1 keeps every step inside the travel limit: each lasts duration * u_step / u."""
+    cfg = StepConfig(directions=(1,), repeats=2, d_pos=0.45, d_neg=0.35)
+    exp = StepExperiment(cfg)
+    drive(exp, make_plant(**dict(ASYM, K=0.1)))
+    assert exp.done, exp.reason
+    ends = [rec.arrays()[0][-1] for rec in exp.records]
+    assert ends == pytest.approx([cfg.duration - TS, cfg.duration * 0.8 / 0.4 - TS])
 
 
 def test_step_repeats_start_each_step_from_the_start_angle(step_run):
     exp, cfg, log = step_run
     home = log["y"][0]
     starts = [np.mean(rec.arrays()[2][rec.arrays()[0] <= 0]) for rec in exp.records]
-    assert len(starts) == 6
+    assert len(starts) == 2 * cfg.repeats
     # every step, the repeats too, begins back at the start angle (within the return tolerance)
     assert np.all(np.abs(np.array(starts) - home) < cfg.safety.return_tol + 4 * SIGMA)
 
@@ -530,7 +554,7 @@ def test_step_stops_at_duration():
     assert exp.done, exp.reason
     for rec in exp.records:
         t, _, y = rec.arrays()
-        assert t[-1] == pytest.approx(cfg.duration - TS)
+        assert t[-1] == pytest.approx(cfg.duration * cfg.u_step / abs(rec.u_lti) - TS)
         assert rec.direction * (y[-1] - y[0]) < cfg.travel_limit
 
 

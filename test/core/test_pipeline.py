@@ -18,9 +18,12 @@ from steertune_ros.core import tuning_rule
 from steertune_ros.core.deadband import Deadband
 from steertune_ros.core.experiments import (RampConfig, RampExperiment, Record, Segment,
                                             StepConfig, StepExperiment)
-from steertune_ros.core.pipeline import (RULES, DeadbandResult, PipelineError, PlantResult,
-                                         TuningReport, identify_deadband, identify_offline,
-                                         identify_plant, run_experiment, search_model, tune)
+from steertune_ros.core.deadband_id import FlowLineFit
+from steertune_ros.core.pipeline import (RAMP_DEADBAND_SE, RULES, DeadbandResult, PipelineError,
+                                         PlantResult, TuningReport, deadband_from_steps,
+                                         identify_deadband, identify_offline, identify_plant,
+                                         identify_standstill, refine_deadband, run_experiment,
+                                         search_model, tune)
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
 from steertune_ros.core.plant_id import StepFit, fit_step
 from steertune_ros.core.tuning_rule import thesis_rule
@@ -339,22 +342,23 @@ def test_plant_single_direction_is_that_fit():
 
 
 def test_plant_repeated_steps_combine_every_step():
-    """Three steps per direction (the default): six fits, keyed by direction and repeat, all
+    """Four steps per direction (the default): eight fits, keyed by direction and repeat, all
     in the inverse-variance combination, which is tighter than any one of them."""
     res = identify_plant(records("thesis", "step"))
-    assert list(res.fits) == ["pos", "neg", "pos_2", "neg_2", "pos_3", "neg_3"]
+    assert list(res.fits) == ["pos", "neg", "pos_2", "neg_2", "pos_3", "neg_3", "pos_4", "neg_4"]
     for name in ("K", "tau", "theta"):
         v = np.array([getattr(f, name) for f in res.fits.values()])
         se = np.array([getattr(f, name + "_se") for f in res.fits.values()])
         w = 1.0 / se ** 2
         np.testing.assert_allclose(getattr(res, name), np.sum(w * v) / np.sum(w), rtol=1e-12)
-        assert getattr(res, name + "_se") < se.min() / 2.0
+        np.testing.assert_allclose(getattr(res, name + "_se"), np.sqrt(1.0 / np.sum(w)),
+                                   rtol=1e-12)
     single = identify_plant(records("thesis", "step", repeats=1))
     assert res.theta_se < 0.7 * single.theta_se
 
 
 def test_plant_combined_uncertainty_rejects_the_plant():
-    with pytest.raises(PipelineError, match="too uncertain over 6 steps"):
+    with pytest.raises(PipelineError, match="too uncertain over 8 steps"):
         identify_plant(records("thesis", "step"), max_rel_se=1e-4)
 
 
@@ -367,11 +371,90 @@ def test_plant_mixed_split_uses_one_model_for_every_step():
     recs = run_experiment(plant, StepExperiment(StepConfig(d_pos=0.54, d_neg=0.54)))
     alone = [fit_step(*rec.arrays()[::2], rec.u_lti, fit_delay=True, Ts=TS) for rec in recs]
     resolved = [f.tau_se <= max(0.25 * f.tau, 2 * TS) for f in alone]
-    assert resolved.count(False) == 1       # this seed: one of the six steps does not split
+    assert 0 < resolved.count(False) < len(resolved)   # this seed: some steps do not split
     res = identify_plant(recs)
     assert {f.model for f in res.fits.values()} == {"lag"}
     assert res.theta == 0.0 and math.isnan(res.theta_se)
     assert len(res.notes) == 1 and "every step" in res.notes[0]
+
+
+def thesis_steps_with_wrong_deadband(d_hat=0.53, seed=4):
+    """Step records of the 4.5.2 plant compensated with a half-width 0.01 too small."""
+    plant = SteeringPlant(PLANTS["thesis"])
+    plant.reset(seed=seed)
+    return run_experiment(plant, StepExperiment(StepConfig(d_pos=d_hat, d_neg=d_hat)))
+
+
+def test_flow_line_recovers_the_deadband_the_steps_were_compensated_without():
+    recs = thesis_steps_with_wrong_deadband()
+    plant = identify_plant(recs)
+    lines = deadband_from_steps(recs, plant)
+    assert set(lines) == {"pos", "neg"}
+    for line in lines.values():
+        assert line.n_levels == 2 and line.d_se < 0.0015
+        assert abs(line.d_hat - 0.54) < 3 * line.d_se
+        assert line.K == pytest.approx(0.145, rel=0.01)
+    # the step fits' gain assumed the 0.53 half-width: off by ~1 % at the low amplitude
+    assert abs(plant.fits["pos_4"].K / 0.145 - 1) > abs(lines["pos"].K / 0.145 - 1)
+
+
+def test_flow_line_needs_two_amplitudes():
+    plant = SteeringPlant(PLANTS["thesis"])
+    plant.reset(seed=4)
+    recs = run_experiment(plant, StepExperiment(StepConfig(d_pos=0.54, d_neg=0.54,
+                                                           u_step_low=0.0)))
+    assert deadband_from_steps(recs, identify_plant(recs)) == {}
+
+
+def line(d, d_se=0.0008, K=0.145):
+    return FlowLineFit(d_hat=d, d_se=d_se, K=K, K_se=1e-4, n_levels=2)
+
+
+def ramp_result(start, stop=None):
+    return DeadbandResult(Deadband(start, start, 1.0),
+                          None if stop is None else Deadband(stop, stop, 1.0))
+
+
+def test_refine_fuses_by_inverse_variance_without_hysteresis():
+    plant = plant_result(K=0.146, k_pos=0.146, k_neg=0.146)
+    db, pl = refine_deadband(ramp_result(0.535, 0.534), plant,
+                             {"pos": line(0.541), "neg": line(0.541, d_se=RAMP_DEADBAND_SE)})
+    w = 1 / RAMP_DEADBAND_SE ** 2, 1 / 0.0008 ** 2
+    assert db.start.d_pos == pytest.approx((w[0] * 0.535 + w[1] * 0.541) / sum(w), rel=1e-12)
+    assert db.start.d_neg == pytest.approx(0.538, rel=1e-12)           # equal weights: halfway
+    assert (db.stop.d_pos, db.stop.d_neg) == (db.start.d_pos, db.start.d_neg)
+    assert not db.hysteresis and set(db.flow_lines) == {"pos", "neg"}
+    assert pl.K == pytest.approx(0.145) and pl.notes == ()
+    assert db.as_dict()["flow_lines"]["pos"]["d_hat"] == 0.541
+
+
+def test_refine_with_hysteresis_moves_only_the_stop():
+    plant = plant_result(K=1.0, k_pos=1.0, k_neg=1.0)
+    ramp = DeadbandResult(Deadband(0.30, 0.30, 1.0), Deadband(0.20, 0.295, 1.0))
+    db, _ = refine_deadband(ramp, plant, {"pos": line(0.205, 1e-4, 1.0),
+                                          "neg": line(0.31, 1e-4, 1.0)})
+    assert (db.start.d_pos, db.start.d_neg) == (0.30, 0.30)
+    assert db.stop.d_pos == pytest.approx(0.205, abs=1e-4)
+    assert db.stop.d_neg == 0.30                     # capped at the start current
+    assert db.hysteresis
+
+
+def test_refine_keeps_the_ramp_when_the_line_disagrees():
+    plant = plant_result(K=0.145, k_pos=0.145, k_neg=0.145)
+    db, pl = refine_deadband(ramp_result(0.54), plant, {"pos": line(0.60), "neg": line(0.541)})
+    assert db.start.d_pos == 0.54 and set(db.flow_lines) == {"neg"}
+    assert len(pl.notes) == 1 and "pos side" in pl.notes[0] and "kept the ramp's" in pl.notes[0]
+    assert pl.K == 0.145                             # not every side refined: K stays
+
+
+def test_identify_standstill_refines_only_with_the_delay_fit():
+    ramp = records("thesis", "ramp")
+    steps = records("thesis", "step")
+    db, plant = identify_standstill(ramp, steps)
+    assert set(db.flow_lines) == {"pos", "neg"}
+    assert abs(db.start.d_pos - 0.54) < 0.003 and abs(plant.K - 0.145) < 0.002
+    db0, plant0 = identify_standstill(ramp, steps, fit_delay=False)
+    assert db0.flow_lines == {} and plant0.theta == 0.0
 
 
 def test_plant_without_delay_fit():
@@ -509,7 +592,7 @@ def test_run_experiment_did_not_finish():
 
 def test_run_experiment_returns_records():
     recs = records("asym", "step")
-    assert [(r.segment, r.direction) for r in recs] == [(Segment.STEP, 1), (Segment.STEP, -1)] * 3
+    assert [(r.segment, r.direction) for r in recs] == [(Segment.STEP, 1), (Segment.STEP, -1)] * 4
 
 
 # ------------------------------------------------------------------------------ tuning search

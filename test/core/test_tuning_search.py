@@ -102,6 +102,14 @@ def test_candidate_grid_starts_with_the_rule_and_offers_both_delays(rule):
     assert {row[4] for row in no_delay[1:]} == {0} and len(no_delay) == 1 + len(rows[1:]) // 2
 
 
+@pytest.mark.parametrize("delay, offered", [(17.0, {0, 17}), (17.5, {0, 17, 18}),
+                                            (17.2, {0, 17, 18}), (0.0, {0})])
+def test_candidate_grid_offers_both_lattice_neighbours_of_a_fractional_delay(rule, delay,
+                                                                            offered):
+    rows = candidate_grid(rule, MODEL.K, MODEL.tau, delay, SMALL)
+    assert {row[4] for row in rows[1:]} == offered
+
+
 def test_perturbed_plants_move_split_against_sum():
     unc = Uncertainty(K_rel=0.05, theta=0.02, lag_sum=0.01, deadband_rel=0.01,
                       hysteresis_rel=0.02)
