@@ -12,9 +12,9 @@ Sections
    exhaustive grid, subject to HFR <= 0.01 and < 2 % of samples at the command limit; and the
    same grid with the ESO fed the command delayed by the true delay (the compensated family).
 3. The delay-aware rule with the true plant and with the parameters the pipeline identifies;
-   the identification's accuracy over 12 seeds with 1 and 3 steps per direction; and the whole
-   pipeline with the robust tuning search (core/tuning_search.py), which is what the tuner
-   node runs, against the plain oracle of each of 6 seeds.
+   the identification's accuracy over 12 seeds against the steps per direction and their
+   amplitudes; and the whole pipeline with the robust tuning search (core/tuning_search.py),
+   which is what the tuner node runs, against the plain oracle of each of 8 seeds.
 4. Delay-free plants: the delay-aware rule on the identified (~0) delay, and the pipeline with
    the search, against Table 3.2.
 ``--calibrate`` adds the sweep that fixes the design phase margins of the rule.
@@ -194,29 +194,36 @@ def params_tunings(params: dict) -> dict:
                 d_stop_neg=params['deadband_stop_neg'])
 
 
-def section_identification(seeds, repeats=(1, 3)):
+STEP_PLANS = (('1 x 0.8', StepConfig(repeats=1)),
+              ('3 x 0.8', StepConfig(repeats=3, u_step_low=0.0)),
+              ('3 x 0.8 + 0.4 (default)', StepConfig()))
+"""Step experiments compared in section 3a: steps per direction and their amplitudes."""
+
+
+def section_identification(seeds):
     hr('=')
     print('3a. Identification of the 4.5.2 plant by the standstill pipeline (ramp + steps) '
-          f'against steps per direction (StepConfig.repeats), {len(seeds)} seeds')
+          f'against the steps per direction and their amplitudes, {len(seeds)} seeds')
     hr('=')
-    print(f"{'repeats':>7s} {'theta mean':>10s} {'std':>6s} {'mean SE':>7s} {'max err':>7s} "
-          f"{'tau mean':>8s} {'std':>6s} {'mean SE':>7s} {'max err':>7s} {'d err std':>9s} "
-          f"{'n = 17':>6s}")
-    for n in repeats:
-        th, ths, ta, tas, dd, ns = [], [], [], [], [], []
+    print(f"{'steps per direction':24s} {'theta mean':>10s} {'std':>6s} {'mean SE':>7s} "
+          f"{'max err':>7s} {'tau mean':>8s} {'std':>6s} {'max err':>7s} {'d err std':>9s} "
+          f"{'d max err':>9s} {'n = 17':>6s}")
+    for name, plan in STEP_PLANS:
+        th, ths, ta, dd, ns = [], [], [], [], []
         for seed in seeds:
-            rep = identify_offline(plant_452(seed), seed=seed, step=StepConfig(repeats=n))
+            rep = identify_offline(plant_452(seed), seed=seed, step=plan)
             p = rep.plant
-            th.append(p.theta), ths.append(p.theta_se), ta.append(p.tau), tas.append(p.tau_se)
+            th.append(p.theta), ths.append(p.theta_se), ta.append(p.tau)
             dd += [rep.deadband.start.d_pos - D_452, rep.deadband.start.d_neg - D_452]
             ns.append(int(round(p.theta / TS)) == round(THETA_452 / TS))
-        th, ta = np.array(th), np.array(ta)
-        print(f'{n:7d} {th.mean():10.4f} {th.std():6.4f} {np.mean(ths):7.4f} '
+        th, ta, dd = np.array(th), np.array(ta), np.array(dd)
+        print(f'{name:24s} {th.mean():10.4f} {th.std():6.4f} {np.mean(ths):7.4f} '
               f'{np.abs(th - THETA_452).max():7.4f} {ta.mean():8.4f} {ta.std():6.4f} '
-              f'{np.mean(tas):7.4f} {np.abs(ta - TAU_452).max():7.4f} {np.std(dd):9.4f} '
+              f'{np.abs(ta - TAU_452).max():7.4f} {dd.std():9.4f} {np.abs(dd).max():9.4f} '
               f'{sum(ns):3d}/{len(ns)}')
-    print('(true theta 0.17 s, tau 0.118 s, d 0.54; "n = 17": seeds whose ESO input delay '
-          'round(theta^/Ts) is the true 17 samples)')
+    print('(true theta 0.17 s, tau 0.118 s, d 0.54 V_max; d: the half-width the tuner uses, the '
+          'ramp\'s alone unless the steps ran at two amplitudes (flow line fused in); "n = 17": '
+          'seeds whose round(theta^/Ts) is the true 17 samples)')
 
 
 def section_search(r, oracle, seeds, quick):
@@ -510,7 +517,7 @@ def main(argv=None):
         section_rule(r, args.seed, oracle, seeds)
         section_identification(range(args.seed, args.seed + (4 if args.quick else 12)))
         section_search(r, oracle, (args.seed,) if args.quick else
-                       tuple(range(args.seed, args.seed + 6)), args.quick)
+                       tuple(range(args.seed, args.seed + 8)), args.quick)
         section_delay_free(r, args.seed, args.quick)
     if args.calibrate or args.only_calibrate:
         section_calibrate(r, args.quick)

@@ -33,14 +33,14 @@ def step_node(ros):
 
 def test_repeats_default_and_range(step_node):
     node, set_, get = step_node
-    assert get("repeats") == StepConfig.repeats == 3
+    assert get("repeats") == StepConfig.repeats == 4
     (desc,) = node.describe_parameters(["repeats"])
     assert (desc.integer_range[0].from_value, desc.integer_range[0].to_value) == \
         (1, MAX_STEP_REPEATS)
     for bad in (0, MAX_STEP_REPEATS + 1):
         result = set_("repeats", bad)
         assert not result.successful and result.reason
-        assert get("repeats") == 3
+        assert get("repeats") == 4
     assert not set_("repeats", 2.5).successful          # a double is not an integer
     assert set_("repeats", 2).successful and get("repeats") == 2
 

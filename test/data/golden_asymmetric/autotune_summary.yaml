@@ -8,11 +8,11 @@ tuning:
   reason: ''
   rule: delay_aware
   deadband:
-    d_pos: 0.44865
-    d_neg: 0.35009999999999997
+    d_pos: 0.4504947158085656
+    d_neg: 0.34990909922530655
     delay_shift_samples: 10
-    d_stop_pos: 0.44865
-    d_stop_neg: 0.35009999999999997
+    d_stop_pos: 0.4504947158085656
+    d_stop_neg: 0.34990909922530655
     fits:
       start_pos:
         d_hat: 0.44865
@@ -30,13 +30,26 @@ tuning:
         d_hat: 0.35685000000000006
         rmse: 0.0019829084440182586
         n_samples: 503
+    flow_lines:
+      neg:
+        d_hat: 0.34989309691618936
+        d_se: 0.0009554356064239617
+        K: 0.19963111895301533
+        K_se: 0.00030968295440791656
+        n_levels: 2
+      pos:
+        d_hat: 0.45059970122809223
+        d_se: 0.0007872518667683154
+        K: 0.20014660802251885
+        K_se: 0.00029850036305241684
+        n_levels: 2
   plant:
-    K: 0.1999459708381444
-    tau: 0.09521771210307144
-    theta: 0.0030051881656599456
-    K_se: 0.00017640993800860906
-    tau_se: 0.004385185290897107
-    theta_se: 0.0040472021064892625
+    K: 0.19989833851817052
+    tau: 0.0945883577710906
+    theta: 0.0034309669440857208
+    K_se: 0.00021491625277021524
+    tau_se: 0.004165053093368806
+    theta_se: 0.0038705606982043787
     fits:
       pos:
         K: 0.2001524642024552
@@ -110,28 +123,52 @@ tuning:
         n_samples: 197
         nfev: 2
         model: lag_delay
+      pos_4:
+        K: 0.19990086868921095
+        tau: 0.09620000494793399
+        theta: 1.0e-10
+        K_se: 0.00026256969741537983
+        tau_se: 0.018161986850232018
+        theta_se: 0.01804895087259672
+        rmse: 0.0019463774334689669
+        r2: 0.9995112813090311
+        n_samples: 383
+        nfev: 1
+        model: lag_delay
+      neg_4:
+        K: 0.20048642976109174
+        tau: 0.08017990740952995
+        theta: 0.017320234345719675
+        K_se: 0.00026148663336595035
+        tau_se: 0.01957197264254176
+        theta_se: 0.01950015057528173
+        rmse: 0.0019660919542933276
+        r2: 0.999502576730971
+        n_samples: 382
+        nfev: 5
+        model: lag_delay
   controller:
     order: 1
-    b0: 0.9511086845473915
+    b0: 0.9508821057721234
     omega_cl: 7.965793368643143
     k_eso: 3.0
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.5271637499999999
-    deadband_neg: 0.4113674999999999
-    deadband_stop_pos: 0.5271637499999999
-    deadband_stop_neg: 0.4113674999999999
+    deadband_pos: 0.5293312910750645
+    deadband_neg: 0.4111431915897351
+    deadband_stop_pos: 0.5293312910750645
+    deadband_stop_neg: 0.4111431915897351
     g: 0.1
   warnings:
   - identified delay 0.003 s (standard error 0.004 s) is not significant; tuned as
     0
   search:
     deadband_scale: 1.1749999999999998
-    nrmse: 0.13645254860533457
-    nrmse_worst: 0.14878696284649828
-    hfr: 0.008346203067820511
+    nrmse: 0.13592656387201754
+    nrmse_worst: 0.14793733850697469
+    hfr: 0.0082964094635001
     saturation: 0.0
-    nrmse_nominal: 0.13781293289895485
+    nrmse_nominal: 0.13706450532631495
     rule_nrmse: .nan
     n_candidates: 1027
     n_checked: 51
@@ -139,14 +176,14 @@ tuning:
     reason: ''
     rule:
       order: 1
-      b0: 0.1999459708381444
+      b0: 0.19989833851817052
       omega_cl: 2.0
       k_eso: 5.0
       half_gain: true
       input_delay: 0
     uncertainty:
       K_rel: 0.05
-      theta: 0.012141606319467788
+      theta: 0.011611682094613137
       lag_sum: 0.01
       deadband_rel: 0.01
       hysteresis_rel: 0.02

@@ -11,8 +11,8 @@ tuning:
     d_pos: 0.54
     d_neg: 0.54
     delay_shift_samples: 29
-    d_stop_pos: 0.5073
-    d_stop_neg: 0.5149499999999999
+    d_stop_pos: 0.5001687502060463
+    d_stop_neg: 0.5010828828657381
     fits:
       start_pos:
         d_hat: 0.54
@@ -30,13 +30,26 @@ tuning:
         d_hat: 0.5149499999999999
         rmse: 0.00199582603376465
         n_samples: 558
+    flow_lines:
+      neg:
+        d_hat: 0.5001399788626114
+        d_se: 0.0008605073568411577
+        K: 0.1448705916894358
+        K_se: 0.00022362844726850624
+        n_levels: 2
+      pos:
+        d_hat: 0.49964006183099235
+        d_se: 0.0008985267186209582
+        K: 0.14491443039413615
+        K_se: 0.00023636822725225828
+        n_levels: 2
   plant:
-    K: 0.1481105660576825
-    tau: 0.10886083486041417
-    theta: 0.17782683326676832
-    K_se: 0.00013347556118367825
-    tau_se: 0.005419715956231415
-    theta_se: 0.0050667702155471755
+    K: 0.14489129784302382
+    tau: 0.10736448244091505
+    theta: 0.17911289644324502
+    K_se: 0.0001624463496707537
+    tau_se: 0.005112151288125565
+    theta_se: 0.004815913831335163
     fits:
       pos:
         K: 0.14820621048183974
@@ -110,41 +123,65 @@ tuning:
         n_samples: 250
         nfev: 4
         model: lag_delay
+      pos_4:
+        K: 0.1643377936426849
+        tau: 0.08785022110533859
+        theta: 0.20145910535605221
+        K_se: 0.00019364262008098404
+        tau_se: 0.022632177693892412
+        theta_se: 0.022781377641399685
+        rmse: 0.001968952455006893
+        r2: 0.9995242883931272
+        n_samples: 481
+        nfev: 4
+        model: lag_delay
+      neg_4:
+        K: 0.16409016812066096
+        tau: 0.10169947399138864
+        theta: 0.18225950382759606
+        K_se: 0.00018940044954498272
+        tau_se: 0.0210008292666278
+        theta_se: 0.021143526683133077
+        rmse: 0.0019305893655630455
+        r2: 0.9995491878478828
+        n_samples: 485
+        nfev: 4
+        model: lag_delay
   controller:
     order: 1
-    b0: 0.20735479248075547
+    b0: 0.20284781698023333
     omega_cl: 4.326748710922226
     k_eso: 3.0
     half_gain: true
     input_delay: 18
     deadband_pos: 0.5940000000000001
     deadband_neg: 0.5940000000000001
-    deadband_stop_pos: 0.55803
-    deadband_stop_neg: 0.566445
+    deadband_stop_pos: 0.550185625226651
+    deadband_stop_neg: 0.551191171152312
     g: 0.1
   warnings: []
   search:
     deadband_scale: 1.1
-    nrmse: 0.20256402679161775
-    nrmse_worst: 0.2258802492060569
-    hfr: 0.00840889523106187
+    nrmse: 0.1959435331514985
+    nrmse_worst: 0.21943723753778088
+    hfr: 0.00848302083480456
     saturation: 0.0
-    nrmse_nominal: 0.2079334615398243
-    rule_nrmse: 0.32060465587271186
-    n_candidates: 2027
+    nrmse_nominal: 0.2014826806266886
+    rule_nrmse: 0.3093080062307682
+    n_candidates: 3027
     n_checked: 51
     from_rule: false
     reason: ''
     rule:
       order: 1
-      b0: 0.1481105660576825
+      b0: 0.14489129784302382
       omega_cl: 2.0
       k_eso: 5.0
       half_gain: true
       input_delay: 18
     uncertainty:
       K_rel: 0.05
-      theta: 0.015200310646641527
+      theta: 0.01444774149400549
       lag_sum: 0.01
       deadband_rel: 0.01
       hysteresis_rel: 0.02

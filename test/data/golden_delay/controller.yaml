@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.20735479248075547
+    b0: 0.20284781698023333
     deadband_neg: 0.5940000000000001
     deadband_pos: 0.5940000000000001
-    deadband_stop_neg: 0.566445
-    deadband_stop_pos: 0.55803
+    deadband_stop_neg: 0.551191171152312
+    deadband_stop_pos: 0.550185625226651
     g: 0.1
     half_gain: true
     input_delay: 18

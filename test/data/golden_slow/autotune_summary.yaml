@@ -8,35 +8,48 @@ tuning:
   reason: ''
   rule: delay_aware
   deadband:
-    d_pos: 0.39615
-    d_neg: 0.39690000000000003
-    delay_shift_samples: 78
-    d_stop_pos: 0.39615
-    d_stop_neg: 0.39690000000000003
+    d_pos: 0.3977246377283196
+    d_neg: 0.3977236305414582
+    delay_shift_samples: 77
+    d_stop_pos: 0.3977246377283196
+    d_stop_neg: 0.3977236305414582
     fits:
       start_pos:
-        d_hat: 0.39615
-        rmse: 0.0019425106429084352
-        n_samples: 1063
+        d_hat: 0.3963
+        rmse: 0.0019418006668836258
+        n_samples: 1064
       stop_pos:
-        d_hat: 0.4038
-        rmse: 0.0021241018208379378
-        n_samples: 482
+        d_hat: 0.40364999999999995
+        rmse: 0.002122236171455349
+        n_samples: 483
       start_neg:
-        d_hat: 0.39690000000000003
-        rmse: 0.0019905867067015618
-        n_samples: 1059
+        d_hat: 0.39704999999999996
+        rmse: 0.0019896538979605567
+        n_samples: 1060
       stop_neg:
-        d_hat: 0.40274999999999983
-        rmse: 0.0019996481042662486
-        n_samples: 485
+        d_hat: 0.4025999999999999
+        rmse: 0.0019978986457816384
+        n_samples: 486
+    flow_lines:
+      neg:
+        d_hat: 0.39930886024232953
+        d_se: 0.005062314885557209
+        K: 0.29651949122488797
+        K_se: 0.0029210742845040033
+        n_levels: 2
+      pos:
+        d_hat: 0.40090335519129383
+        d_se: 0.004929327611323015
+        K: 0.2974034923943164
+        K_se: 0.0030201901933498195
+        n_levels: 2
   plant:
-    K: 0.2979456525167874
-    tau: 0.7770390078227966
-    theta: 0.00011758914665460156
-    K_se: 0.0017377163672438265
-    tau_se: 0.012897767986492564
-    theta_se: 0.0034160423405203977
+    K: 0.29694674844961466
+    tau: 0.7710278649394026
+    theta: 9.873068463689591e-05
+    K_se: 0.002099677434721779
+    tau_se: 0.009925808512794489
+    theta_se: 0.003130153710047245
     fits:
       pos:
         K: 0.2994754611360197
@@ -110,28 +123,52 @@ tuning:
         n_samples: 197
         nfev: 1
         model: lag_delay
+      pos_4:
+        K: 0.3025761714047079
+        tau: 0.7564713250506855
+        theta: 1.0e-10
+        K_se: 0.0016261520471207978
+        tau_se: 0.0207658283969
+        theta_se: 0.010470422083650961
+        rmse: 0.0019521364907968423
+        r2: 0.9995559268358282
+        n_samples: 323
+        nfev: 1
+        model: lag_delay
+      neg_4:
+        K: 0.30328800984642174
+        tau: 0.7697208911930202
+        theta: 1.0e-10
+        K_se: 0.0018261573538249374
+        tau_se: 0.02344221256756075
+        theta_se: 0.011746950985209177
+        rmse: 0.0021940511841277766
+        r2: 0.9994509290405926
+        n_samples: 326
+        nfev: 1
+        model: lag_delay
   controller:
     order: 2
-    b0: 0.3224309572871936
-    omega_cl: 1.1172117688138419
+    b0: 0.323855294532257
+    omega_cl: 1.1206686416466538
     k_eso: 3.0
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.48528374999999996
-    deadband_neg: 0.4862025
-    deadband_stop_pos: 0.48528374999999996
-    deadband_stop_neg: 0.4862025
+    deadband_pos: 0.48721268121719147
+    deadband_neg: 0.48721144741328626
+    deadband_stop_pos: 0.48721268121719147
+    deadband_stop_neg: 0.48721144741328626
     g: 0.1
   warnings:
   - identified delay 0.000 s (standard error 0.003 s) is not significant; tuned as
     0
   search:
     deadband_scale: 1.2249999999999999
-    nrmse: 0.3843420729489614
-    nrmse_worst: 0.4015988874362228
-    hfr: 0.008700892137632896
+    nrmse: 0.38342012452577784
+    nrmse_worst: 0.4002533388663345
+    hfr: 0.008870184257568811
     saturation: 0.0
-    nrmse_nominal: 0.38578405712107106
+    nrmse_nominal: 0.3846619809621108
     rule_nrmse: .nan
     n_candidates: 1027
     n_checked: 51
@@ -139,14 +176,14 @@ tuning:
     reason: ''
     rule:
       order: 2
-      b0: 0.38343718850306907
-      omega_cl: 1.9776617998638615
+      b0: 0.38513102048906184
+      omega_cl: 1.9837810742389408
       k_eso: 3.0
       half_gain: true
       input_delay: 0
     uncertainty:
       K_rel: 0.05
-      theta: 0.010248127021561193
+      theta: 0.01
       lag_sum: 0.01
       deadband_rel: 0.01
       hysteresis_rel: 0.02
