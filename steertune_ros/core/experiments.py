@@ -223,7 +223,11 @@ class SafetyConfig:
     return_timeout : float
         Longest time allowed for a return [s].
     return_gain : float
-        Useful actuation per rad of distance to the start angle during a return [1/rad].
+        Useful actuation per rad of distance to the start angle during a return [1/rad]. The
+        push saturates at 0.5 beyond ``0.5 / return_gain`` rad; below that the approach slows
+        exponentially. At 2 a 0.3 rad return on the 4.5.2 plant took 7.6 s, most of it creeping
+        over the last few centimetres; at 8 it takes 5.1 s (`brake_time` still keeps the lag
+        and delay from carrying it past the start angle).
     return_slope : float
         Rate at which the return raises its base command while the angle does not approach the
         start angle (the deadband on the return side may still be unknown) [1/s].
@@ -246,7 +250,7 @@ class SafetyConfig:
     standstill_timeout: float = 10.0
     return_tol: float = 0.01
     return_timeout: float = 30.0
-    return_gain: float = 2.0
+    return_gain: float = 8.0
     return_slope: float = 0.05
     brake_time: float = 1.0
     max_rate: float = 1.0
@@ -354,15 +358,16 @@ class StepConfig:
         standard error falls as ``1/sqrt(steps)``. On the 4.5.2 plant, 1 -> 3 steps per
         direction: standard error 8.9 -> 5.1 ms, spread over 12 seeds 6.7 -> 3.8 ms
         (``bench/bench_delay_oracle.py``, section 3a). The tuning search checks its tuning
-        against delays three standard errors away, so a tighter delay buys bandwidth.
+        against delays three standard errors away, so a tighter delay buys bandwidth. The
+        default 4 is three steps at `u_step` and the last at `u_step_low`.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     u_step_low : float
-        Amplitude of every second repeat (``u_step, u_step_low, u_step, ...``), in
-        ``[0, u_step)``; 0 runs every step at `u_step`. Steps at two amplitudes pin the valve's
-        flow line: the steady rates ``K (v - d)/(1 - d)`` at two valve currents ``v`` give the
-        half-width ``d`` at which the flow line starts, 5x more precisely than the ramp on the
-        4.5.2 plant (`pipeline.deadband_from_steps`).
+        Amplitude of the last repeat (``u_step, ..., u_step, u_step_low``), in ``[0, u_step)``;
+        0 runs every step at `u_step`. Steps at two amplitudes pin the valve's flow line: the
+        steady rates ``K (v - d)/(1 - d)`` at two valve currents ``v`` give the half-width
+        ``d`` at which the flow line starts, 5x more precisely than the ramp on the 4.5.2 plant
+        (`pipeline.deadband_from_steps`; section 3a of the same bench).
     duration : float
         Length [s] of a step at `u_step`; a step at ``u`` lasts ``duration * u_step / u`` (the
         same nominal travel). A step ends earlier if it would pass `travel_limit` or the

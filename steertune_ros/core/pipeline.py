@@ -106,8 +106,8 @@ class DeadbandResult:
     delay_shift : int
         Samples by which the command was shifted against the angle (the identified delay).
     flow_lines : dict
-        `FlowLineFit` of the steps per side (``"pos"``/``"neg"``) that replaced the ramp's
-        half-width (`refine_deadband`); empty when the ramp's values stand.
+        `FlowLineFit` of the steps per side (``"pos"``/``"neg"``) fused into the half-widths
+        (`refine_deadband`); empty when the ramp's values stand alone.
     """
 
     start: Deadband
@@ -651,8 +651,9 @@ def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig
                      g: float = 0.1, search: Optional[SearchConfig] = None) -> TuningReport:
     """Run the whole standstill pipeline against a synthetic plant (valve normalised to 1).
 
-    The ramp identifies the deadband, the step (compensated with it) identifies the plant, the
-    ramp is re-fitted with the identified delay, and the rule gives the controller settings.
+    The ramp identifies the deadband, the steps (compensated with it) identify the plant, the
+    ramp is re-fitted with the identified delay, the steps' flow lines refine the half-widths
+    (`identify_standstill`), and the rule gives the controller settings.
     """
     if plant_config.v_max != 1.0:
         raise PipelineError("experiment", "identify_offline expects a normalised valve "

@@ -146,9 +146,9 @@ class Uncertainty:
 
     The step fit pins the sum ``theta + tau`` (the offset of the ramp asymptote of
     ``K e^{-theta s}/(s (tau s + 1))``) much better than the split between delay and lag: on
-    the 4.5.2 plant the split moves by up to 20 ms from seed to seed while the sum stays within
-    5 ms. The corners therefore move theta and tau against each other by `theta` and their
-    sum by `lag_sum`, instead of moving both the same way.
+    the 4.5.2 plant, with one step per direction, the split moves by up to 20 ms from seed to
+    seed while the sum stays within 5 ms. The corners therefore move theta and tau against
+    each other by `theta` and their sum by `lag_sum`, instead of moving both the same way.
 
     Attributes
     ----------
@@ -346,7 +346,9 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
         The rule's tuning (Table 3.2 or the delay-aware rule): its order and b0 anchor the
         grid, and it is a candidate itself.
     delay_samples : int
-        ESO input delay offered besides 0 (the identified delay in samples; 0: none).
+        ESO input delay offered besides 0 (the identified delay in samples; 0: none). When it
+        is ``model.delay / model.Ts`` rounded, both sample counts next to that (fractional)
+        value are offered (`candidate_grid`).
     g : float
         Window of the practical inverse (3.5).
     uncertainty : Uncertainty, optional

@@ -44,7 +44,9 @@ def test_the_golden_bags_are_there_and_small():
     assert {"golden_fast", "golden_slow", "golden_asymmetric", "golden_delay"} <= names
     size = sum(f.stat().st_size for p in BAGS for f in (p.rglob("*") if p.is_dir() else [p])
                if f.is_file())
-    assert size < 8e6, f"golden bags take {size / 1e6:.1f} MB"
+    # 4.7 MB with one step per direction; four steps per direction (one of them twice as long)
+    # took it to 8.8 MB
+    assert size < 10e6, f"golden bags take {size / 1e6:.1f} MB"
 
 
 @pytest.mark.slow

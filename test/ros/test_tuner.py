@@ -121,7 +121,7 @@ def test_failed_fit_never_overwrites_the_good_tuning(rig, fault, monkeypatch):
     else:
         def broken(*args, **kwargs):
             raise FloatingPointError("injected numerical failure")
-        monkeypatch.setattr(tuner_module, "identify_plant", broken)
+        monkeypatch.setattr(tuner_module, "identify_standstill", broken)
         summary = rig.publish(STEP_DATA_TOPIC, step)
     assert summary["status"] == "rejected" and summary["reason"], summary
     assert summary["previous"]["controller"] == good["controller"]   # says what is kept
