@@ -106,7 +106,7 @@ class SearchConfig:
 
     b0_factors: tuple = (1.0, 1.4, 2.0, 2.8, 4.0)
     omega_factors: tuple = tuple(float(w) for w in np.geomspace(0.5, 4.5, 10))
-    k_eso: tuple = (3.0, 4.0, 5.0, 6.0)
+    k_eso: tuple = (3.0, 4.0, 5.0)
     deadband_scales: tuple = (1.0, 1.05, 1.1, 1.15, 1.2)
     hfr_max: float = 0.01
     saturation_max: float = 0.02

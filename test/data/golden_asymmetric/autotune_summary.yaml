@@ -166,7 +166,7 @@ tuning:
     saturation: 0.0
     nrmse_nominal: 0.13779479343998188
     rule_nrmse: .nan
-    n_candidates: 1027
+    n_candidates: 777
     n_checked: 51
     from_rule: false
     reason: ''

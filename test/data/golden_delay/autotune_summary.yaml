@@ -164,7 +164,7 @@ tuning:
     saturation: 0.0
     nrmse_nominal: 0.19545981975811802
     rule_nrmse: 0.3043602546244604
-    n_candidates: 3027
+    n_candidates: 2277
     n_checked: 51
     from_rule: false
     reason: ''

@@ -170,7 +170,7 @@ tuning:
     saturation: 0.0
     nrmse_nominal: 0.09403886992058923
     rule_nrmse: 0.16932540536086996
-    n_candidates: 1027
+    n_candidates: 777
     n_checked: 51
     from_rule: false
     reason: ''
