@@ -225,9 +225,10 @@ class SafetyConfig:
     return_gain : float
         Useful actuation per rad of distance to the start angle during a return [1/rad]. The
         push saturates at 0.5 beyond ``0.5 / return_gain`` rad; below that the approach slows
-        exponentially. At 2 a 0.3 rad return on the 4.5.2 plant took 7.6 s, most of it creeping
-        over the last few centimetres; at 8 it takes 5.1 s (`brake_time` still keeps the lag
-        and delay from carrying it past the start angle).
+        exponentially. At 2 a 0.3 rad return on the 4.5.2 plant takes 7.6 s, most of it creeping
+        over the last few centimetres. At 8 it took 5.1 s, but the vehicle was still coasting
+        when the next step began (its standstill check allows 0.002 rad/s): the delay estimate
+        over 12 seeds moved from 0.170 to 0.166 s, so the slow approach is kept.
     return_slope : float
         Rate at which the return raises its base command while the angle does not approach the
         start angle (the deadband on the return side may still be unknown) [1/s].
@@ -250,7 +251,7 @@ class SafetyConfig:
     standstill_timeout: float = 10.0
     return_tol: float = 0.01
     return_timeout: float = 30.0
-    return_gain: float = 8.0
+    return_gain: float = 2.0
     return_slope: float = 0.05
     brake_time: float = 1.0
     max_rate: float = 1.0

@@ -321,16 +321,22 @@ def two_noise_levels():
     return out
 
 
+def assert_inverse_variance(res, name):
+    """`res.<name>` and its standard error are the inverse-variance combination of the fits;
+    return the fits' values and standard errors."""
+    v = np.array([getattr(f, name) for f in res.fits.values()])
+    se = np.array([getattr(f, name + "_se") for f in res.fits.values()])
+    w = 1.0 / se ** 2
+    np.testing.assert_allclose(getattr(res, name), np.sum(w * v) / np.sum(w), rtol=1e-12)
+    np.testing.assert_allclose(getattr(res, name + "_se"), np.sqrt(1.0 / np.sum(w)), rtol=1e-12)
+    return v, se
+
+
 def test_plant_inverse_variance_combination():
     res = identify_plant(two_noise_levels(), max_rel_se=0.5)  # the noisy side is loose
     assert set(res.fits) == {"pos", "neg"}
     for name in ("K", "tau", "theta"):
-        v = np.array([getattr(f, name) for f in res.fits.values()])
-        se = np.array([getattr(f, name + "_se") for f in res.fits.values()])
-        w = 1.0 / se ** 2
-        np.testing.assert_allclose(getattr(res, name), np.sum(w * v) / np.sum(w), rtol=1e-12)
-        np.testing.assert_allclose(getattr(res, name + "_se"), np.sqrt(1.0 / np.sum(w)),
-                                   rtol=1e-12)
+        v, se = assert_inverse_variance(res, name)
         # The combined estimate leans toward the quieter (+1) direction.
         assert abs(getattr(res, name) - v[0]) < abs(getattr(res, name) - v[1])
         assert getattr(res, name + "_se") < se.min()
@@ -352,12 +358,7 @@ def test_plant_repeated_steps_combine_every_step():
     res = identify_plant(records("thesis", "step"))
     assert list(res.fits) == ["pos", "neg", "pos_2", "neg_2", "pos_3", "neg_3", "pos_4", "neg_4"]
     for name in ("K", "tau", "theta"):
-        v = np.array([getattr(f, name) for f in res.fits.values()])
-        se = np.array([getattr(f, name + "_se") for f in res.fits.values()])
-        w = 1.0 / se ** 2
-        np.testing.assert_allclose(getattr(res, name), np.sum(w * v) / np.sum(w), rtol=1e-12)
-        np.testing.assert_allclose(getattr(res, name + "_se"), np.sqrt(1.0 / np.sum(w)),
-                                   rtol=1e-12)
+        assert_inverse_variance(res, name)
     single = identify_plant(records("thesis", "step", repeats=1))
     assert res.theta_se < 0.7 * single.theta_se
 

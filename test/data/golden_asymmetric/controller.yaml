@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.9509877113025482
-    deadband_neg: 0.411638162345824
-    deadband_pos: 0.5289391796311973
-    deadband_stop_neg: 0.411638162345824
-    deadband_stop_pos: 0.5289391796311973
+    b0: 0.9508821057721234
+    deadband_neg: 0.4111431915897351
+    deadband_pos: 0.5293312910750645
+    deadband_stop_neg: 0.4111431915897351
+    deadband_stop_pos: 0.5293312910750645
     g: 0.1
     half_gain: true
     input_delay: 0
