@@ -757,7 +757,6 @@ class StepExperiment(_Experiment):
         return direction * (d + u * (1.0 - d))
 
     def _part_progress(self) -> float:
-        c = self.config
         if self.phase is Phase.STEP and self._last is not None:
             return 0.1 + 0.7 * min(1.0, (self._last[0] - self._onset) / self._duration())
         if self.phase is Phase.HOLD:

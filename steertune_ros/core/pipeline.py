@@ -266,6 +266,12 @@ def _step_records(records):
         yield (side if repeat == 1 else f"{side}_{repeat}"), label, rec
 
 
+def _combine_fits(fits, name: str):
+    """Inverse-variance combination of the StepFit attribute `name` over `fits`: (value, se)."""
+    fits = list(fits)
+    return _combine([getattr(f, name) for f in fits], [getattr(f, name + "_se") for f in fits])
+
+
 def _combine(values, ses):
     values = np.asarray(values, float)
     ses = np.asarray(ses, float)
@@ -338,8 +344,9 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
     fits = fit_all(fit_delay)
     notes = []
     unresolved = [key for key, f in fits.items()
-                  if f.theta + f.tau <= SPLIT_FALLBACK_MAX and not _resolved(f, max_rel_se, Ts)]
-    if fit_delay and unresolved:
+                  if f.theta + f.tau <= SPLIT_FALLBACK_MAX
+                  and not _resolved(f, max_rel_se, Ts)] if fit_delay else []
+    if unresolved:
         # The split of a short total lag into lag and delay is not identifiable (the lag at its
         # lower bound, or delay and lag trading off within their errors): describe the response
         # by the lag alone, which fits it as well, and say so. One model for every step, so
@@ -350,24 +357,23 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         if all(_resolved(f, max_rel_se, Ts) for f in lag.values()):
             first = fits[unresolved[0]]
             more = f" and {len(unresolved) - 1} more" if len(unresolved) > 1 else ""
-            lag_tau = _combine([f.tau for f in lag.values()], [f.tau_se for f in lag.values()])[0]
+            lag_tau = _combine_fits(lag.values(), "tau")[0]
             notes.append(f"{steps[unresolved[0]][0]}{more}: delay and lag not separable (delay "
                          f"fit theta {first.theta:.3f} s, tau {first.tau:.4f} s); used the "
                          f"lag-only fit for every step, tau {lag_tau:.3f} s")
             fits = lag
-    K, K_se = _combine([f.K for f in fits.values()], [f.K_se for f in fits.values()])
-    tau, tau_se = _combine([f.tau for f in fits.values()], [f.tau_se for f in fits.values()])
+    K, K_se = _combine_fits(fits.values(), "K")
+    tau, tau_se = _combine_fits(fits.values(), "tau")
     if all(f.model == "lag_delay" for f in fits.values()):
-        theta, theta_se = _combine([f.theta for f in fits.values()],
-                                   [f.theta_se for f in fits.values()])
+        theta, theta_se = _combine_fits(fits.values(), "theta")
     else:
         theta, theta_se = 0.0, float("nan")
-    combined = PlantResult(K, tau, theta, K_se, tau_se, theta_se)
-    for name, val, se in _uncertain(combined, max_rel_se, Ts):
+    result = PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits, tuple(notes))
+    for name, val, se in _uncertain(result, max_rel_se, Ts):
         over = f" over {len(fits)} steps" if len(fits) > 1 else f" ({steps[next(iter(fits))][0]})"
         raise PipelineError("plant", f"{name} = {val:.4g} is too uncertain{over} (standard "
                             f"error {se:.3g})")
-    return PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits, tuple(notes))
+    return result
 
 
 def deadband_from_steps(records, plant: PlantResult) -> dict:
@@ -564,8 +570,7 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
             tuning = tuning_rule.delay_aware_rule(plant.K, plant.tau, theta, Ts=Ts)
     except TuningError as exc:
         raise PipelineError("tuning", str(exc)) from None
-    k_side = {side: _combine(*zip(*[(f.K, f.K_se) for k, f in plant.fits.items()
-                                    if _side(k) == side]))[0]
+    k_side = {side: _combine_fits([f for k, f in plant.fits.items() if _side(k) == side], "K")[0]
               for side in {_side(k) for k in plant.fits}}
     if len(k_side) == 2:
         k_pos, k_neg = k_side["pos"], k_side["neg"]
