@@ -119,13 +119,13 @@ def oracle_grid(quick: bool, d_extra=(), input_delay: int = 0):
         b0_1 = K * np.array([0.8, 1.0, 1.6, 2.5, 3.6])
         b0_2 = K / tau * np.array([0.5, 1.0])
         omegas = np.geomspace(0.3, 9.0, 16)
-        keso = [3.0, 5.0, 8.0]
+        keso = [2.5, 3.0, 5.0, 8.0]
         ds = [0.54, 0.58, 0.62]
     else:
         b0_1 = K * np.unique(np.r_[np.geomspace(0.5, 4.5, 11), 1.0])
         b0_2 = K / tau * np.unique(np.r_[np.geomspace(0.3, 2.0, 6), 1.0])
         omegas = np.geomspace(0.3, 9.0, 30)
-        keso = [3.0, 4.0, 5.0, 6.0, 8.0]
+        keso = [2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0]
         ds = [0.50, 0.52, 0.54, 0.56, 0.58, 0.60, 0.62, 0.64, 0.66]
     ds = sorted(set(ds) | {round(float(d), 4) for d in d_extra})
     n = int(input_delay)

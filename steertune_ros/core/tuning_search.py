@@ -80,7 +80,12 @@ class SearchConfig:
     omega_factors : tuple of float
         ``omega_CL`` as multiples of the Table 3.2 bandwidth of the identified ``(K, tau)``.
     k_eso : tuple of float
-        Observer bandwidth ratios.
+        Observer bandwidth ratios, down to 2, below the thesis's [3, 5]: a slower observer
+        passes less sensor noise into the command, so a higher omega_CL is bearable. On the
+        4.5.2 plant it pays with the ESO fed the delayed command (which then models the delay
+        rather than estimating it as disturbance), not without: the plain family's best with
+        k_ESO 2-2.5 is 14-19 % worse than with k_ESO 8 (seeds 1 and 8;
+        docs/delay_aware_tuning.md, section 6).
     deadband_scales : tuple of float
         Compensator half-widths as multiples of the identified ones (start and stop alike).
     hfr_max, saturation_max : float
@@ -106,7 +111,7 @@ class SearchConfig:
 
     b0_factors: tuple = (1.0, 1.4, 2.0, 2.8, 4.0)
     omega_factors: tuple = tuple(float(w) for w in np.geomspace(0.5, 4.5, 10))
-    k_eso: tuple = (3.0, 4.0, 5.0)
+    k_eso: tuple = (2.0, 2.5, 3.0, 4.0, 5.0)
     deadband_scales: tuple = (1.0, 1.05, 1.1, 1.15, 1.2)
     hfr_max: float = 0.01
     saturation_max: float = 0.02

@@ -149,11 +149,11 @@ tuning:
         model: lag_delay
   controller:
     order: 1
-    b0: 0.20284781698023333
-    omega_cl: 4.326748710922226
-    k_eso: 3.0
+    b0: 0.28978259568604764
+    omega_cl: 7.050429332435452
+    k_eso: 2.5
     half_gain: true
-    input_delay: 18
+    input_delay: 17
     deadband_pos: 0.5940000000000001
     deadband_neg: 0.5940000000000001
     deadband_stop_pos: 0.550185625226651
@@ -162,13 +162,13 @@ tuning:
   warnings: []
   search:
     deadband_scale: 1.1
-    nrmse: 0.1959435331514985
-    nrmse_worst: 0.21943723753778088
-    hfr: 0.00848302083480456
+    nrmse: 0.17188964319952782
+    nrmse_worst: 0.19165200948032016
+    hfr: 0.00831206137603336
     saturation: 0.0
-    nrmse_nominal: 0.2014826806266886
+    nrmse_nominal: 0.17377845377835632
     rule_nrmse: 0.3093080062307682
-    n_candidates: 2277
+    n_candidates: 3777
     n_checked: 51
     from_rule: false
     reason: ''

@@ -150,28 +150,28 @@ tuning:
   controller:
     order: 1
     b0: 0.49184658031743106
-    omega_cl: 6.240251469155714
-    k_eso: 4.0
+    omega_cl: 7.965793368643143
+    k_eso: 2.5
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.444912912014647
-    deadband_neg: 0.4442826981806151
-    deadband_stop_pos: 0.444912912014647
-    deadband_stop_neg: 0.4442826981806151
+    deadband_pos: 0.4739289714938631
+    deadband_neg: 0.4732576567576118
+    deadband_stop_pos: 0.4739289714938631
+    deadband_stop_neg: 0.4732576567576118
     g: 0.1
   warnings:
   - 'step in direction +1 (repeat 4) and 1 more: delay and lag not separable (delay
     fit theta 0.020 s, tau 0.0444 s); used the lag-only fit for every step, tau 0.072
     s'
   search:
-    deadband_scale: 1.15
-    nrmse: 0.09772829668009474
-    nrmse_worst: 0.10610780126751945
-    hfr: 0.008348564882665313
+    deadband_scale: 1.2249999999999999
+    nrmse: 0.09173047838135752
+    nrmse_worst: 0.10132468093312369
+    hfr: 0.008967577630544992
     saturation: 0.0
-    nrmse_nominal: 0.09857879931979407
+    nrmse_nominal: 0.09224522909873863
     rule_nrmse: 0.16890946634657356
-    n_candidates: 777
+    n_candidates: 1277
     n_checked: 51
     from_rule: false
     reason: ''

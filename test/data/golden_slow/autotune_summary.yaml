@@ -170,7 +170,7 @@ tuning:
     saturation: 0.0
     nrmse_nominal: 0.3846619809621108
     rule_nrmse: .nan
-    n_candidates: 777
+    n_candidates: 1277
     n_checked: 51
     from_rule: false
     reason: ''
