@@ -483,7 +483,7 @@ def search_tuning_in_subprocess(model: PlantConfig, rule: AdrcTuning, *,
                                 poll: float = 0.1, **kwargs) -> SearchResult:
     """Run :func:`search_tuning` in a fresh process and return its result.
 
-    The search is ten seconds of numpy calls from a Python loop; in the calling process it
+    The search is some 14 s of numpy calls from a Python loop; in the calling process it
     would hold the GIL for most of that time, and a 100 Hz loop in another thread of the same
     process (the CAN bridge, an experiment returning the vehicle to centre) would be late by up
     to tens of milliseconds (``bench/bench_search_isolation.py``). In its own process it only

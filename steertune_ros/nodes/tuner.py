@@ -69,7 +69,7 @@ class Tuner(Node):
             description="Fit the transport delay in the step model (false: thesis fit 3.16)"))
         self.declare_parameter("search", True, ParameterDescriptor(
             description="Refine the rule's tuning by a robust closed-loop search on the "
-                        "identified plant (core/tuning_search.py; about 10 s of computing); "
+                        "identified plant (core/tuning_search.py; about 14 s of computing); "
                         "false: the rule alone"))
         self.declare_parameter("g", 0.1, ParameterDescriptor(
             description="Window half-width of the practical deadband inverse (3.5)"))
@@ -174,7 +174,7 @@ class Tuner(Node):
         future.add_done_callback(done)
 
     def _run_search(self, *args, **kwargs):
-        """The tuning search, in a process of its own: ten seconds of numpy in this process
+        """The tuning search, in a process of its own: about 14 s of numpy in this process
         would hold the GIL and delay the 100 Hz nodes that share it (autotune runs the tuner
         with the experiment and controller nodes, replay with the bridge). Cancelled when the
         node's context shuts down."""
