@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import assume, example, given, strategies as st
 
 from steertune_ros.replay.compare import (TOLERANCES, Tolerance, compare_data,
                                           compare_summaries, parse_tolerance)
@@ -98,9 +98,13 @@ def test_every_default_tolerance_is_finite_and_non_negative():
 
 
 @given(st.floats(-1e6, 1e6), st.floats(0, 1), st.floats(0, 1))
+@example(13.0, 0.0, 2.220446049250313e-16)   # a width of 1.6 ulp: failed CI once (stop 11)
 def test_tolerance_is_symmetric_around_the_recorded_value(old, a, r):
     tol = Tolerance(abs=a, rel=r)
     width = a + r * abs(old)
+    # old + 0.999 width must be a float within the width: not so for widths of a few ulps of old
+    # (old = 13, width 2.9e-15 rounds to old + 3.6e-15), where the test would check rounding
+    assume(width == 0 or width >= 1e4 * math.ulp(old))
     assert tol.allows(old, old)
     assert tol.allows(old, old + 0.999 * width) and tol.allows(old, old - 0.999 * width)
     if width > 0:
