@@ -146,6 +146,12 @@ def best(rows, res, mask=None):
     return j, rows[j], float(res['nrmse'][j]), float(res['hfr'][j]), float(res['saturation'][j])
 
 
+def plain_oracle(cfg: PlantConfig, r, seed: int, quick: bool = False):
+    """The plain oracle of `cfg` with noise `seed`: `best` over `oracle_grid` (no input delay)."""
+    rows = oracle_grid(quick)
+    return best(rows, batch_closed_loop(cfg, tuning_dict(rows), r, seed=seed, chunk=2500))
+
+
 def section_oracle(r, seed, quick, d_extra):
     hr('=')
     print('2. Oracle: best thesis-family ADRC (half-gain) on the 4.5.2 plant, true plant known, '
@@ -239,10 +245,8 @@ def section_search(r, oracle, seeds, quick):
           f"{'w_CL':>6s} {'k':>3s} {'n':>3s} {'d_comp':>6s} {'NRMSE':>7s} {'HFR':>7s} "
           f"{'sat%':>5s} {'oracle':>6s} {'ratio':>6s} {'vs comp':>7s} {'search s':>8s}  verdict")
     ratios = []
-    rows = oracle_grid(quick)
     for seed in seeds:
-        res = batch_closed_loop(plant_452(seed), tuning_dict(rows), r, seed=seed, chunk=2500)
-        plain = best(rows, res)[2]
+        plain = plain_oracle(plant_452(seed), r, seed, quick)[2]
         for case, search in (('rule only', None), ('rule + search', SearchConfig())):
             t0 = time.perf_counter()
             rep = identify_offline(plant_452(seed), seed=seed, search=search)

@@ -32,7 +32,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import yaml
@@ -41,21 +40,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / 'bench'))
 
-from bench_delay_oracle import best, oracle_grid, tuning_dict  # noqa: E402
+from bench_delay_oracle import plain_oracle, verdict  # noqa: E402
 from steertune_ros.config_paths import config_file  # noqa: E402
 from steertune_ros.core.reference import sine_sweep  # noqa: E402
-from steertune_ros.core.simulate import batch_closed_loop  # noqa: E402
 from steertune_ros.nodes.sim_vehicle import load_plant_config  # noqa: E402
 
 DURATION = 200.0
-
-
-def plain_oracle(cfg, seed: int, r):
-    """Best plain thesis-family tuning on `cfg` with noise `seed`: (row, NRMSE, HFR, sat)."""
-    rows = oracle_grid(False)
-    res = batch_closed_loop(replace(cfg, seed=seed), tuning_dict(rows), r, seed=seed,
-                            chunk=2500)
-    return best(rows, res)[1:]
 
 
 def autotune_run(seed: int, out: Path) -> dict:
@@ -85,7 +75,7 @@ def main(argv=None) -> int:
     print(f"{'seed':>4s} {'oracle N':>8s} {'b0':>7s} {'w_CL':>6s} {'k':>4s} {'d_hat':>6s} "
           f"{'NRMSE':>7s} {'HFR':>7s} {'sat%':>5s}")
     for seed in args.seeds:
-        row, nr, hf, sat = plain_oracle(cfg, seed, r)
+        _, row, nr, hf, sat = plain_oracle(cfg, r, seed)
         oracles[seed] = nr
         print(f'{seed:4d} {int(row[0]):8d} {row[1]:7.4f} {row[2]:6.3f} {row[3]:4g} '
               f'{row[5]:6.4f} {nr:7.4f} {hf:7.4f} {100 * sat:5.2f}')
@@ -100,13 +90,12 @@ def main(argv=None) -> int:
             s = autotune_run(seed, Path(tmp))
             p, c, v = s['tuning']['plant'], s['tuning']['controller'], s['validation']
             ratios.append(v['nrmse'] / median)
-            ok = v['hfr'] <= 0.01 and v['saturation'] < 0.02
             print(f"{seed:4d} {p['theta']:6.3f} {p['tau']:6.3f} {c['b0']:6.3f} "
                   f"{c['omega_cl']:6.3f} {c['k_eso']:4g} {c['input_delay']:3d} "
                   f"{c['deadband_pos']:6.4f} {c['deadband_stop_pos']:6.4f} {v['nrmse']:7.4f} "
                   f"{v['hfr']:7.4f} {100 * v['saturation']:5.2f} "
                   f"{v['nrmse'] / oracles[seed]:7.3f} {v['nrmse'] / median:7.3f}  "
-                  f"{'ok' if ok else 'FAIL'}")
+                  f"{verdict(v['nrmse'], v['hfr'], v['saturation'])}")
     print(f'node stack NRMSE / median plain oracle: median {statistics.median(ratios):.3f}, '
           f'worst {max(ratios):.3f}; total {time.perf_counter() - t0:.0f} s')
     return 0
