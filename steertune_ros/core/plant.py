@@ -51,7 +51,11 @@ class PlantConfig:
     Parameters
     ----------
     K : float
-        Gain of the LTI core (3.1) [rad/s per unit of normalised useful actuation ``u_LTI``], > 0.
+        Gain of the LTI core (3.1) [rad/s per unit of normalised useful actuation ``u_LTI``], > 0;
+        on the positive side only, where `K_neg` is given.
+    K_neg : float or None
+        Gain on the negative side (a cylinder whose two chambers differ in area moves faster one
+        way), > 0; None means ``K`` in both directions.
     tau : float
         Lag time constant [s], > 0.
     delay : float
@@ -75,6 +79,7 @@ class PlantConfig:
     """
 
     K: float = 1.0
+    K_neg: float | None = None
     tau: float = 0.1
     delay: float = 0.0
     v_max: float = 1.0
@@ -105,6 +110,8 @@ class PlantConfig:
         Ts = _finite("Ts", self.Ts)
         if K <= 0.0:
             raise PlantError(f"K must be > 0, got {K}")
+        if self.K_neg is not None and not _finite("K_neg", self.K_neg) > 0.0:
+            raise PlantError(f"K_neg must be > 0, got {self.K_neg}")
         if tau <= 0.0:
             raise PlantError(f"tau must be > 0, got {tau}")
         if Ts <= 0.0:
@@ -136,6 +143,11 @@ class PlantConfig:
             raise PlantError(f"seed must be >= 0, got {self.seed}")
 
     @property
+    def neg_gain_ratio(self) -> float:
+        """``K_neg / K``: the factor the negative side's useful actuation is scaled by."""
+        return 1.0 if self.K_neg is None else float(self.K_neg) / float(self.K)
+
+    @property
     def stop_pos(self) -> float:
         """Effective positive stop threshold (``d_pos`` without hysteresis)."""
         return float(self.d_pos if self.d_stop_pos is None else self.d_stop_pos)
@@ -158,7 +170,7 @@ class PlantConfig:
         for key, value in data.items():
             if key == "seed":
                 kwargs[key] = value
-            elif key in ("d_stop_pos", "d_stop_neg") and value is None:
+            elif key in ("d_stop_pos", "d_stop_neg", "K_neg") and value is None:
                 kwargs[key] = None
             else:
                 kwargs[key] = _finite(key, value)
@@ -288,6 +300,7 @@ class SteeringPlant:
         self._v_max = float(config.v_max)
         self._d_pos, self._d_neg = float(config.d_pos), float(config.d_neg)
         self._s_pos, self._s_neg = config.stop_pos, config.stop_neg
+        self._neg_ratio = config.neg_gain_ratio
         self._g_min, self._g_max = float(config.gamma_min), float(config.gamma_max)
         self._sigma = float(config.noise_sigma)
         self.reset(angle0)
@@ -336,7 +349,7 @@ class SteeringPlant:
         if self._open_pos:
             return (u - self._s_pos) / (self._v_max - self._s_pos)
         if self._open_neg:
-            return (u + self._s_neg) / (self._v_max - self._s_neg)
+            return self._neg_ratio * (u + self._s_neg) / (self._v_max - self._s_neg)
         return 0.0
 
     def _advance(self, u_valve: float) -> None:

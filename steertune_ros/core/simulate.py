@@ -389,7 +389,7 @@ class _BatchPlant:
         self.s_pos = col([c.stop_pos for c in configs])
         self.s_neg = col([c.stop_neg for c in configs])
         self.gain_pos = self.v_max - self.s_pos
-        self.gain_neg = self.v_max - self.s_neg
+        self.gain_neg = (self.v_max - self.s_neg) / col([c.neg_gain_ratio for c in configs])
         self.g_min = col([c.gamma_min for c in configs])
         self.g_max = col([c.gamma_max for c in configs])
         self.x1 = np.zeros(M)
