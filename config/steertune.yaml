@@ -1,6 +1,6 @@
 # Default parameters of the steertune_ros nodes (ros2 run ... --ros-args --params-file this).
 # autotune loads this file unless --params-file names another. Vehicle-specific values to check
-# before a real run: the articulation range (angle_min/angle_max), the ramp start current and
+# before a real run: the articulation range (angle_min/angle_max), the ramp's highest start and
 # the valve limit (can_bridge v_max_ma).
 can_bridge:
   ros__parameters:
@@ -17,7 +17,7 @@ step_experiment:
   ros__parameters:
     repeats: 4          # steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
     u_step: 0.8
-    u_step_low: 0.4     # the last repeat: a second valve current for the flow line (deadband)
+    u_step_low: 0.4     # the first repeat: a second valve current for the flow line (deadband)
     duration: 2.5
     travel_limit: 0.3
     angle_min: -0.7

@@ -22,6 +22,8 @@ from typing import Optional
 
 import numpy as np
 
+from . import detection
+
 __all__ = [
     "ExperimentError",
     "Phase",
@@ -50,6 +52,7 @@ class Phase(str, enum.Enum):
 
     IDLE = "idle"
     SETTLE = "settle"
+    PROBE = "probe"
     RAMP_UP = "ramp_up"
     RAMP_DOWN = "ramp_down"
     STEP = "step"
@@ -67,6 +70,13 @@ class Segment(enum.IntEnum):
     RAMP_DOWN = 2
     STEP = 3
 
+
+STANDSTILL_Z = 3.0
+"""The standstill window is made long enough that its drift estimate has a standard error of at
+most ``standstill_rate / STANDSTILL_Z`` at the measured noise."""
+
+MAX_RAMP_RETRIES = 2
+"""Slow ramps restarted lower per direction when one started too close to the deadband."""
 
 RETURN_BASE_MAX = 0.95
 """Largest base command of a return; reaching it without motion aborts."""
@@ -212,10 +222,12 @@ class SafetyConfig:
     max_duration : float
         Hard time limit of the whole experiment [s].
     settle_time : float
-        Zero-valve time before each direction, used to check standstill and record a baseline [s].
+        Shortest zero-valve time before each direction, used to check standstill, measure the
+        sensor noise and record a baseline [s]. The window grows as the noise requires
+        (`STANDSTILL_Z`).
     standstill_rate : float
-        Largest angle drift rate (least-squares slope over `settle_time`) that still counts as
-        standstill [rad/s].
+        Largest angle drift rate (least-squares slope over the standstill window) that still
+        counts as standstill [rad/s].
     standstill_timeout : float
         Longest wait for standstill before a direction; past it the experiment aborts [s].
     return_tol : float
@@ -245,7 +257,7 @@ class SafetyConfig:
     angle_min: float = -0.7
     angle_max: float = 0.7
     margin: float = 0.1
-    max_duration: float = 180.0
+    max_duration: float = 300.0
     settle_time: float = 1.0
     standstill_rate: float = 0.002
     standstill_timeout: float = 10.0
@@ -292,10 +304,24 @@ class RampConfig:
     directions : tuple of int
         Ramp directions, each +1 or -1, run in order.
     start : float
-        Normalised valve command the ramp starts from (the thesis vehicle test started at
-        220 of 550 mA, 0.4); must lie below the deadband for the identification to work.
+        Highest normalised valve command the slow ramp starts from (the thesis vehicle test
+        started at 220 of 550 mA, 0.4); with `probe` the ramp starts lower where the probe
+        found motion onset below ``start + probe_backoff``.
     slope : float
         Ramp slope alpha [1/s] in normalised valve units.
+    probe : bool
+        Before the slow ramp of each direction, find the motion onset with a fast ramp from 0
+        (`probe_slope`), so the slow ramp starts below the deadband on any vehicle.
+    probe_slope : float
+        Slope of the probe [1/s]; its onset lies above the deadband by about ``probe_slope``
+        times lag, delay and detection time.
+    probe_backoff : float
+        The slow ramp starts at most this far below the probe's onset [V_max]. Should the slow
+        ramp then find motion less than `min_rest` seconds of ramp after its start (lag and
+        delay taken out, as estimated from the two onsets), it is restarted this much lower
+        (at most `MAX_RAMP_RETRIES` times).
+    min_rest : float
+        Ramp time at rest needed below the deadband [s].
     u_end : float
         Largest normalised valve command the ramp may reach; reaching it without motion aborts
         with "no motion".
@@ -307,7 +333,8 @@ class RampConfig:
         Ramp back down after the active part, to measure the stop current (hysteresis, 4.5.4).
     rest_rate : float
         Angle rate below which the vehicle counts as stopped on the way down [rad/s], estimated
-        as the least-squares slope over the last `rest_window` seconds (robust to sensor noise).
+        as the least-squares slope over the last `rest_window` seconds (robust to sensor noise);
+        the ramp goes on down for one more `rest_window` at rest.
     rest_window : float
         Length of that slope window [s].
     safety : SafetyConfig
@@ -316,6 +343,10 @@ class RampConfig:
     directions: tuple = (1, -1)
     start: float = 0.3
     slope: float = 0.015
+    probe: bool = True
+    probe_slope: float = 0.1
+    probe_backoff: float = 0.3
+    min_rest: float = 2.0
     u_end: float = 1.0
     motion_threshold: float = 0.01
     active_travel: float = 0.05
@@ -328,8 +359,14 @@ class RampConfig:
         _check_directions(self.directions)
         if not isinstance(self.ramp_down, bool):
             raise ExperimentError(f"ramp_down must be a bool, got {self.ramp_down!r}")
+        if not isinstance(self.probe, bool):
+            raise ExperimentError(f"probe must be a bool, got {self.probe!r}")
         _check("start", self.start, 0.0, 1.0)
         _check("slope", self.slope, 0.0, 1.0, lo_open=True)
+        _check("probe_slope", self.probe_slope, self.slope if self.probe else 0.0, 1.0,
+               lo_open=True)
+        _check("probe_backoff", self.probe_backoff, 0.0, 1.0, lo_open=True)
+        _check("min_rest", self.min_rest, 0.0)
         _check("u_end", self.u_end, self.start, 1.0, lo_open=True)
         _check("motion_threshold", self.motion_threshold, 0.0, lo_open=True)
         _check("active_travel", self.active_travel, 0.0, lo_open=True)
@@ -340,6 +377,16 @@ class RampConfig:
 
 MAX_STEP_REPEATS = 10
 """Most steps per direction a `StepConfig` accepts."""
+
+COAST_LAG_FACTOR = 1.7
+"""A step's delay plus lag, read as the time-axis intercept of its tangent, is at least this
+fraction short of the truth while the rate still builds up (``theta + 0.58 tau`` one lag after
+the delay): the coast it predicts is scaled up by it."""
+
+SPAN_LAGS = 4.0
+"""A step runs past `StepConfig.duration` (up to `duration_max`) until it has lasted this many
+times its own delay plus lag (the time-axis intercept of its tangent, ``t - travel / rate``):
+K and tau are then separable."""
 
 
 @dataclass(frozen=True)
@@ -360,19 +407,24 @@ class StepConfig:
         direction: standard error 8.9 -> 5.1 ms, spread over 12 seeds 6.7 -> 3.8 ms
         (``bench/bench_delay_oracle.py``, section 3a). The tuning search checks its tuning
         against delays three standard errors away, so a tighter delay buys bandwidth. The
-        default 4 is three steps at `u_step` and the last at `u_step_low`.
+        default 4 is the first step at `u_step_low` and three at `u_step`.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     u_step_low : float
-        Amplitude of the last repeat (``u_step, ..., u_step, u_step_low``), in ``[0, u_step)``;
+        Amplitude of the first repeat (``u_step_low, u_step, ..., u_step``), in ``[0, u_step)``;
+        the slower first step shows the coast after closing at half the rate, before the
+        full steps need it;
         0 runs every step at `u_step`. Steps at two amplitudes pin the valve's flow line: the
         steady rates ``K (v - d)/(1 - d)`` at two valve currents ``v`` give the half-width
         ``d`` at which the flow line starts, 5x more precisely than the ramp on the 4.5.2 plant
         (`pipeline.deadband_from_steps`; section 3a of the same bench).
     duration : float
         Length [s] of a step at `u_step`; a step at ``u`` lasts ``duration * u_step / u`` (the
-        same nominal travel). A step ends earlier if it would pass `travel_limit` or the
-        angle window.
+        same nominal travel). A step ends earlier at `travel_limit`, or where the angle would
+        coast past the window (its rate times the coast time the previous steps showed,
+        `SafetyConfig.brake_time` before the first); a slow response runs on (`SPAN_LAGS`).
+    duration_max : float
+        Longest step at `u_step` [s] (scaled like `duration`).
     pre_time : float
         Zero-valve samples kept before the onset for the initial angle [s].
     post_time : float
@@ -392,6 +444,7 @@ class StepConfig:
     u_step: float = 0.8
     u_step_low: float = 0.4
     duration: float = 2.5
+    duration_max: float = 10.0
     pre_time: float = 0.5
     post_time: float = 0.5
     d_pos: float = 0.0
@@ -411,6 +464,7 @@ class StepConfig:
             raise ExperimentError(f"u_step_low must be 0 or below u_step={self.u_step}, got "
                                   f"{self.u_step_low}")
         _check("duration", self.duration, 0.0, lo_open=True)
+        _check("duration_max", self.duration_max, self.duration)
         _check("pre_time", self.pre_time, 0.0)
         _check("post_time", self.post_time, 0.0)
         _check("d_pos", self.d_pos, 0.0, 0.99)
@@ -434,8 +488,9 @@ class _Experiment:
         self._dir_index = 0
         self._u = 0.0
         self._home = 0.0
-        self._settle = []
+        self._settle = collections.deque()
         self._return_base = 0.0
+        self.noise_sigma = 0.0  # sensor noise measured at the last standstill [rad]
         self._last = None  # (t, angle) of the previous sample
         self._recent_samples = collections.deque(maxlen=20)
         self.warnings: list = []
@@ -532,24 +587,42 @@ class _Experiment:
         self.phase = phase
         self._t_phase = t
         if phase is Phase.SETTLE:
-            self._settle = []
+            self._settle = collections.deque()
 
     def _settle_step(self, t, angle) -> Optional[float]:
-        """Hold zero until the last `settle_time` seconds show no drift; None once settled.
+        """Hold zero until the recent samples show no drift; None once settled.
 
         Drift is the least-squares slope of the angle over the window, which averages out white
-        sensor noise. A vehicle still drifting after
-        ``standstill_timeout`` aborts the experiment: it is not at standstill.
+        sensor noise. The window lasts `settle_time`, or longer where the noise measured over
+        the last `settle_time` needs it for a drift estimate with a standard error of at most
+        ``standstill_rate / STANDSTILL_Z``. Once settled, `noise_sigma` holds that noise. A
+        vehicle still drifting after ``standstill_timeout`` aborts the experiment: it is not at
+        standstill.
         """
         s = self._safety
-        self._settle.append((t, angle))
-        while len(self._settle) > 2 and t - self._settle[1][0] >= s.settle_time:
-            self._settle.pop(0)
+        settle = self._settle
+        settle.append((t, angle))
         if t - self._t_phase < s.settle_time:
             return 0.0
-        ts, angles = np.array(self._settle).T
+        n = len(settle)
+        dt = (t - settle[0][0]) / max(n - 1, 1)
+        n_short = sum(1 for ts, _ in settle if ts > t - s.settle_time - 1e-9)
+        recent = np.array(list(settle)[n - n_short:]).T
+        sigma = detection.noise_at_rest(recent[0], recent[1])
+        needed = max(n_short, detection.samples_for_slope(sigma, s.standstill_rate / STANDSTILL_Z,
+                                                          dt, s.standstill_timeout))
+        while len(settle) > needed:
+            settle.popleft()
+        if len(settle) < needed:
+            if t - self._t_phase >= s.standstill_timeout:
+                self.abort(f"not at standstill: the sensor noise ({sigma:.4f} rad) needs more "
+                           f"than standstill_timeout = {s.standstill_timeout} s to tell a drift "
+                           f"of {s.standstill_rate} rad/s from none")
+            return 0.0
+        ts, angles = np.array(settle).T
         drift = abs(float(np.polyfit(ts - ts[-1], angles, 1)[0])) if len(ts) > 2 else 0.0
         if drift <= s.standstill_rate:
+            self.noise_sigma = sigma
             return None
         if t - self._t_phase >= s.standstill_timeout:
             self.abort(f"not at standstill: the angle drifts at {drift:.4f} rad/s with zero "
@@ -589,11 +662,13 @@ class _Experiment:
         push = float(np.clip(s.return_gain * abs(error), 0.05, 0.5))
         return math.copysign(self._return_base + push * (1.0 - self._return_base), error)
 
-    def _rate(self) -> float:
-        """Least-squares angle rate over the recent samples [rad/s] (0 until enough samples)."""
-        if len(self._recent_samples) < 5:
+    def _rate(self, samples=None) -> float:
+        """Least-squares angle rate over `samples` [rad/s], default the recent samples (0 until
+        enough samples)."""
+        samples = self._recent_samples if samples is None else samples
+        if len(samples) < 5:
             return 0.0
-        ts, ys = np.array(self._recent_samples).T
+        ts, ys = np.array(samples).T
         return float(np.polyfit(ts - ts[-1], ys, 1)[0])
 
     def _next_direction(self, t) -> float:
@@ -619,27 +694,73 @@ class _Experiment:
 
 
 class RampExperiment(_Experiment):
-    """Slow valve ramp in each direction: identifies start (and stop) currents of the deadband."""
+    """Slow valve ramp in each direction: identifies start (and stop) currents of the deadband.
+
+    Per direction: standstill (noise and baseline), with `RampConfig.probe` a fast probe ramp
+    from zero until motion (`probe_onsets`), standstill again, then the slow ramp from below the
+    probe's onset up until motion and `active_travel`, back down until the angle stops, and the
+    return to the start angle. Motion and polarity are decided on a `detection.MOTION_WINDOW`
+    sample mean against the standstill baseline, at a threshold sized by the measured noise.
+    """
 
     def __init__(self, config: RampConfig = RampConfig()):
         config.validate()
         super().__init__(config.safety, config.directions)
         self.config = config
         self._baseline = 0.0
+        self._n_baseline = 1
+        self._threshold = config.motion_threshold
         self._u_motion = None
         self._record = None
         self._down = None
-        self._moving_peak = 0.0
+        self._recent = collections.deque(maxlen=detection.MOTION_WINDOW)
+        self._ramp_start = config.start
+        self._retries = 0
+        self._restart = False
+        self._home_set = False
+        self._window = collections.deque()
+        self._t_stopped = None           # when the ramp back down found the angle at rest
+        self.probe_onsets: dict = {}     # direction -> valve command at the probe's onset
+        self.ramp_starts: dict = {}      # direction -> the slow ramp's start command
 
     def _part_progress(self) -> float:
         c = self.config
+        if self.phase is Phase.PROBE:
+            return 0.05
         if self.phase is Phase.RAMP_UP:
-            return 0.1 + 0.6 * min(1.0, abs(self._u - c.start) / max(c.u_end - c.start, 1e-9))
+            span = max(c.u_end - self._ramp_start, 1e-9)
+            return 0.1 + 0.6 * min(1.0, abs(self._u - self._ramp_start) / span)
         if self.phase is Phase.RAMP_DOWN:
             return 0.75
         if self.phase is Phase.RETURN:
             return 0.9
         return 0.05
+
+    def _settled(self, t) -> None:
+        """Take the baseline and the motion threshold from the standstill just measured."""
+        c, s = self.config, self._safety
+        angles = [a for _, a in self._settle]
+        self._baseline = float(np.mean(angles))
+        self._n_baseline = len(angles)
+        dt = (self._settle[-1][0] - self._settle[0][0]) / max(len(angles) - 1, 1) or 0.01
+        self._threshold = detection.motion_threshold(
+            self.noise_sigma, detection.MOTION_WINDOW, self._n_baseline, s.max_duration, dt,
+            floor=c.motion_threshold)
+        self._recent.clear()
+        self._u_motion = None
+
+    def _moved(self, angle) -> Optional[float]:
+        """Travel of the recent mean from the baseline in the ramp direction, once the window
+        is full; None before."""
+        self._recent.append(angle)
+        if len(self._recent) < self._recent.maxlen:
+            return None
+        return self.direction * (float(np.mean(self._recent)) - self._baseline)
+
+    def _against(self, sign) -> float:
+        return self.abort(f"angle moved against the command in direction {sign:+d} (more than "
+                          f"{self._threshold:.4f} rad, at noise {self.noise_sigma:.4f} rad): "
+                          "check the valve polarity")
 
     def _advance(self, t, angle) -> float:
         c = self.config
@@ -648,31 +769,57 @@ class RampExperiment(_Experiment):
             u = self._settle_step(t, angle)
             if u is not None:
                 return u
-            self._baseline = float(np.mean([a for _, a in self._settle]))
-            self._home = self._baseline if self._dir_index == 0 else self._home
-            self._u_motion = None
-            self._recent = collections.deque(maxlen=10)
+            self._settled(t)
+            if not self._home_set:
+                self._home, self._home_set = self._baseline, True
+            if c.probe and sign not in self.probe_onsets:
+                self._enter(Phase.PROBE, t)
+                return 0.0
+            self._ramp_start = self._start_for(sign)
+            self.ramp_starts[sign] = self._ramp_start
             self._record = Record(Segment.RAMP_UP, sign)
             self.records.append(self._record)
             self._enter(Phase.RAMP_UP, t)
+        if self.phase is Phase.PROBE:
+            mag = c.probe_slope * (t - self._t_phase)
+            if mag > c.u_end:
+                return self.abort(f"no motion: the probe reached {c.u_end:.3f} of V_max in "
+                                  f"direction {sign:+d} and the angle moved less than "
+                                  f"{self._threshold:.4f} rad")
+            moved = self._moved(angle)
+            if moved is not None and moved < -self._threshold:
+                return self._against(sign)
+            if moved is not None and moved > self._threshold:
+                self.probe_onsets[sign] = mag
+                self._enter(Phase.SETTLE, t)
+                return 0.0
+            return sign * mag
         if self.phase is Phase.RAMP_UP:
-            mag = c.start + c.slope * (t - self._t_phase)
+            mag = self._ramp_start + c.slope * (t - self._t_phase)
             if mag > c.u_end:
                 if self._u_motion is None:
                     return self.abort(f"no motion: the valve reached {c.u_end:.3f} of V_max in "
                                       f"direction {sign:+d} and the angle moved less than "
-                                      f"{c.motion_threshold} rad")
+                                      f"{self._threshold:.4f} rad")
                 return self._turn_down(t, angle)
-            self._recent.append(angle)
-            moved = sign * (float(np.mean(self._recent)) - self._baseline)
-            if self._u_motion is None and moved < -c.motion_threshold:
-                return self.abort(f"angle moved against the command in direction {sign:+d}: "
-                                  "check the valve polarity")
-            if self._u_motion is None and moved > c.motion_threshold:
-                self._u_motion = mag
+            moved = self._moved(angle)
+            if moved is not None and self._u_motion is None:
+                if moved < -self._threshold:
+                    return self._against(sign)
+                if moved > self._threshold:
+                    self._u_motion = mag
+                    if self._too_close(sign, mag):
+                        self.records.remove(self._record)
+                        self._retries += 1
+                        self._ramp_start = max(0.0, self._ramp_start - c.probe_backoff)
+                        self.ramp_starts[sign] = self._ramp_start
+                        self._restart = True
+                        self._enter(Phase.SETTLE, t)
+                        return 0.0
             u = sign * mag
             self._record.append(t, u, angle)
-            if self._u_motion is not None and moved > c.motion_threshold + c.active_travel:
+            if self._u_motion is not None and moved > self._threshold + c.active_travel \
+                    and mag - self._u_motion >= 2.0 * c.slope * self._lag(sign):
                 return self._turn_down(t, angle, start=mag)
             return u
         if self.phase is Phase.RAMP_DOWN:
@@ -680,12 +827,13 @@ class RampExperiment(_Experiment):
             self._window.append((t, angle))
             while t - self._window[0][0] > c.rest_window:
                 self._window.popleft()
-            stopped = False
-            if t - self._window[0][0] >= 0.9 * c.rest_window:
+            if self._t_stopped is None and t - self._window[0][0] >= 0.9 * c.rest_window:
                 tw, aw = np.array(self._window).T
-                rate = sign * np.polyfit(tw - tw[-1], aw, 1)[0]
-                stopped = rate < c.rest_rate
-            if mag <= 0.0 or stopped:
+                if sign * np.polyfit(tw - tw[-1], aw, 1)[0] < c.rest_rate:
+                    self._t_stopped = t
+            # past the stop, one more rest window at rest gives A-pos its flat segment
+            if mag <= 0.0 or (self._t_stopped is not None
+                              and t - self._t_stopped >= c.rest_window - 1e-9):
                 self._start_return(t, self._u_motion, angle)
                 return 0.0
             u = sign * mag
@@ -694,6 +842,42 @@ class RampExperiment(_Experiment):
         if self.phase is Phase.RETURN:
             return self._return_step(t, angle)
         return 0.0
+
+    def _start_for(self, sign) -> float:
+        """Start of the slow ramp: `start`, or `probe_backoff` below the probe's onset."""
+        c = self.config
+        if self._restart:
+            self._restart = False
+            return self._ramp_start
+        self._retries = 0
+        onset = self.probe_onsets.get(sign)
+        if onset is None:
+            return c.start
+        return min(c.start, max(0.0, onset - c.probe_backoff))
+
+    def _too_close(self, sign, u_motion) -> bool:
+        """True if the slow ramp met the deadband less than `min_rest` after its start.
+
+        Onsets lie above the deadband by the ramp slope times what the response needs to show
+        (lag, delay, detection): ``u_on = d + slope L``. The probe's onset and this one give
+        ``L = (u_probe - u_motion) / (probe_slope - slope)`` and so ``d``.
+        """
+        c = self.config
+        if sign not in self.probe_onsets or self._ramp_start <= 0.0 \
+                or self._retries >= MAX_RAMP_RETRIES:
+            return False
+        d_est = u_motion - c.slope * self._lag(sign)
+        return d_est - self._ramp_start < c.slope * c.min_rest
+
+    def _lag(self, sign) -> float:
+        """Time the response takes to show on the slow ramp, from the two onsets [s] (0 without
+        a probe or before motion). The A-pos fit is repeated with the command shifted by the
+        response lag, so the ramp records at least twice this past motion."""
+        c = self.config
+        onset = self.probe_onsets.get(sign)
+        if onset is None or self._u_motion is None:
+            return 0.0
+        return max(0.0, (onset - self._u_motion) / (c.probe_slope - c.slope))
 
     def _recording(self):
         if self.phase is Phase.RAMP_UP:
@@ -709,6 +893,7 @@ class RampExperiment(_Experiment):
             return 0.0
         self._down_start = abs(self._u) if start is None else start
         self._window = collections.deque()
+        self._t_stopped = None
         self._down = Record(Segment.RAMP_DOWN, self.direction)
         self.records.append(self._down)
         self._enter(Phase.RAMP_DOWN, t)
@@ -732,17 +917,30 @@ class StepExperiment(_Experiment):
         self._amps = self.amplitudes()
         self._record = None
         self._onset = 0.0
+        self._start_angle = 0.0
+        self._close = None               # (travel, rate, short) when the valve closed after a step
+        self._peak = 0.0                 # largest travel since then
+        self._coast_time: dict = {}      # direction -> coast time learnt from the steps [s]
+        self._scale: dict = {}           # direction -> amplitude factor learnt from the steps
+        self._hold_samples = collections.deque(maxlen=50)
 
     def amplitudes(self) -> list:
-        """Useful-actuation amplitude of each step, in the order the steps run."""
+        """Planned useful-actuation amplitude of each step, in the order the steps run.
+
+        A direction whose step reached the travel limit (or its coast the window) before it had
+        lasted `SPAN_LAGS` times its delay plus lag runs its later steps smaller, by the factor
+        that would have let it (at least 0.25 a step): a response with a long lag needs a long
+        step, and a long step a small rate.
+        """
         c = self.config
         n = len(tuple(c.directions))
         low = c.u_step_low > 0 and c.repeats > 1
-        return [c.u_step_low if low and i // n == c.repeats - 1 else c.u_step
+        return [c.u_step_low if low and i // n == 0 else c.u_step
                 for i in range(n * c.repeats)]
 
     def _amplitude(self) -> float:
-        return self._amps[min(self._dir_index, len(self._amps) - 1)]
+        return self._amps[min(self._dir_index, len(self._amps) - 1)] * \
+            self._scale.get(self.direction, 1.0)
 
     def _duration(self) -> float:
         c = self.config
@@ -775,7 +973,7 @@ class StepExperiment(_Experiment):
             # The settled samples just before the onset give the fit its initial angle (t <= 0).
             self._onset = t
             pre = [(ts, a) for ts, a in self._settle if ts > t - c.pre_time - 1e-9] or \
-                self._settle[-1:]
+                [self._settle[-1]]
             self._record = Record(Segment.STEP, sign, sign * self._amplitude())
             self.records.append(self._record)
             for ts, a in pre:
@@ -785,21 +983,40 @@ class StepExperiment(_Experiment):
         if self.phase is Phase.STEP:
             travel = sign * (angle - self._start_angle)
             low, high = self._safety.window
-            near_edge = angle >= high if sign > 0 else angle <= low
+            elapsed = t - self._onset
+            rate, lag = self._tangent(elapsed, sign)
+            coast = max(rate, 0.0) * max(self._coast_time.get(sign, self._safety.brake_time),
+                                         COAST_LAG_FACTOR * lag)
+            edge = (high - angle) if sign > 0 else (angle - low)
             # (1e-9: sample times are sums of periods; a later step must not gain a sample)
             duration = self._duration()
-            if t - self._onset >= duration - 1e-9 or travel >= c.travel_limit or near_edge:
+            building = (rate > 0 and elapsed < c.duration_max * c.u_step / self._amplitude()
+                        and elapsed < SPAN_LAGS * lag)
+            if (elapsed >= duration - 1e-9 and not building) or travel >= c.travel_limit \
+                    or coast >= edge:
                 if travel < c.motion_threshold:
                     return self.abort(f"no motion: the step in direction {sign:+d} moved the "
-                                      f"angle only {travel:.4f} rad in {duration:g} s")
+                                      f"angle only {travel:.4f} rad in {elapsed:g} s")
+                short = elapsed < SPAN_LAGS * lag and elapsed < duration - 1e-9
+                self._close = (travel, rate, (elapsed - lag) / ((SPAN_LAGS - 1.0) * lag)
+                               if short else 1.0)
+                self._peak = travel
+                self._hold_samples.clear()
                 self._enter(Phase.HOLD, t)
                 return 0.0
             u = self.valve_for(sign)
             if t > self._onset:
-                self._record.append(t - self._onset, u, angle)
+                self._record.append(elapsed, u, angle)
             return u
         if self.phase is Phase.HOLD:
-            if t - self._t_phase >= c.post_time - 1e-9:
+            travel = sign * (angle - self._start_angle)
+            self._peak = max(self._peak, travel)
+            self._hold_samples.append((t, angle))
+            rate = sign * self._rate(self._hold_samples)
+            held = t - self._t_phase
+            if held >= c.post_time - 1e-9 and (rate <= 0.1 * self._close[1]
+                                              or held >= self._safety.return_timeout):
+                self._learn(sign)
                 d = c.d_pos if sign > 0 else c.d_neg
                 self._start_return(t, d, angle)
             return 0.0
@@ -807,6 +1024,38 @@ class StepExperiment(_Experiment):
             return self._return_step(t, angle)
         return 0.0
 
+    def _tangent(self, elapsed, sign):
+        """Rate [rad/s] and delay plus lag [s] of the step so far, from a least-squares line
+        through its last third (at least 20 samples): the rate is its slope, the delay plus lag
+        where it crosses the start angle. ``(0, 0)`` before there are enough samples."""
+        rec = self._record
+        n = len(rec.t)
+        k = max(20, n // 3)
+        if n < k + 1:
+            return 0.0, 0.0
+        ts = np.asarray(rec.t[-k:])
+        ys = sign * (np.asarray(rec.angle[-k:]) - self._start_angle)
+        tm, ym = float(ts.mean()), float(ys.mean())
+        tc = ts - tm
+        rate = float(tc @ (ys - ym)) / float(tc @ tc)
+        if not rate > 0:
+            return 0.0, 0.0
+        return rate, min(max(tm - ym / rate, 0.0), elapsed)
+
+    def _learn(self, sign) -> None:
+        """Keep the longest coast time seen in this direction (travel after the valve closed
+        over the rate at closing: delay plus lag, with a 20 % allowance; it replaces the prior
+        `SafetyConfig.brake_time`), and shrink the later
+        steps of a step that ended too soon (`amplitudes`)."""
+        travel, rate, short = self._close
+        self._scale[sign] = self._scale.get(sign, 1.0) * min(1.0, max(0.25, short))
+        if rate > 0:
+            seen = 1.2 * (self._peak - travel) / rate
+            self._coast_time[sign] = max(self._coast_time.get(sign, 0.0), seen)
+
     def _on_window(self, t, angle) -> float:
+        if self.phase is Phase.STEP:
+            self._close, self._peak = (0.0, 0.0, 1.0), 0.0
+            self._hold_samples.clear()
         self._enter(Phase.HOLD, t)
         return 0.0

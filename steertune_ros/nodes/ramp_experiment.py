@@ -17,8 +17,12 @@ class RampExperimentNode(ExperimentNode):
 
     DATA_TOPIC = RAMP_DATA_TOPIC
     EXPERIMENT_PARAMS = {
-        "start": (0.3, "Normalised valve command the ramp starts from (below the deadband)",
-                  0.0, 0.95),
+        "start": (0.3, "Highest normalised valve command the slow ramp starts from (the probe "
+                  "lowers it below the deadband)", 0.0, 0.95),
+        "probe_slope": (0.1, "Slope of the probe for motion onset [1/s]", 1e-3, 1.0),
+        "probe_backoff": (0.3, "The slow ramp starts at most this far below the probe's onset "
+                          "[normalised]", 0.01, 1.0),
+        "min_rest": (2.0, "Ramp time needed at rest below the deadband [s]", 0.0, 60.0),
         "slope": (0.015, "Ramp slope alpha [1/s, normalised valve]", 1e-4, 1.0),
         "u_end": (1.0, "Largest normalised command; reaching it without motion aborts",
                   0.01, 1.0),
@@ -33,6 +37,8 @@ class RampExperimentNode(ExperimentNode):
         super().__init__("ramp_experiment", **kwargs)
 
     def _declare_extra(self) -> None:
+        self.declare_parameter("probe", True, ParameterDescriptor(
+            description="Find the motion onset with a fast probe before each slow ramp"))
         self.declare_parameter("ramp_down", True, ParameterDescriptor(
             description="Ramp back down after motion to measure the stop current "
                         "(deadband hysteresis)"))
@@ -41,6 +47,7 @@ class RampExperimentNode(ExperimentNode):
         p = self.get_parameter
         config = RampConfig(
             directions=self._directions(), ramp_down=bool(p("ramp_down").value),
+            probe=bool(p("probe").value),
             safety=self._safety(),
             **{k: float(p(k).value) for k in self.EXPERIMENT_PARAMS})
         return RampExperiment(config)

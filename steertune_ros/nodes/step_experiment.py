@@ -18,9 +18,10 @@ class StepExperimentNode(ExperimentNode):
     DATA_TOPIC = STEP_DATA_TOPIC
     EXPERIMENT_PARAMS = {
         "u_step": (0.8, "Step amplitude in normalised useful actuation", 0.01, 1.0),
-        "u_step_low": (0.4, "Amplitude of the last repeat, for the valve flow line (0: all at "
+        "u_step_low": (0.4, "Amplitude of the first repeat, for the valve flow line (0: all at "
                        "u_step; else below u_step)", 0.0, 1.0),
         "duration": (2.5, "Step length [s]", 0.1, 60.0),
+        "duration_max": (10.0, "Longest step, for a slow response [s]", 0.1, 120.0),
         "pre_time": (0.5, "Zero-valve samples kept before the onset [s]", 0.0, 10.0),
         "post_time": (0.5, "Zero-valve hold recorded after the step [s]", 0.0, 10.0),
         "d_pos": (0.0, "Identified deadband half-width, positive side [normalised]", 0.0, 0.99),

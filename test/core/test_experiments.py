@@ -145,7 +145,7 @@ def test_empty_angle_window_rejected(amin, amax, margin):
 
 def test_boundary_values_accepted():
     # Closed bounds are accepted; numpy scalars count as numbers.
-    RampExperiment(RampConfig(start=0, slope=1.0, u_end=1.0, directions=[-1],
+    RampExperiment(RampConfig(start=0, slope=1.0, u_end=1.0, directions=[-1], probe=False,
                               safety=SafetyConfig(margin=0.0, settle_time=0.0,
                                                   standstill_timeout=0.0, brake_time=0.0)))
     StepExperiment(StepConfig(u_step=np.float64(1.0), d_pos=0.99, d_neg=np.float32(0.0),
@@ -187,8 +187,11 @@ def test_ramp_up_command_follows_start_plus_slope_t(ramp_run):
     for rec in exp.records:
         t, u, _ = rec.arrays()
         if rec.segment is Segment.RAMP_UP:
-            # The ramp starts right after the settle phase, at the start command.
-            expected = rec.direction * (cfg.start + cfg.slope * (t - t[0]))
+            # The ramp starts right after the settle phase, at the start command (lowered to
+            # probe_backoff below the probe's onset).
+            start = exp.ramp_starts[rec.direction]
+            assert start == min(cfg.start, exp.probe_onsets[rec.direction] - cfg.probe_backoff)
+            expected = rec.direction * (start + cfg.slope * (t - t[0]))
             np.testing.assert_allclose(u, expected, rtol=0, atol=1e-12)
             i0 = int(np.argmin(np.abs(log["t"] - t[0])))
             assert log["phase"][i0 - 1] is Phase.SETTLE and log["phase"][i0] is Phase.RAMP_UP
@@ -201,7 +204,9 @@ def test_ramp_up_command_follows_start_plus_slope_t(ramp_run):
             rec = next(r for r in exp.records if r.segment is Segment.RAMP_UP
                        and r.t[0] <= log["t"][i] <= r.t[-1])
             assert log["u"][i] == rec.u_valve[rec.t.index(log["t"][i])]
-    assert exp.records[0].t[0] == pytest.approx(cfg.safety.settle_time)
+    probes = [log["t"][i] for i, old, new in transitions(log) if new is Phase.PROBE]
+    # the first standstill lasts settle_time, or as much longer as the noise needs
+    assert len(probes) == 2 and cfg.safety.settle_time <= probes[0] < cfg.safety.settle_time + 0.1
 
 
 def test_ramp_detects_start_near_deadband(ramp_run):
@@ -227,7 +232,7 @@ def test_ramp_never_exceeds_u_end_and_stays_in_window(ramp_run):
 
 def test_ramp_turns_down_at_u_end_when_travel_is_not_reached():
     # Motion starts at 0.5 but 0.08 rad of travel needs far more than 0.52 of V_max.
-    cfg = RampConfig(u_end=0.52, slope=0.02)
+    cfg = RampConfig(u_end=0.52, slope=0.02, probe=False)
     exp = RampExperiment(cfg)
     log = drive(exp, make_plant(**FAST))
     assert exp.done, exp.reason
@@ -395,7 +400,7 @@ def test_abort_when_not_at_standstill():
 
 
 def test_slow_drift_below_standstill_rate_starts_the_ramp():
-    exp = RampExperiment()
+    exp = RampExperiment(RampConfig(probe=False))
     for k in range(int(1.5 / TS)):
         u = exp.update(k * TS, 0.0005 * k * TS)  # 0.0005 rad/s < standstill_rate 0.002
     assert exp.phase is Phase.RAMP_UP and u == pytest.approx(0.3 + RampConfig().slope * (1.5 - TS - 1.0))
@@ -412,8 +417,9 @@ def test_abort_no_motion(plant_kw, ramp_kw, text):
     assert_aborted(exp, "no motion", log["t"][-1] + TS)
     assert text in exp.reason and "+1" in exp.reason
     assert np.max(np.abs(log["u"])) <= cfg.u_end and log["u"][-1] == 0.0
-    # It aborted the first time the ramp would pass u_end.
-    t_end = cfg.safety.settle_time + (cfg.u_end - cfg.start) / cfg.slope
+    # It aborted the first time the probe would pass u_end.
+    t_probe = next(log["t"][i] for i, _, new in transitions(log) if new is Phase.PROBE)
+    t_end = t_probe + cfg.u_end / cfg.probe_slope
     assert log["t"][-1] == pytest.approx(t_end, abs=2 * TS)
 
 
@@ -465,11 +471,11 @@ def test_step_valve_is_ideal_inverse(step_run):
             assert exp.valve_for(direction, u_step) == pytest.approx(expected, abs=1e-15)
             assert exp.valve_for(direction, u_step) == pytest.approx(
                 inv.ideal_inverse(direction * u_step))
-    # repeats = 4: the directions in turn, four times, the last at the low amplitude
-    assert exp.amplitudes() == [0.8] * 6 + [0.4] * 2
+    # repeats = 4: the directions in turn, four times, the first at the low amplitude
+    assert exp.amplitudes() == [0.4] * 2 + [0.8] * 6
     assert [(r.segment, r.direction, r.u_lti) for r in exp.records] == [
-        (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)] * 3 + [
-        (Segment.STEP, 1, 0.4), (Segment.STEP, -1, -0.4)]
+        (Segment.STEP, 1, 0.4), (Segment.STEP, -1, -0.4)] + [
+        (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)] * 3
     for rec in exp.records:
         t, u, _ = rec.arrays()
         np.testing.assert_array_equal(u[t > 0], exp.valve_for(rec.direction, abs(rec.u_lti)))
@@ -480,7 +486,7 @@ def test_step_valve_is_ideal_inverse(step_run):
 
 
 @pytest.mark.parametrize("repeats, low, expected", [
-    (4, 0.4, [0.8, 0.8, 0.8, 0.4]), (2, 0.3, [0.8, 0.3]), (1, 0.4, [0.8]),
+    (4, 0.4, [0.4, 0.8, 0.8, 0.8]), (2, 0.3, [0.3, 0.8]), (1, 0.4, [0.8]),
     (3, 0.0, [0.8, 0.8, 0.8])])
 def test_step_amplitude_schedule(repeats, low, expected):
     exp = StepExperiment(StepConfig(directions=(1,), repeats=repeats, u_step_low=low))
@@ -494,7 +500,7 @@ def test_step_low_amplitude_lasts_for_the_same_travel():
     drive(exp, make_plant(**dict(ASYM, K=0.1)))
     assert exp.done, exp.reason
     ends = [rec.arrays()[0][-1] for rec in exp.records]
-    assert ends == pytest.approx([cfg.duration - TS, cfg.duration * 0.8 / 0.4 - TS])
+    assert ends == pytest.approx([cfg.duration * 0.8 / 0.4 - TS, cfg.duration - TS])
 
 
 def test_step_repeats_start_each_step_from_the_start_angle(step_run):
@@ -538,13 +544,17 @@ def test_step_stops_at_travel_limit(step_run):
         t, _, y = rec.arrays()
         y0 = np.mean(y[t <= 0])
         assert np.all(rec.direction * (y - y0) < cfg.travel_limit) and t[-1] < cfg.duration
+        if abs(rec.u_lti) < cfg.u_step:
+            # the first step of a direction closes early: its coast is still unknown (the
+            # prior brake_time of 1 s at its rate would pass the window)
+            continue
         # The sample after the last recorded one reached the limit and began the zero hold.
         assert log["t"][i] - log["t"][i0] == pytest.approx(t[-1] + TS)
         assert rec.direction * (log["y"][i] - y0) >= cfg.travel_limit
         assert log["u"][i] == 0.0
         n_hold = int(round(cfg.post_time / TS))
         assert np.all(log["u"][i:i + n_hold] == 0.0)
-        assert log["phase"][i + n_hold] is Phase.RETURN
+        assert log["phase"][i + n_hold] in (Phase.HOLD, Phase.RETURN)
 
 
 def test_step_stops_at_duration():
@@ -562,8 +572,10 @@ def test_step_no_motion_abort_on_dead_plant():
     exp = StepExperiment(StepConfig(d_pos=0.45, d_neg=0.35))
     log = drive(exp, make_plant(**dict(ASYM, d_pos=0.95, d_neg=0.95)))
     assert_aborted(exp, "no motion", log["t"][-1] + TS)
-    assert "direction +1" in exp.reason and "2.5 s" in exp.reason
-    assert log["t"][-1] == pytest.approx(1.0 + 2.5, abs=1e-9)
+    # the first step runs at u_step_low, for duration * u_step / u_step_low = 5 s
+    assert "direction +1" in exp.reason and "in 5 s" in exp.reason
+    t_step = next(log["t"][i] for i, _, new in transitions(log) if new is Phase.STEP)
+    assert log["t"][-1] == pytest.approx(t_step + 5.0, abs=1e-9)
 
 
 def test_step_window_edge_respected():
@@ -576,9 +588,9 @@ def test_step_window_edge_respected():
     for rec in exp.records:
         y = np.asarray(rec.angle)
         assert np.all(low < y) and np.all(y < high)  # recorded samples are inside
+    # the steps close where their coast would reach the window edge
     bound = coast(log["rate"], ASYM) + 4 * SIGMA
-    assert high - 4 * SIGMA < np.max(log["true"]) <= high + bound
-    assert low + 4 * SIGMA > np.min(log["true"]) >= low - bound
+    assert np.max(log["true"]) <= high + bound and np.min(log["true"]) >= low - bound
     y, u = log["y"], log["u"]
     assert np.all(u[y >= high] <= 0.0) and np.all(u[y <= low] >= 0.0)
 

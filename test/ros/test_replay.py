@@ -44,9 +44,9 @@ def test_the_golden_bags_are_there_and_small():
     assert {"golden_fast", "golden_slow", "golden_asymmetric", "golden_delay"} <= names
     size = sum(f.stat().st_size for p in BAGS for f in (p.rglob("*") if p.is_dir() else [p])
                if f.is_file())
-    # 4.7 MB with one step per direction; four steps per direction (one of them twice as long)
-    # took it to 8.8 MB
-    assert size < 10e6, f"golden bags take {size / 1e6:.1f} MB"
+    # four bags of a probe and a slow ramp per direction and four steps per direction (the
+    # first twice as long): about 10.6 MB
+    assert size < 12e6, f"golden bags take {size / 1e6:.1f} MB"
 
 
 @pytest.mark.slow

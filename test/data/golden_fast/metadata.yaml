@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 148880000000
+    nanoseconds: 178220000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 60242
+  message_count: 72191
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 14789
+    message_count: 17723
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 14787
+    message_count: 17721
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -204,7 +204,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 99
+    message_count: 162
   - topic_metadata:
       name: /step_experiment/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -321,21 +321,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 740
+    message_count: 890
   - topic_metadata:
       name: /can/rx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 14789
+    message_count: 17723
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 14788
+    message_count: 17722
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -345,7 +345,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 148880000000
-    message_count: 60242
+      nanoseconds: 178220000000
+    message_count: 72191
   custom_data: {}
   ros_distro: ''
