@@ -227,7 +227,7 @@ class PlantResult:
     K_se, tau_se, theta_se : float
         Their standard errors.
     fits : dict
-        The `StepFit` of each step, keyed ``"pos"``/``"neg"`` for the first step in each
+        The `StepFit` of each step combined (`_usable_fits`), keyed ``"pos"``/``"neg"`` for the first step in each
         direction and ``"pos_2"``, ``"neg_2"``, ... for the repeats (`StepConfig.repeats`).
     notes : tuple of str
         What the fit had to decide (e.g. a direction whose delay and lag were not separable).
@@ -241,6 +241,13 @@ class PlantResult:
     theta_se: float
     fits: dict = field(default_factory=dict)
     notes: tuple = ()
+
+    @property
+    def K_by_side(self) -> dict:
+        """``{"pos": (K, se), "neg": (K, se)}``: the gain of each direction's steps combined
+        (a direction without steps is absent)."""
+        return {side: _combine_fits([f for k, f in self.fits.items() if _side(k) == side], "K")
+                for side in sorted({_side(k) for k in self.fits})}
 
     def as_dict(self) -> dict:
         return {"K": self.K, "tau": self.tau, "theta": self.theta, "K_se": self.K_se,
@@ -280,6 +287,24 @@ def _combine(values, ses):
             float("nan")
     w = 1.0 / ses ** 2
     return float(np.sum(w * values) / np.sum(w)), float(1.0 / math.sqrt(np.sum(w)))
+
+
+def _usable_fits(fits: dict, steps: dict, notes: list) -> dict:
+    """The fits whose standard errors are finite and positive (a fit at a parameter bound has
+    none); the others are left out of the combination with a note. All of them if none is."""
+    def usable(f):
+        ses = [f.K_se, f.tau_se] + ([f.theta_se] if f.model == "lag_delay" else [])
+        return all(math.isfinite(se) and se > 0 for se in ses)
+
+    kept = {k: f for k, f in fits.items() if usable(f)}
+    if not kept:
+        return fits
+    for key in fits.keys() - kept.keys():
+        f = fits[key]
+        notes.append(f"{steps[key][0]}: left out of the combination (no standard error: the "
+                     f"fit ended at a bound, K {f.K:.4g}, tau {f.tau:.4g} s, theta "
+                     f"{f.theta:.3f} s)")
+    return kept
 
 
 SPLIT_FALLBACK_MAX = 0.1
@@ -362,17 +387,19 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
                          f"fit theta {first.theta:.3f} s, tau {first.tau:.4f} s); used the "
                          f"lag-only fit for every step, tau {lag_tau:.3f} s")
             fits = lag
-    K, K_se = _combine_fits(fits.values(), "K")
-    tau, tau_se = _combine_fits(fits.values(), "tau")
-    if all(f.model == "lag_delay" for f in fits.values()):
-        theta, theta_se = _combine_fits(fits.values(), "theta")
+    usable = _usable_fits(fits, steps, notes)
+    K, K_se = _combine_fits(usable.values(), "K")
+    tau, tau_se = _combine_fits(usable.values(), "tau")
+    if all(f.model == "lag_delay" for f in usable.values()):
+        theta, theta_se = _combine_fits(usable.values(), "theta")
     else:
         theta, theta_se = 0.0, float("nan")
-    result = PlantResult(K, tau, theta, K_se, tau_se, theta_se, fits, tuple(notes))
+    result = PlantResult(K, tau, theta, K_se, tau_se, theta_se, usable, tuple(notes))
     for name, val, se in _uncertain(result, max_rel_se, Ts):
         over = f" over {len(fits)} steps" if len(fits) > 1 else f" ({steps[next(iter(fits))][0]})"
         raise PipelineError("plant", f"{name} = {val:.4g} is too uncertain{over} (standard "
-                            f"error {se:.3g})")
+                            f"error {se:.3g}): more steps (step_experiment repeats) or a "
+                            "larger u_step give the fit more signal against the noise")
     return result
 
 
@@ -570,10 +597,9 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
             tuning = tuning_rule.delay_aware_rule(plant.K, plant.tau, theta, Ts=Ts)
     except TuningError as exc:
         raise PipelineError("tuning", str(exc)) from None
-    k_side = {side: _combine_fits([f for k, f in plant.fits.items() if _side(k) == side], "K")[0]
-              for side in {_side(k) for k in plant.fits}}
+    k_side = plant.K_by_side
     if len(k_side) == 2:
-        k_pos, k_neg = k_side["pos"], k_side["neg"]
+        k_pos, k_neg = k_side["pos"][0], k_side["neg"][0]
         if abs(k_pos - k_neg) > 0.3 * max(k_pos, k_neg):
             warnings.append(f"gain differs by direction (K+ {k_pos:.4g}, K- {k_neg:.4g}); the "
                             "ESO absorbs the difference as disturbance")

@@ -8,13 +8,14 @@ adds a lag bias of about ``slope * (tau + theta)`` (<= 0.003 for the plants belo
 """
 
 import dataclasses
+from dataclasses import replace
 import math
 
 import numpy as np
 import pytest
 import yaml
 
-from steertune_ros.core import tuning_rule
+from steertune_ros.core import pipeline, tuning_rule
 from steertune_ros.core.deadband import Deadband
 from steertune_ros.core.experiments import (RampConfig, RampExperiment, Record, Segment,
                                             StepConfig, StepExperiment)
@@ -245,13 +246,58 @@ def test_deadband_no_ramp_records():
 
 def test_deadband_ramp_starting_past_the_deadband():
     plant = SteeringPlant(PLANTS["fast"])
-    recs = run_experiment(plant, RampExperiment(RampConfig(start=0.6)))
+    recs = run_experiment(plant, RampExperiment(RampConfig(start=0.6, probe=False)))
     with pytest.raises(PipelineError) as info:
         identify_deadband(recs)
     err = info.value
     assert err.stage == "deadband" and "direction +1" in err.reason
     assert "start below the deadband" in err.reason
     assert str(err) == f"deadband: {err.reason}"
+
+
+def test_probe_lowers_the_ramp_start_below_a_small_deadband():
+    """A deadband below the default start (0.3): the probe finds the onset, the slow ramp starts
+    below it, and the deadband is identified, the delay-shifted re-fit included."""
+    cfg = PlantConfig(K=0.4, tau=0.05, delay=0.2, d_pos=0.12, d_neg=0.18, noise_sigma=0.006)
+    for seed in range(3):
+        exp = RampExperiment(RampConfig())
+        plant = SteeringPlant(cfg)
+        plant.reset(seed=seed)
+        recs = run_experiment(plant, exp)
+        assert exp.ramp_starts[1] < cfg.d_pos and exp.ramp_starts[-1] < cfg.d_neg
+        db = identify_deadband(recs, delay_samples=25)
+        assert db.start.d_pos == pytest.approx(cfg.d_pos, abs=0.01)
+        assert db.start.d_neg == pytest.approx(cfg.d_neg, abs=0.01)
+
+
+def test_polarity_is_not_decided_on_noise():
+    """Three times the default noise at a ramp start just below the deadband: no false
+    'moved against the command' (the decision averages a window against the noise measured at
+    standstill)."""
+    cfg = PlantConfig(K=0.4, tau=0.03, delay=0.25, d_pos=0.2, d_neg=0.2, noise_sigma=0.006)
+    for seed in range(10):
+        plant = SteeringPlant(cfg)
+        plant.reset(seed=seed)
+        exp = RampExperiment(RampConfig())
+        run_experiment(plant, exp)
+        assert exp.noise_sigma == pytest.approx(0.006, rel=0.25)
+
+
+def test_fit_without_standard_error_is_left_out():
+    """A step fit at a bound (NaN standard errors) does not poison the combination."""
+    recs = records("thesis", "step")
+    good = identify_plant(recs)
+    broken = dict(good.fits)
+    key = next(iter(broken))
+    notes = []
+    steps = {k: (k, None, None, None) for k in broken}
+    broken[key] = replace(broken[key], K_se=float("nan"), tau_se=float("nan"))
+    kept = pipeline._usable_fits(broken, steps, notes)
+    assert key not in kept and len(kept) == len(broken) - 1
+    assert len(notes) == 1 and "left out of the combination" in notes[0]
+    K, K_se = pipeline._combine_fits(kept.values(), "K")
+    assert math.isfinite(K) and math.isfinite(K_se)
+    assert K == pytest.approx(good.K, rel=0.05)
 
 
 def test_deadband_shift_too_large():
