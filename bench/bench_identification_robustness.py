@@ -1,0 +1,193 @@
+"""Identification robustness over a randomised plant family (the vehicles nobody has seen).
+
+Run: ``python bench/bench_identification_robustness.py [--plants 200] [--seeds 5]
+[--nrmse-runs 40] [--jobs 2]``. Prints tables; not part of the test suite.
+
+Every (plant, seed) runs the standstill pipeline exactly as the tuner does
+(`pipeline.identify_offline` with the default experiments and rule): ramp, steps,
+identification, tuning. The plant family is drawn from a fixed seed:
+
+========================  ====================================================
+K                         0.05-0.5 rad/s, log-uniform
+tau                       0.02-1.5 s, log-uniform
+delay                     0-0.3 s, uniform
+start half-widths         0.05-0.7 of V_max, the other side up to 2:1 from it
+stop / start              1 (no hysteresis) on half the plants, else 0.5-1
+K_neg / K                 1/1.5-1.5, log-uniform
+sensor noise sigma        0.0005-0.01 rad, log-uniform
+========================  ====================================================
+
+It prints the success rate, the reasons of every failure, the error percentiles of K (per
+side), tau, theta and each half-width against the truth, how often hysteresis was reported on
+plants without one, and, for the first ``--nrmse-runs`` successful runs, the cost of the
+identification error: the tuning the search chose on the identified plant and the one the same
+search chooses on the true plant, both validated on the true plant (NRMSE over the thesis sweep).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import multiprocessing
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from steertune_ros.core import tuning_rule  # noqa: E402
+from steertune_ros.core.pipeline import (PipelineError, TuningReport,  # noqa: E402
+                                         identify_offline, significant_delay)
+from steertune_ros.core.plant import PlantConfig  # noqa: E402
+from steertune_ros.core.reference import sine_sweep  # noqa: E402
+from steertune_ros.core.simulate import batch_closed_loop  # noqa: E402
+from steertune_ros.core.tuning_search import SearchConfig, search_tuning  # noqa: E402
+
+FAMILY_SEED = 20261217
+TS = 0.01
+
+
+def draw_family(n: int, seed: int = FAMILY_SEED) -> list:
+    """Return `n` plants drawn from the family of the module docstring (noise seed 0)."""
+    rng = np.random.default_rng(seed)
+
+    def log_uniform(lo, hi):
+        return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
+
+    plants = []
+    for _ in range(n):
+        K = log_uniform(0.05, 0.5)
+        tau = log_uniform(0.02, 1.5)
+        delay = float(rng.uniform(0.0, 0.3))
+        d_pos = float(rng.uniform(0.05, 0.7))
+        d_neg = float(np.clip(d_pos * log_uniform(0.5, 2.0), 0.05, 0.7))
+        if rng.uniform() < 0.5:
+            stop = {}
+        else:
+            ratio = float(rng.uniform(0.5, 1.0))
+            stop = {"d_stop_pos": d_pos * ratio, "d_stop_neg": d_neg * ratio}
+        K_neg = K * log_uniform(1 / 1.5, 1.5)
+        sigma = log_uniform(0.0005, 0.01)
+        plants.append(PlantConfig(K=K, K_neg=K_neg, tau=tau, delay=delay, d_pos=d_pos,
+                                  d_neg=d_neg, noise_sigma=sigma, Ts=TS, **stop))
+    return plants
+
+
+def evaluate(report: TuningReport, plant: PlantConfig, reference, seed: int) -> dict:
+    """NRMSE, HFR and saturation of the controller of `report` on the true `plant`."""
+    p = report.controller_parameters()
+    tun = {"order": p["order"], "b0": p["b0"], "omega_cl": p["omega_cl"], "k_eso": p["k_eso"],
+           "half_gain": p["half_gain"], "input_delay": p["input_delay"], "g": p["g"],
+           "d_hat": p["deadband_pos"], "d_hat_neg": p["deadband_neg"],
+           "d_stop": p["deadband_stop_pos"], "d_stop_neg": p["deadband_stop_neg"]}
+    out = batch_closed_loop(plant, tun, reference, seed=seed)
+    return {k: float(v[0]) for k, v in out.items()}
+
+
+def true_plant_search(plant: PlantConfig, search: SearchConfig):
+    """The search the tuner runs, on the true plant (what a perfect identification gives)."""
+    rule = tuning_rule.delay_aware_rule(plant.K, plant.tau, plant.delay, Ts=plant.Ts)
+    n = int(round(plant.delay / plant.Ts))
+    return search_tuning(plant, rule, delay_samples=n, config=search)
+
+
+def run(job):
+    """One (plant, seed): identification errors, or the failure reason."""
+    index, plant, seed, with_nrmse = job
+    t0 = time.perf_counter()
+    search = SearchConfig() if with_nrmse else None
+    try:
+        report = identify_offline(plant, seed=seed, search=search)
+    except PipelineError as exc:
+        return {"index": index, "seed": seed, "ok": False, "reason": str(exc),
+                "wall": time.perf_counter() - t0}
+    db, pl = report.deadband, report.plant
+    k_side = {side: k for side, (k, _) in pl.K_by_side.items()}
+    out = {"index": index, "seed": seed, "ok": True, "wall": time.perf_counter() - t0,
+           "tau": pl.tau / plant.tau - 1.0,
+           "theta": significant_delay(pl, TS) - plant.delay,
+           "d_pos": db.start.d_pos - plant.d_pos, "d_neg": db.start.d_neg - plant.d_neg,
+           "hyst_true": plant.d_stop_pos is not None, "hyst_found": db.hysteresis,
+           "warnings": list(report.warnings)}
+    if len(k_side) == 2:
+        out["K_neg"] = k_side["neg"] / plant.K_neg - 1.0
+        out["K_pos"] = k_side["pos"] / plant.K - 1.0
+    if db.hysteresis and plant.d_stop_pos is not None:
+        out["stop_pos"] = db.stop.d_pos - plant.stop_pos
+        out["stop_neg"] = db.stop.d_neg - plant.stop_neg
+    if with_nrmse:
+        _, reference = sine_sweep(TS, duration=200.0)
+        ident = evaluate(report, plant, reference, seed=1000 + seed)
+        truth = true_plant_search(plant, SearchConfig())
+        ideal = TuningReport(report.deadband.__class__(
+            start=type(db.start)(plant.d_pos, plant.d_neg, 1.0),
+            stop=type(db.start)(plant.stop_pos, plant.stop_neg, 1.0)), pl, truth.tuning,
+            "delay_aware", search=truth)
+        best = evaluate(ideal, plant, reference, seed=1000 + seed)
+        out.update(nrmse_ident=ident["nrmse"], nrmse_true=best["nrmse"],
+                   hfr_ident=ident["hfr"], sat_ident=ident["saturation"])
+    return out
+
+
+def percentiles(values, scale=1.0):
+    a = np.abs(np.asarray(values, float)) * scale
+    if a.size == 0:
+        return "n/a"
+    return " / ".join(f"{np.percentile(a, q):.4g}" for q in (50, 95, 100))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--plants", type=int, default=200)
+    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--nrmse-runs", type=int, default=40,
+                    help="successful runs (first seed of each plant) also tuned by search")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--first", type=int, default=0, help="first plant index (for reruns)")
+    args = ap.parse_args(argv)
+    plants = draw_family(args.first + args.plants)[args.first:]
+    jobs = [(args.first + i, p, s, i < args.nrmse_runs and s == 0)
+            for i, p in enumerate(plants) for s in range(args.seeds)]
+    t0 = time.perf_counter()
+    with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
+        results = pool.map(run, jobs, chunksize=1)
+    wall = time.perf_counter() - t0
+    ok = [r for r in results if r["ok"]]
+    print(f"{len(ok)} of {len(results)} (plant, seed) identified and tuned "
+          f"({100 * len(ok) / len(results):.1f} %), {wall:.0f} s wall, {args.jobs} jobs")
+    reasons = collections.Counter(r["reason"].split(":")[0] + ": " + r["reason"].split(":")[1]
+                                  [:70] for r in results if not r["ok"])
+    for r in results:
+        if not r["ok"]:
+            p = plants[r["index"] - args.first]
+            print(f"  plant {r['index']} seed {r['seed']}: {r['reason'][:160]}\n"
+                  f"    (K {p.K:.3g}/{p.K_neg:.3g} tau {p.tau:.3g} delay {p.delay:.3f} "
+                  f"d {p.d_pos:.3f}/{p.d_neg:.3f} stop {p.stop_pos:.3f}/{p.stop_neg:.3f} "
+                  f"sigma {p.noise_sigma:.4f})")
+    print("failure kinds:", dict(reasons))
+    print("\n| error (p50 / p95 / max) | value |\n|---|---|")
+    for key, label, scale in (("K_pos", "K+ [%]", 100),
+                              ("K_neg", "K- [%]", 100), ("tau", "tau [%]", 100),
+                              ("theta", "theta [ms]", 1000), ("d_pos", "d+ [V_max]", 1),
+                              ("d_neg", "d- [V_max]", 1), ("stop_pos", "stop+ [V_max]", 1),
+                              ("stop_neg", "stop- [V_max]", 1)):
+        print(f"| {label} | {percentiles([r[key] for r in ok if key in r], scale)} |")
+    no_hyst = [r for r in ok if not r["hyst_true"]]
+    false_h = sum(r["hyst_found"] for r in no_hyst)
+    with_h = [r for r in ok if r["hyst_true"]]
+    print(f"\nhysteresis reported on {false_h} of {len(no_hyst)} runs of plants without it; "
+          f"found on {sum(r['hyst_found'] for r in with_h)} of {len(with_h)} with it")
+    nr = [r for r in ok if "nrmse_ident" in r]
+    if nr:
+        ratio = np.array([r["nrmse_ident"] / r["nrmse_true"] for r in nr])
+        print(f"tuned NRMSE / true-plant search NRMSE over {len(nr)} runs: p50 "
+              f"{np.percentile(ratio, 50):.3f}, p95 {np.percentile(ratio, 95):.3f}, max "
+              f"{ratio.max():.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
