@@ -38,13 +38,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from steertune_ros.core import tuning_rule  # noqa: E402
-from steertune_ros.core.pipeline import (PipelineError, TuningReport,  # noqa: E402
-                                         identify_offline, significant_delay)
+from steertune_ros.core.deadband import Deadband  # noqa: E402
+from steertune_ros.core.pipeline import (DeadbandResult, PipelineError,  # noqa: E402
+                                         PlantResult, TuningReport, identify_offline,
+                                         significant_delay, tune)
 from steertune_ros.core.plant import PlantConfig  # noqa: E402
 from steertune_ros.core.reference import sine_sweep  # noqa: E402
 from steertune_ros.core.simulate import batch_closed_loop  # noqa: E402
-from steertune_ros.core.tuning_search import SearchConfig, search_tuning  # noqa: E402
+from steertune_ros.core.tuning_search import SearchConfig  # noqa: E402
 
 FAMILY_SEED = 20261217
 TS = 0.01
@@ -82,16 +83,24 @@ def evaluate(report: TuningReport, plant: PlantConfig, reference, seed: int) -> 
     tun = {"order": p["order"], "b0": p["b0"], "omega_cl": p["omega_cl"], "k_eso": p["k_eso"],
            "half_gain": p["half_gain"], "input_delay": p["input_delay"], "g": p["g"],
            "d_hat": p["deadband_pos"], "d_hat_neg": p["deadband_neg"],
-           "d_stop": p["deadband_stop_pos"], "d_stop_neg": p["deadband_stop_neg"]}
+           "d_stop": p["deadband_stop_pos"], "d_stop_neg": p["deadband_stop_neg"],
+           "scale_pos": p["gain_scale_pos"], "scale_neg": p["gain_scale_neg"]}
     out = batch_closed_loop(plant, tun, reference, seed=seed)
     return {k: float(v[0]) for k, v in out.items()}
 
 
-def true_plant_search(plant: PlantConfig, search: SearchConfig):
-    """The search the tuner runs, on the true plant (what a perfect identification gives)."""
-    rule = tuning_rule.delay_aware_rule(plant.K, plant.tau, plant.delay, Ts=plant.Ts)
-    n = int(round(plant.delay / plant.Ts))
-    return search_tuning(plant, rule, delay_samples=n, config=search)
+def true_plant_tuning(plant: PlantConfig, search: SearchConfig) -> TuningReport:
+    """The tuner's `tune` (rule and search) on the true plant: a perfect identification."""
+    exact = 1e-9
+    deadband = DeadbandResult(Deadband(plant.d_pos, plant.d_neg, 1.0),
+                              Deadband(plant.stop_pos, plant.stop_neg, 1.0),
+                              se={k: exact for k in ("start_pos", "start_neg", "stop_pos",
+                                                     "stop_neg")})
+    k_neg = plant.K_neg if plant.K_neg is not None else plant.K
+    K = 0.5 * (plant.K + k_neg)
+    result = PlantResult(K, plant.tau, plant.delay, exact, exact, exact,
+                         side_gains={"pos": (plant.K, exact), "neg": (k_neg, exact)})
+    return tune(deadband, result, search=search, noise_sigma=plant.noise_sigma, Ts=plant.Ts)
 
 
 def run(job):
@@ -121,12 +130,8 @@ def run(job):
     if with_nrmse:
         _, reference = sine_sweep(TS, duration=200.0)
         ident = evaluate(report, plant, reference, seed=1000 + seed)
-        truth = true_plant_search(plant, SearchConfig())
-        ideal = TuningReport(report.deadband.__class__(
-            start=type(db.start)(plant.d_pos, plant.d_neg, 1.0),
-            stop=type(db.start)(plant.stop_pos, plant.stop_neg, 1.0)), pl, truth.tuning,
-            "delay_aware", search=truth)
-        best = evaluate(ideal, plant, reference, seed=1000 + seed)
+        best = evaluate(true_plant_tuning(plant, SearchConfig()), plant, reference,
+                        seed=1000 + seed)
         out.update(nrmse_ident=ident["nrmse"], nrmse_true=best["nrmse"],
                    hfr_ident=ident["hfr"], sat_ident=ident["saturation"])
     return out

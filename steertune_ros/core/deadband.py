@@ -24,6 +24,7 @@ __all__ = [
     "DeadbandError",
     "Deadband",
     "HysteresisInverse",
+    "direction_gain",
 ]
 
 
@@ -215,6 +216,20 @@ class Deadband:
         win = np.where(u >= 0.0, (self.d_pos / g) * u, (self.d_neg / g) * u)
         y = np.where(u > g, pos, np.where(u < -g, neg, win))
         return _out(np.clip(y, -self.v_max, self.v_max))
+
+
+def direction_gain(u_comp: Any, scale_pos: float = 1.0, scale_neg: float = 1.0):
+    """Scale a command by direction, before the deadband inverse, clipped to ``[-1, 1]``.
+
+    .. math::
+
+        u' = \mathrm{clip}\left(u \, (s_+ [u > 0] + s_- [u < 0]), -1, 1\right)
+
+    A valve whose useful gain differs by direction (``K_+ != K_-``) looks like one of gain
+    ``K`` both ways with ``s_+ = K / K_+`` and ``s_- = K / K_-``. Scalars or arrays.
+    """
+    u = _as_signal("u_comp", u_comp)
+    return _out(np.clip(np.where(u > 0.0, u * scale_pos, u * scale_neg), -1.0, 1.0))
 
 
 class HysteresisInverse:

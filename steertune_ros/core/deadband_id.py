@@ -46,6 +46,7 @@ __all__ = [
     "identify_deadband",
     "FlowLineFit",
     "identify_flow_line",
+    "profile_se",
 ]
 
 # Family-wise false-alarm probability of the "did the angle move" F-test over all breakpoints.
@@ -83,6 +84,9 @@ class DeadbandFit:
         Number of samples used.
     direction : int
         +1 for a ramp towards positive current, -1 towards negative current.
+    d_se : float
+        Standard error of `d_hat` from the profile of the objective (A-pos, `profile_se`); NaN
+        for the other methods.
     """
 
     d_hat: float
@@ -92,6 +96,7 @@ class DeadbandFit:
     method: str
     n_samples: int
     direction: int
+    d_se: float = math.nan
 
 
 # --------------------------------------------------------------------------- input handling
@@ -427,6 +432,34 @@ def _check_start(index: int, lo: int, d_hat: float) -> None:
         )
 
 
+PROFILE_LEVEL = 0.95
+"""Coverage of the profile confidence interval `profile_se` is read from."""
+
+
+def profile_se(u: np.ndarray, k: np.ndarray, sse: np.ndarray) -> float:
+    """Standard error of a breakpoint from the profile of its objective.
+
+    The breakpoints whose SSE lies within ``chi2_1(PROFILE_LEVEL) s^2`` of the minimum
+    (``s^2 = SSE_min / (N - 4)``) form the profile-likelihood confidence interval of the
+    breakpoint; its width over ``2 z_{0.975}`` is the standard error. On simulated ramps it
+    matches the spread of the estimate over noise seeds (0.0037 against 0.0042 V_max on the
+    4.5.2 plant, 0.0116 against 0.013 at sigma 0.008 and K 0.06); on a sharp breakpoint
+    (K 0.3, sigma 0.004, no delay) it is about four times the spread, on the safe side.
+    """
+    sse = np.asarray(sse, dtype=float)
+    finite = np.isfinite(sse)
+    if not finite.any():
+        return math.nan
+    s2 = float(np.min(sse[finite])) / max(u.size - 4, 1)
+    limit = float(np.min(sse[finite])) + float(stats.chi2.ppf(PROFILE_LEVEL, 1)) * s2
+    inside = k[finite & (sse <= limit)]
+    width = float(u[inside.max()] - u[inside.min()])
+    z = float(stats.norm.ppf(0.5 + PROFILE_LEVEL / 2))
+    # at least the input resolution: one sample's step of the ramp
+    step = float(np.median(np.diff(u))) if u.size > 1 else 0.0
+    return max(width, step) / (2.0 * z)
+
+
 def _sse_constant(y: np.ndarray) -> float:
     return float(np.sum((y - y.mean()) ** 2))
 
@@ -510,7 +543,8 @@ def identify_apos(u_valve: Any, angle: Any, *, min_segment: int = 10) -> Deadban
     _check_start(index, search.lo, d_hat)
     coeffs = search.coeffs(index)
     rmse = math.sqrt(float(sse[best]) / u.size)
-    return DeadbandFit(d_hat, index, rmse, coeffs, "apos", int(u.size), direction)
+    return DeadbandFit(d_hat, index, rmse, coeffs, "apos", int(u.size), direction,
+                       profile_se(u, search.k, sse))
 
 
 def identify_avel(

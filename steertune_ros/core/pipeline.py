@@ -54,18 +54,20 @@ __all__ = [
 ]
 
 HYSTERESIS_TOL = 0.005
-"""Stop half-widths within this of the start half-widths count as no hysteresis [V_max]."""
+"""Stop half-widths within this of the start half-widths count as no hysteresis [V_max], however
+precisely measured: a smaller difference is not worth a second compensator map."""
+
+SIGNIFICANCE_Z = 3.0
+"""Two half-widths differ (hysteresis, a flow line off the ramp's value) when they are more than
+this many standard errors of their difference apart."""
+
+GAIN_ASYMMETRY_TOL = 0.05
+"""Gains of the two directions closer than this fraction of K are taken as one."""
 
 RAMP_DEADBAND_SE = 0.0033
-"""Error of the ramp's A-pos half-width [V_max] when the steps' flow line is fused with it:
-its spread over 24 ramps of the 4.5.2 plant (``bench/bench_delay_oracle.py`` section 3a). A-pos
-gives no standard error of its own."""
-
-STEP_DEADBAND_TOL = 0.02
-"""Largest difference [V_max] between the ramp's half-width and the steps' flow line that is
-still read as one quantity: the ramp's A-pos scatters by 0.0033 V_max on the 4.5.2 plant (at most
-0.0084 over 24 ramps, ``bench/bench_delay_oracle.py`` section 3a); a larger gap means the flow
-is not linear past the deadband, and the ramp's value (the thesis's) is kept."""
+"""Standard error of a ramp half-width [V_max] whose A-pos fit gives none (its spread over 24
+ramps of the 4.5.2 plant, ``bench/bench_delay_oracle.py`` section 3a); A-pos fits carry their
+own (`deadband_id.profile_se`)."""
 
 RULES = ("thesis", "delay_aware")
 """Names of the tuning rules `tune` accepts."""
@@ -108,6 +110,9 @@ class DeadbandResult:
     flow_lines : dict
         `FlowLineFit` of the steps per side (``"pos"``/``"neg"``) fused into the half-widths
         (`refine_deadband`); empty when the ramp's values stand alone.
+    se : dict
+        Standard errors of the half-widths, keyed like `fits`; a missing key counts as
+        `RAMP_DEADBAND_SE`.
     """
 
     start: Deadband
@@ -115,21 +120,47 @@ class DeadbandResult:
     fits: dict = field(default_factory=dict)
     delay_shift: int = 0
     flow_lines: dict = field(default_factory=dict)
+    se: dict = field(default_factory=dict)
+
+    def standard_error(self, key: str) -> float:
+        """Standard error of the half-width `key` (``"start_pos"``, ``"stop_neg"``, ...)."""
+        se = self.se.get(key, math.nan)
+        return float(se) if math.isfinite(se) and se > 0 else RAMP_DEADBAND_SE
+
+    def hysteresis_on(self, side: str) -> bool:
+        """True if the stop half-width of `side` (``"pos"``/``"neg"``) lies significantly below
+        its start half-width: by more than `HYSTERESIS_TOL` and `SIGNIFICANCE_Z` standard errors
+        of the difference."""
+        if self.stop is None:
+            return False
+        start = self.start.d_pos if side == "pos" else self.start.d_neg
+        stop = self.stop.d_pos if side == "pos" else self.stop.d_neg
+        se = math.hypot(self.standard_error(f"start_{side}"), self.standard_error(f"stop_{side}"))
+        return start - stop > max(HYSTERESIS_TOL, SIGNIFICANCE_Z * se)
 
     @property
     def hysteresis(self) -> bool:
-        """True if a stop deadband was measured and lies clearly below the start deadband."""
-        tol = HYSTERESIS_TOL
-        return self.stop is not None and (self.stop.d_pos < self.start.d_pos - tol
-                                          or self.stop.d_neg < self.start.d_neg - tol)
+        """True if a stop deadband was measured and lies significantly below the start
+        deadband on either side (`hysteresis_on`)."""
+        return self.hysteresis_on("pos") or self.hysteresis_on("neg")
+
+    @property
+    def effective_stop(self) -> Deadband:
+        """Stop half-widths where the hysteresis is significant (`hysteresis_on`), the start
+        half-widths elsewhere: what the compensator and the search model use."""
+        pos = self.stop.d_pos if self.hysteresis_on("pos") else self.start.d_pos
+        neg = self.stop.d_neg if self.hysteresis_on("neg") else self.start.d_neg
+        return Deadband(min(pos, self.start.d_pos), min(neg, self.start.d_neg), 1.0)
 
     def as_dict(self) -> dict:
         out = {"d_pos": self.start.d_pos, "d_neg": self.start.d_neg,
                "delay_shift_samples": self.delay_shift}
         if self.stop is not None:
             out.update(d_stop_pos=self.stop.d_pos, d_stop_neg=self.stop.d_neg)
-        out["fits"] = {k: {"d_hat": f.d_hat, "rmse": f.rmse, "n_samples": f.n_samples}
-                       for k, f in self.fits.items()}
+        out["fits"] = {k: {"d_hat": f.d_hat, "d_se": f.d_se, "rmse": f.rmse,
+                           "n_samples": f.n_samples} for k, f in self.fits.items()}
+        out["se"] = {k: self.standard_error(k) for k in ("start_pos", "start_neg", "stop_pos",
+                                                         "stop_neg")}
         if self.flow_lines:
             out["flow_lines"] = {side: {"d_hat": f.d_hat, "d_se": f.d_se, "K": f.K,
                                         "K_se": f.K_se, "n_levels": f.n_levels}
@@ -212,7 +243,8 @@ def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10)
         if s_neg is None:
             s_neg = d_neg * (s_pos / d_pos if d_pos > 0 else 1.0)
         stop = Deadband(s_pos, s_neg, 1.0)
-    return DeadbandResult(start, stop, fits, int(delay_samples))
+    return DeadbandResult(start, stop, fits, int(delay_samples),
+                          se={k: f.d_se for k, f in fits.items()})
 
 
 # --------------------------------------------------------------------------------------- plant
@@ -241,13 +273,33 @@ class PlantResult:
     theta_se: float
     fits: dict = field(default_factory=dict)
     notes: tuple = ()
+    side_gains: dict = field(default_factory=dict)
 
     @property
     def K_by_side(self) -> dict:
-        """``{"pos": (K, se), "neg": (K, se)}``: the gain of each direction's steps combined
-        (a direction without steps is absent)."""
+        """``{"pos": (K, se), "neg": (K, se)}``: the gain of each direction, from the steps'
+        flow lines where they set `K` (`refine_deadband`), else its steps' fits combined (a
+        direction without steps is absent)."""
+        if self.side_gains:
+            return dict(self.side_gains)
         return {side: _combine_fits([f for k, f in self.fits.items() if _side(k) == side], "K")
                 for side in sorted({_side(k) for k in self.fits})}
+
+    @property
+    def gain_scales(self) -> tuple:
+        """``(K / K_+, K / K_-)`` where the gains differ significantly by direction (by more
+        than `GAIN_ASYMMETRY_TOL` of K and `SIGNIFICANCE_Z` standard errors), else ``(1, 1)``:
+        the command scaling (`deadband.direction_gain`) under which the valve has gain K both
+        ways."""
+        sides = self.K_by_side
+        if set(sides) != {"pos", "neg"}:
+            return 1.0, 1.0
+        (k_pos, se_pos), (k_neg, se_neg) = sides["pos"], sides["neg"]
+        se = math.hypot(se_pos, se_neg) if math.isfinite(se_pos) and math.isfinite(se_neg) \
+            else math.inf
+        if not abs(k_pos - k_neg) > max(GAIN_ASYMMETRY_TOL * self.K, SIGNIFICANCE_Z * se):
+            return 1.0, 1.0
+        return self.K / k_pos, self.K / k_neg
 
     def as_dict(self) -> dict:
         return {"K": self.K, "tau": self.tau, "theta": self.theta, "K_se": self.K_se,
@@ -433,48 +485,68 @@ def deadband_from_steps(records, plant: PlantResult) -> dict:
 
 
 def refine_deadband(deadband: DeadbandResult, plant: PlantResult, lines: dict,
-                    tol: float = STEP_DEADBAND_TOL, ramp_se: float = RAMP_DEADBAND_SE):
+                    z: float = SIGNIFICANCE_Z):
     """Fuse the steps' flow lines with the ramp's half-widths where both agree.
 
     The flow line starts where the valve passes flow while open: the stop (release) half-width
-    of the hysteresis model, the deadband itself without hysteresis. So without hysteresis the
-    fused value replaces start and stop; with hysteresis (identified by the ramp) only the stop,
-    capped at the start. Fusion is by inverse variance, the ramp's half-width counted with
-    error `ramp_se`: a line ten times as precise as the ramp (slow plants, long steps) all but
-    replaces it, one as noisy (fast plants, steps ended early by the travel limit) moves it
-    halfway. A side whose line is more than `tol` from the ramp's value keeps the ramp's, with a
-    note (a valve whose flow is not linear past the deadband). When every side with steps has
-    its line used, ``K`` becomes the lines' rate at full valve, ``a (1 - d)`` (the step fits'
-    gains assumed the ramp's half-widths). Returns ``(deadband, plant)``.
+    of the hysteresis model, the deadband itself without hysteresis. Per side, against the
+    ramp's stop half-width where the ramp found hysteresis on that side, else its start one:
+
+    * within `z` standard errors of their difference: one quantity, fused by inverse
+      variance (a line ten times as precise as the ramp all but replaces it); without
+      hysteresis the fused value is start and stop, with it the stop;
+    * significantly below the ramp's start half-width (and no hysteresis found by the ramp):
+      the valve releases below where it starts, hysteresis the ramp back down missed; the
+      line is the stop half-width;
+    * otherwise (above it): the flow is not linear past the deadband; the ramp's value is kept,
+      with a note.
+
+    When every side with steps has its line used, ``K`` becomes the lines' rate at full
+    valve, ``a (1 - d)`` (the step fits' gains assumed the ramp's half-widths). Returns
+    ``(deadband, plant)``.
     """
     if not lines:
         return deadband, plant
     start = {"pos": deadband.start.d_pos, "neg": deadband.start.d_neg}
     stop = ({"pos": deadband.stop.d_pos, "neg": deadband.stop.d_neg}
             if deadband.stop is not None else dict(start))
-    hysteresis = deadband.hysteresis
+    se = {k: deadband.standard_error(k) for k in ("start_pos", "start_neg", "stop_pos",
+                                                  "stop_neg")}
     used, notes = {}, []
     for side, line in sorted(lines.items()):
-        ramp = stop[side] if hysteresis else start[side]
-        if abs(line.d_hat - ramp) > tol:
+        kind = "stop" if deadband.hysteresis_on(side) else "start"
+        ramp, ramp_se = (stop if kind == "stop" else start)[side], se[f"{kind}_{side}"]
+        gap = line.d_hat - ramp
+        limit = z * math.hypot(ramp_se, line.d_se)
+        if abs(gap) <= limit:
+            fused, fused_se = _combine([ramp, line.d_hat], [ramp_se, line.d_se])
+            fused = max(0.0, fused)
+            if kind == "stop":
+                stop[side], se[f"stop_{side}"] = min(fused, start[side]), fused_se
+            else:
+                start[side] = stop[side] = fused
+                se[f"start_{side}"] = se[f"stop_{side}"] = fused_se
+        elif gap < 0 and line.d_hat >= 0.0:
+            notes.append(f"{side} side: the steps' flow line starts at {line.d_hat:.4f} of V_max, "
+                         f"significantly below the ramp's start half-width {ramp:.4f}: the "
+                         "valve releases below where it starts (hysteresis); used as the stop "
+                         "half-width")
+            stop[side], se[f"stop_{side}"] = line.d_hat, line.d_se
+        else:
             notes.append(f"{side} side: the steps' flow line starts at {line.d_hat:.4f} of V_max "
-                         f"and the ramp gives {ramp:.4f}, more than {tol:g} apart; kept the "
-                         "ramp's (flow not linear past the deadband?)")
+                         f"and the ramp gives {ramp:.4f}, {abs(gap) / limit * z:.1f} standard "
+                         "errors apart; kept the ramp's (flow not linear past the deadband?)")
             continue
         used[side] = line
-        fused = max(0.0, _combine([ramp, line.d_hat], [ramp_se, line.d_se])[0])
-        if hysteresis:
-            stop[side] = min(fused, start[side])
-        else:
-            start[side] = stop[side] = fused
     if not used:
         return deadband, replace(plant, notes=plant.notes + tuple(notes))
     refined = replace(deadband, start=Deadband(start["pos"], start["neg"], 1.0),
-                      stop=Deadband(stop["pos"], stop["neg"], 1.0), flow_lines=used)
+                      stop=Deadband(stop["pos"], stop["neg"], 1.0), flow_lines=used, se=se)
     sides = sorted({_side(k) for k in plant.fits})
     if set(sides) <= set(used):
         K, K_se = _combine([used[s].K for s in sides], [used[s].K_se for s in sides])
-        plant = replace(plant, K=K, K_se=K_se)
+        plant = replace(plant, K=K, K_se=K_se,
+                        side_gains={s: (used[s].K, used[s].K_se) for s in sides})
     return refined, replace(plant, notes=plant.notes + tuple(notes))
 
 
@@ -524,10 +596,10 @@ class TuningReport:
 
         The compensator half-widths are the identified ones times `deadband_scale`. The stop
         half-widths differ from the start ones only where the hysteresis is significant
-        (`DeadbandResult.hysteresis`): switching between two nearly equal maps would only add
+        (`DeadbandResult.effective_stop`): switching between two nearly equal maps would only add
         high-frequency steps to the valve current.
         """
-        stop = self.deadband.stop if self.deadband.hysteresis else self.deadband.start
+        stop = self.deadband.effective_stop
         c = self.deadband_scale
         return {
             "order": int(self.tuning.order),
@@ -541,6 +613,8 @@ class TuningReport:
             "deadband_stop_pos": float(compensated(stop.d_pos, c)),
             "deadband_stop_neg": float(compensated(stop.d_neg, c)),
             "g": float(self.g),
+            "gain_scale_pos": float(self.plant.gain_scales[0]),
+            "gain_scale_neg": float(self.plant.gain_scales[1]),
         }
 
     def as_dict(self) -> dict:
@@ -597,12 +671,12 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
             tuning = tuning_rule.delay_aware_rule(plant.K, plant.tau, theta, Ts=Ts)
     except TuningError as exc:
         raise PipelineError("tuning", str(exc)) from None
-    k_side = plant.K_by_side
-    if len(k_side) == 2:
-        k_pos, k_neg = k_side["pos"][0], k_side["neg"][0]
-        if abs(k_pos - k_neg) > 0.3 * max(k_pos, k_neg):
-            warnings.append(f"gain differs by direction (K+ {k_pos:.4g}, K- {k_neg:.4g}); the "
-                            "ESO absorbs the difference as disturbance")
+    scale_pos, scale_neg = plant.gain_scales
+    if (scale_pos, scale_neg) != (1.0, 1.0):
+        k_side = plant.K_by_side
+        warnings.append(f"gain differs by direction (K+ {k_side['pos'][0]:.4g}, K- "
+                        f"{k_side['neg'][0]:.4g}); the command is scaled by {scale_pos:.3f} / "
+                        f"{scale_neg:.3f} so the valve has gain {plant.K:.4g} both ways")
     result = None
     if search is not None:
         result = _search(deadband, plant, tuning, rule, g, Ts, search, noise_sigma,
@@ -621,11 +695,14 @@ def search_model(deadband: DeadbandResult, plant: PlantResult, Ts: float,
         noise_sigma = float(np.sqrt(np.mean(np.square(rmse)))) if rmse else 0.0
     stop = {}
     if deadband.hysteresis:
-        stop = {"d_stop_pos": min(deadband.stop.d_pos, deadband.start.d_pos),
-                "d_stop_neg": min(deadband.stop.d_neg, deadband.start.d_neg)}
-    return PlantConfig(K=plant.K, tau=plant.tau, delay=significant_delay(plant, Ts),
-                       d_pos=deadband.start.d_pos, d_neg=deadband.start.d_neg,
-                       noise_sigma=noise_sigma, Ts=Ts, **stop)
+        stop = {"d_stop_pos": deadband.effective_stop.d_pos,
+                "d_stop_neg": deadband.effective_stop.d_neg}
+    scale_pos, scale_neg = plant.gain_scales
+    gains = {} if scale_pos == scale_neg == 1.0 else {"K": plant.K / scale_pos,
+                                                      "K_neg": plant.K / scale_neg}
+    return PlantConfig(**{"K": plant.K, **gains}, tau=plant.tau,
+                       delay=significant_delay(plant, Ts), d_pos=deadband.start.d_pos,
+                       d_neg=deadband.start.d_neg, noise_sigma=noise_sigma, Ts=Ts, **stop)
 
 
 def _search(deadband, plant, tuning, rule, g, Ts, config, noise_sigma, runner) -> SearchResult:
@@ -633,7 +710,9 @@ def _search(deadband, plant, tuning, rule, g, Ts, config, noise_sigma, runner) -
         model = search_model(deadband, plant, Ts, noise_sigma)
         unc = Uncertainty.from_fit(plant.K, plant.K_se, plant.theta_se)
         n = int(round(model.delay / Ts)) if rule != "thesis" else 0
-        return runner(model, tuning, delay_samples=n, g=g, uncertainty=unc, config=config)
+        extra = {} if plant.gain_scales == (1.0, 1.0) else {"gain_scales": plant.gain_scales}
+        return runner(model, tuning, delay_samples=n, g=g, uncertainty=unc, config=config,
+                      **extra)
     except ValueError as exc:       # SearchError, and PlantError from the model's values
         raise PipelineError("tuning", f"tuning search failed: {exc}") from None
 

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.random import PCG64, Generator
 
 from .adrc import BatchErrorAdrc, ErrorAdrc
+from .deadband import direction_gain
 from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
 from .plant import PlantConfig, SteeringPlant, zoh_delay_matrices
 
@@ -243,7 +244,7 @@ def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference,
 # --------------------------------------------------------------------------
 
 _TUNING_KEYS = ('order', 'b0', 'omega_cl', 'k_eso', 'half_gain', 'input_delay', 'd_hat', 'g',
-                'd_hat_neg', 'd_stop', 'd_stop_neg', 'u_min', 'u_max')
+                'd_hat_neg', 'd_stop', 'd_stop_neg', 'u_min', 'u_max', 'scale_pos', 'scale_neg')
 _DEADBAND_KEYS = ('d_hat', 'd_hat_neg', 'd_stop', 'd_stop_neg')
 
 
@@ -257,7 +258,7 @@ def _tuning_arrays(tunings: Mapping, columns: Optional[int] = None) -> dict:
     for key in ('order', 'b0', 'omega_cl', 'k_eso'):
         if key not in tunings:
             raise SimulationError(f'tunings is missing the required key {key!r}')
-    for key in ('g', 'd_hat_neg', 'd_stop', 'd_stop_neg'):
+    for key in ('g', 'd_hat_neg', 'd_stop', 'd_stop_neg', 'scale_pos', 'scale_neg'):
         if key in tunings and 'd_hat' not in tunings:
             raise SimulationError(f"tunings has {key!r} but no 'd_hat': {key} belongs to the "
                                   "compensator")
@@ -277,6 +278,8 @@ def _tuning_arrays(tunings: Mapping, columns: Optional[int] = None) -> dict:
         raw['d_hat'] = np.asarray(tunings['d_hat'], dtype=float)
         raw['d_hat_neg'] = np.asarray(tunings.get('d_hat_neg', raw['d_hat']), dtype=float)
         raw['g'] = np.asarray(tunings.get('g', 0.1), dtype=float)
+        raw['scale_pos'] = np.asarray(tunings.get('scale_pos', 1.0), dtype=float)
+        raw['scale_neg'] = np.asarray(tunings.get('scale_neg', 1.0), dtype=float)
     if hysteresis:
         raw['d_stop'] = np.asarray(tunings.get('d_stop', raw['d_hat']), dtype=float)
         raw['d_stop_neg'] = np.asarray(tunings.get('d_stop_neg', raw['d_hat_neg']), dtype=float)
@@ -304,9 +307,12 @@ def _tuning_arrays(tunings: Mapping, columns: Optional[int] = None) -> dict:
     dl = out['input_delay']
     if not np.issubdtype(dl.dtype, np.integer):
         raise SimulationError(f'input_delay must be integer samples, got dtype {dl.dtype}')
-    for key in ('b0', 'omega_cl', 'k_eso', 'g') + _DEADBAND_KEYS:
+    for key in ('b0', 'omega_cl', 'k_eso', 'g', 'scale_pos', 'scale_neg') + _DEADBAND_KEYS:
         if key in out and not np.all(np.isfinite(out[key])):
             raise SimulationError(f'tuning {key!r} contains NaN or inf')
+    for key in ('scale_pos', 'scale_neg'):
+        if key in out and np.any(out[key] <= 0.0):
+            raise SimulationError(f'tuning {key!r} must be > 0')
     if hysteresis and (np.any(out['d_stop'] > out['d_hat'])
                        or np.any(out['d_stop_neg'] > out['d_hat_neg'])):
         raise SimulationError('stop half-widths d_stop/d_stop_neg must not exceed the start '
@@ -342,9 +348,11 @@ class _BatchCompensator:
             else None
         self.prev = None
         self.use_stop = np.zeros(idx.size, dtype=bool)
+        self.scale = (tun['scale_pos'][idx], tun['scale_neg'][idx])
+        self.scaled = bool(np.any(self.scale[0] != 1.0) or np.any(self.scale[1] != 1.0))
 
     def __call__(self, u: np.ndarray) -> np.ndarray:
-        u = np.clip(u, -1.0, 1.0)
+        u = direction_gain(u, *self.scale) if self.scaled else np.clip(u, -1.0, 1.0)
         if self.stop is None:
             return _practical_inverse(u, *self.start, self.g, self.v_max)
         prev = self.prev
@@ -572,7 +580,8 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         ``d_hat`` (deadband estimate in valve units; absent: no compensator; the positive side
         when ``d_hat_neg`` is given for the negative one), ``g`` (window of (3.5), default 0.1)
         and, for the direction-aware inverse, ``d_stop``/``d_stop_neg`` (stop half-widths,
-        default the start ones).
+        default the start ones); ``scale_pos``/``scale_neg`` (`deadband.direction_gain` before
+        the inverse, default 1).
     reference : array_like, shape (N,)
         Reference sampled every Ts.
     seed : int, optional

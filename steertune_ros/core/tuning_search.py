@@ -286,6 +286,8 @@ def perturbed_plants(model: PlantConfig, unc: Uncertainty, seed: int) -> list:
         if 'deadband' in kw:
             db = _scaled_deadband(model, kw.pop('deadband'))
             kw.update({key: min(v, limit) for key, v in db.items()})
+        if 'K' in kw and model.K_neg is not None:   # the gain error moves both directions
+            kw['K_neg'] = model.K_neg * kw['K'] / K
         return replace(model, seed=seed + k, **kw)
 
     # theta = 0 was identified as no significant delay: the corners still add the sum error
@@ -322,13 +324,14 @@ def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples,
 
 
 def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
-              half_gain: bool) -> dict:
+              half_gain: bool, gain_scales=(1.0, 1.0)) -> dict:
     """Run candidate ``rows`` on ``plants`` (one plant for all rows, or one per row)."""
     a = np.array(rows, dtype=float)
     scale = a[:, 5]
     tun = dict(order=a[:, 0].astype(int), b0=a[:, 1], omega_cl=a[:, 2], k_eso=a[:, 3],
                input_delay=a[:, 4].astype(int), half_gain=half_gain, g=g,
-               d_hat=compensated(model.d_pos, scale), d_hat_neg=compensated(model.d_neg, scale))
+               d_hat=compensated(model.d_pos, scale), d_hat_neg=compensated(model.d_neg, scale),
+               scale_pos=gain_scales[0], scale_neg=gain_scales[1])
     if model.d_stop_pos is not None or model.d_stop_neg is not None:
         tun['d_stop'] = np.minimum(compensated(model.stop_pos, scale), tun['d_hat'])
         tun['d_stop_neg'] = np.minimum(compensated(model.stop_neg, scale), tun['d_hat_neg'])
@@ -338,7 +341,8 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
 def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 0,
                   g: float = 0.1, uncertainty: Optional[Uncertainty] = None,
                   config: SearchConfig = SearchConfig(),
-                  reference: Optional[np.ndarray] = None) -> SearchResult:
+                  reference: Optional[np.ndarray] = None,
+                  gain_scales: tuple = (1.0, 1.0)) -> SearchResult:
     """Search the ADRC family around `rule` for the most robust tuning on the identified plant.
 
     Parameters
@@ -363,6 +367,9 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     reference : ndarray, optional
         Design reference sampled at ``model.Ts``; default the thesis sweep of
         ``config.sweep_duration``.
+    gain_scales : tuple of float
+        The controller's command scaling by direction (`deadband.direction_gain`), for a model
+        whose gain differs by direction (``model.K_neg``).
 
     Raises
     ------
@@ -390,7 +397,8 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
                           frac if abs(frac - delay_samples) < 1.0 else delay_samples, config)
     hfr_max, sat_max = config.hfr_max, config.saturation_max
     # 1. every candidate on the nominal plant
-    nom = _simulate(replace(model, seed=config.seed), rows, model, g, reference, rule.half_gain)
+    nom = _simulate(replace(model, seed=config.seed), rows, model, g, reference, rule.half_gain,
+                    gain_scales)
     margin = config.nominal_margin
     ok = (nom['hfr'] <= margin * hfr_max) & (nom['saturation'] < margin * sat_max)
     ok[0] = False                       # the rule is checked regardless, below
@@ -402,7 +410,7 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
 
     def robust(cands):
         res = _simulate([p for _ in cands for p in plants], [c for c in cands for _ in plants],
-                        model, g, reference, rule.half_gain)
+                        model, g, reference, rule.half_gain, gain_scales)
         per = {key: res[key].reshape(len(cands), len(plants)) for key in res}
         ok = (per['hfr'].max(axis=1) <= rm * hfr_max) & \
             (per['saturation'].max(axis=1) < rm * sat_max)

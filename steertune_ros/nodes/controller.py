@@ -28,7 +28,7 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool
 
 from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
-from ..core.deadband import Deadband, DeadbandError, HysteresisInverse
+from ..core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
 from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
@@ -80,6 +80,10 @@ TUNING = {
     "deadband_stop_neg": (0.0, "Deadband stop half-width, negative side [normalised]; 0 = "
                           "same as the start half-width", 0.0, 0.99),
     "g": (0.1, "Window half-width of the practical inverse (3.5)", 0.001, 0.99),
+    "gain_scale_pos": (1.0, "Command scale on the positive side before the inverse (K / K+ "
+                       "of a valve whose gain differs by direction)", 0.25, 4.0),
+    "gain_scale_neg": (1.0, "Command scale on the negative side before the inverse (K / K-)",
+                       0.25, 4.0),
     "u_min": (-1.0, "Lower limit of the controller output", -1.0, 0.0),
     "u_max": (1.0, "Upper limit of the controller output", 0.0, 1.0),
     "reference_min": (-0.45, "Lowest reference passed to the controller [rad]", -3.2, 0.0),
@@ -93,6 +97,20 @@ SWEEP = {
     "sweep_rate0_deg": (10.0, "Sweep peak rate at f0 [deg/s]", 0.01, 100.0),
     "sweep_rate1_deg": (1.5, "Sweep peak rate at f1 [deg/s]", 0.01, 100.0),
 }
+
+
+class _ScaledInverse:
+    """The deadband inverse after `direction_gain` (a valve whose gain differs by direction)."""
+
+    def __init__(self, inverse, scale_pos: float, scale_neg: float):
+        self.inverse, self.scales = inverse, (scale_pos, scale_neg)
+
+    def reset(self) -> None:
+        if hasattr(self.inverse, "reset"):
+            self.inverse.reset()
+
+    def __call__(self, u: float) -> float:
+        return float(self.inverse(direction_gain(u, *self.scales)))
 
 
 class Controller(Node):
@@ -176,8 +194,13 @@ class Controller(Node):
         # maps |u| <= g to zero); narrowing the window to the deadband keeps the map linear.
         g = min(v("g"), max(min(start.d_pos, start.d_neg), G_MIN))
         if bool(self._value("hysteresis_compensation", overrides)):
-            return HysteresisInverse(start, stop, g)
-        return lambda u: float(start.practical_inverse(u, g))
+            inverse = HysteresisInverse(start, stop, g)
+        else:
+            inverse = lambda u: float(start.practical_inverse(u, g))  # noqa: E731
+        scales = v("gain_scale_pos"), v("gain_scale_neg")
+        if scales == (1.0, 1.0):
+            return inverse
+        return _ScaledInverse(inverse, *scales)
 
     def _validate(self, params) -> SetParametersResult:
         overrides = {}

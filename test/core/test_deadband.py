@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from steertune_ros.core.deadband import Deadband, DeadbandError, HysteresisInverse
+from steertune_ros.core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
 
 EPS = np.finfo(float).eps
 PROPS = settings(max_examples=60, derandomize=True, deadline=None)
@@ -389,3 +389,17 @@ def test_hysteresis_invalid_sample():
     with pytest.raises(DeadbandError):
         comp(np.array([0.1, 0.2]))
     assert comp(2.0) == 1.0  # clipped like practical_inverse
+
+
+@given(st.floats(-2.0, 2.0), st.floats(0.25, 4.0), st.floats(0.25, 4.0))
+def test_direction_gain_scales_each_side_and_clips(u, s_pos, s_neg):
+    expected = min(1.0, max(-1.0, u * (s_pos if u > 0 else s_neg)))
+    assert direction_gain(u, s_pos, s_neg) == pytest.approx(expected, abs=1e-15)
+    np.testing.assert_allclose(direction_gain(np.array([u, -u]), s_pos, s_neg),
+                               [direction_gain(u, s_pos, s_neg),
+                                direction_gain(-u, s_pos, s_neg)])
+
+
+def test_direction_gain_rejects_non_finite():
+    with pytest.raises(DeadbandError):
+        direction_gain(float("nan"), 1.0, 1.0)

@@ -423,3 +423,23 @@ def test_flow_line_standard_errors_match_monte_carlo():
 def test_flow_line_rejects_bad_input(v, r, se, match):
     with pytest.raises(DeadbandIdentificationError, match=match):
         identify_flow_line(v, r, se)
+
+
+def test_profile_standard_error_matches_the_spread_over_noise_seeds():
+    """The A-pos profile standard error against an independent measure: the spread of the
+    estimate over 16 noise realisations of the same ramp."""
+    from steertune_ros.core.plant import PlantConfig, SteeringPlant
+
+    cfg = PlantConfig(K=0.08, tau=0.1, d_pos=0.5, d_neg=0.5, noise_sigma=0.006)
+    u = 0.3 + 0.015 * np.arange(3000) * cfg.Ts
+    estimates, ses = [], []
+    for seed in range(16):
+        plant = SteeringPlant(cfg)
+        plant.reset(seed=seed)
+        y = plant.simulate(u)
+        fit = identify_apos(u[:-10], y[10:])          # the lag taken out, as the pipeline does
+        estimates.append(fit.d_hat)
+        ses.append(fit.d_se)
+    spread = float(np.std(estimates, ddof=1))
+    assert 0.5 * spread <= float(np.median(ses)) <= 2.0 * spread
+    assert all(np.isfinite(ses)) and min(ses) > 0

@@ -487,8 +487,35 @@ def test_refine_with_hysteresis_moves_only_the_stop():
                                           "neg": line(0.31, 1e-4, 1.0)})
     assert (db.start.d_pos, db.start.d_neg) == (0.30, 0.30)
     assert db.stop.d_pos == pytest.approx(0.205, abs=1e-4)
-    assert db.stop.d_neg == 0.30                     # capped at the start current
-    assert db.hysteresis
+    assert db.hysteresis_on("pos") and db.hysteresis
+    # negative side: the ramp's 0.005 of hysteresis is within its errors, so the line (0.31)
+    # is held against the start half-width, 3.03 standard errors above it: kept the ramp's
+    assert not db.hysteresis_on("neg") and db.effective_stop.d_neg == 0.30
+    assert set(db.flow_lines) == {"pos"}
+
+
+def test_refine_reads_a_line_below_the_start_as_hysteresis():
+    """The ramp back down missed the hysteresis; the steps' flow line, significantly below the
+    start half-width, is the stop half-width (and K comes from the lines, not the hysteresis-
+    biased step fits)."""
+    plant = plant_result(K=0.17, k_pos=0.17, k_neg=0.17)
+    db, pl = refine_deadband(ramp_result(0.54, 0.54), plant,
+                             {"pos": line(0.40), "neg": line(0.45)})
+    assert (db.start.d_pos, db.start.d_neg) == (0.54, 0.54)
+    assert (db.stop.d_pos, db.stop.d_neg) == (0.40, 0.45)
+    assert db.hysteresis_on("pos") and db.hysteresis_on("neg")
+    assert pl.K == pytest.approx(0.145) and len(pl.notes) == 2
+    assert all("hysteresis" in n for n in pl.notes)
+
+
+def test_hysteresis_needs_significance_against_the_fits_errors():
+    """The same 0.01 of hysteresis is significant with precise half-widths, not with noisy ones."""
+    precise = replace(ramp_result(0.50, 0.49), se={k: 0.001 for k in
+                                                  ("start_pos", "start_neg", "stop_pos",
+                                                   "stop_neg")})
+    noisy = replace(precise, se={k: 0.01 for k in precise.se})
+    assert precise.hysteresis and not noisy.hysteresis
+    assert noisy.effective_stop == noisy.start
 
 
 def test_refine_keeps_the_ramp_when_the_line_disagrees():
@@ -563,8 +590,9 @@ def test_tune_thesis_rule_warns_about_delay(theta, warned):
     assert any("ignores the identified delay" in w for w in rep.warnings) is warned
 
 
+# the fits' standard errors are 1 % of K: a difference counts beyond 5 % of K (K = 1 here)
 @pytest.mark.parametrize("k_pos, k_neg, warned", [(1.0, 0.6, True), (0.6, 1.0, True),
-                                                  (1.0, 0.8, False), (1.0, 0.69, True),
+                                                  (1.0, 0.97, False), (1.0, 0.93, True),
                                                   (1.0, None, False)])
 def test_tune_direction_gain_warning(k_pos, k_neg, warned):
     rep = tune(DB, plant_result(k_pos=k_pos, k_neg=k_neg), rule="thesis")
@@ -581,7 +609,8 @@ def test_tune_direction_gain_warning_combines_the_repeats():
 
 PARAM_TYPES = {"order": int, "b0": float, "omega_cl": float, "k_eso": float, "half_gain": bool,
                "input_delay": int, "deadband_pos": float, "deadband_neg": float,
-               "deadband_stop_pos": float, "deadband_stop_neg": float, "g": float}
+               "deadband_stop_pos": float, "deadband_stop_neg": float, "g": float,
+               "gain_scale_pos": float, "gain_scale_neg": float}
 
 
 @pytest.mark.parametrize("name, fit_delay", [("thesis", True), ("thesis", False), ("hyst", True)])
@@ -657,8 +686,9 @@ def test_search_model_is_the_identified_plant():
     plant = plant_result(K=0.145, tau=0.11, theta=0.17, k_pos=0.145, k_neg=0.145)
     model = search_model(db, plant, TS)
     assert (model.K, model.tau, model.delay) == (0.145, 0.11, 0.17)
+    # the negative side's 0.01 lies within three standard errors (0.0033 each): no hysteresis
     assert (model.d_pos, model.d_neg, model.d_stop_pos, model.d_stop_neg) == (0.5, 0.48, 0.44,
-                                                                             0.47)
+                                                                             0.48)
     assert model.noise_sigma == pytest.approx(plant.fits["pos"].rmse)
     # no significant hysteresis: no stop half-widths; an insignificant delay: none
     flat = search_model(DeadbandResult(Deadband(0.5, 0.5, 1.0), Deadband(0.499, 0.5, 1.0)),
@@ -682,3 +712,27 @@ def test_tune_with_search_sets_the_searched_controller():
     plain = tune(db, plant, rule="delay_aware")
     assert plain.search is None and plain.deadband_scale == 1.0
     assert "search" not in plain.as_dict()
+
+
+def test_gain_by_direction_is_identified_and_compensated():
+    """K_neg = 1.3 K: both gains identified, the command scaled so both sides have gain K."""
+    cfg = PlantConfig(K=0.15, K_neg=0.195, tau=0.1, delay=0.05, d_pos=0.4, d_neg=0.4,
+                      noise_sigma=0.002)
+    rep = identify_offline(cfg, seed=SEED)
+    sides = rep.plant.K_by_side
+    assert sides["pos"][0] == pytest.approx(cfg.K, rel=0.05)
+    assert sides["neg"][0] == pytest.approx(cfg.K_neg, rel=0.05)
+    s_pos, s_neg = rep.plant.gain_scales
+    assert (s_pos * sides["pos"][0], s_neg * sides["neg"][0]) == pytest.approx(
+        (rep.plant.K, rep.plant.K))
+    params = rep.controller_parameters()
+    assert (params["gain_scale_pos"], params["gain_scale_neg"]) == (s_pos, s_neg)
+    assert any("gain differs by direction" in w for w in rep.warnings)
+    model = search_model(rep.deadband, rep.plant, TS)
+    assert model.K_neg / model.K == pytest.approx(sides["neg"][0] / sides["pos"][0])
+
+
+def test_equal_gains_are_not_scaled():
+    rep = offline("fast")
+    assert rep.plant.gain_scales == (1.0, 1.0)
+    assert search_model(rep.deadband, rep.plant, TS).K_neg is None

@@ -273,3 +273,19 @@ def test_plant_rejects_bad_input():
         SteeringPlant(PlantConfig(gamma_max=0.5), angle0=0.6)
     with pytest.raises(PlantError, match="PlantConfig"):
         SteeringPlant({"K": 1.0})
+
+
+def test_gain_by_direction_is_the_steady_rate_of_each_side():
+    """A valve open at u_LTI on each side: the steady rates are K u and K_neg u (3.1)."""
+    cfg = PlantConfig(K=0.2, K_neg=0.3, tau=0.05, d_pos=0.2, d_neg=0.2, Ts=0.01,
+                      gamma_min=-50.0, gamma_max=50.0)
+    for v, gain in ((0.6, cfg.K), (-0.6, cfg.K_neg)):
+        plant = SteeringPlant(cfg)
+        plant.simulate(np.full(300, v))
+        u_lti = (abs(v) - 0.2) / 0.8
+        assert plant.rate == pytest.approx(math.copysign(gain * u_lti, v), rel=1e-9)
+    assert cfg.neg_gain_ratio == pytest.approx(1.5)
+    assert PlantConfig(K=0.2).neg_gain_ratio == 1.0
+    with pytest.raises(PlantError, match="K_neg"):
+        PlantConfig(K=0.2, K_neg=0.0)
+    assert PlantConfig.from_dict(cfg.to_dict()) == cfg
