@@ -410,15 +410,20 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         raise PipelineError("plant", "no step record in the experiment data")
 
     def fit_all(with_delay):
-        out = {}
+        # A step that cannot be fitted is left out with a note; a direction none of whose steps
+        # can be fitted rejects the plant, with its first step's reason.
+        out, failed = {}, {}
         for key, (label, t, y, u) in steps.items():
             try:
                 out[key] = fit_step(t, y, u, fit_delay=with_delay, theta_max=theta_max, Ts=Ts)
             except PlantIdentificationError as exc:
-                raise PipelineError("plant", f"{label} ({exc.reason}): {exc}") from None
-        return out
+                failed[key] = f"{label} ({exc.reason}): {exc}"
+        for key, reason in failed.items():
+            if not any(_side(k) == _side(key) for k in out):
+                raise PipelineError("plant", reason)
+        return out, [f"left out the {reason}" for reason in failed.values()]
 
-    fits = fit_all(fit_delay)
+    fits, failed = fit_all(fit_delay)
     notes = []
     unresolved = [key for key, f in fits.items()
                   if f.theta + f.tau <= SPLIT_FALLBACK_MAX
@@ -430,8 +435,9 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
         # the combined lag is not a mix of lags with and without the delay taken out. Only for
         # short totals: folding a long delay into the lag is the thesis's Chapter 4 failure, so
         # there an unresolved split is rejected below.
-        lag = fit_all(False)
+        lag, lag_failed = fit_all(False)
         if all(_resolved(f, max_rel_se, Ts) for f in lag.values()):
+            failed = lag_failed
             first = fits[unresolved[0]]
             more = f" and {len(unresolved) - 1} more" if len(unresolved) > 1 else ""
             lag_tau = _combine_fits(lag.values(), "tau")[0]
@@ -439,6 +445,7 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
                          f"fit theta {first.theta:.3f} s, tau {first.tau:.4f} s); used the "
                          f"lag-only fit for every step, tau {lag_tau:.3f} s")
             fits = lag
+    notes.extend(failed)
     usable = _usable_fits(fits, steps, notes)
     K, K_se = _combine_fits(usable.values(), "K")
     tau, tau_se = _combine_fits(usable.values(), "tau")

@@ -736,3 +736,23 @@ def test_equal_gains_are_not_scaled():
     rep = offline("fast")
     assert rep.plant.gain_scales == (1.0, 1.0)
     assert search_model(rep.deadband, rep.plant, TS).K_neg is None
+
+
+def test_one_step_that_cannot_be_fitted_does_not_sink_the_run():
+    recs = [Record(r.segment, r.direction, r.u_lti, list(r.t), list(r.u_valve), list(r.angle))
+            for r in records("thesis", "step")]
+    short = recs[2]                     # the second step in direction +1
+    n = sum(1 for t in short.t if t <= 0) + 10
+    del short.t[n:], short.u_valve[n:], short.angle[n:]
+    plant = identify_plant(recs)
+    assert "pos_2" not in plant.fits and len(plant.fits) == len(recs) - 1
+    assert any("left out the step in direction +1 (repeat 2) (too_short)" in n
+               for n in plant.notes)
+    assert plant.K == pytest.approx(identify_plant(records("thesis", "step")).K, rel=0.02)
+    # every step of a direction unusable: the plant is rejected with that step's reason
+    for rec in recs:
+        if rec.direction > 0:
+            m = sum(1 for t in rec.t if t <= 0) + 10
+            del rec.t[m:], rec.u_valve[m:], rec.angle[m:]
+    with pytest.raises(PipelineError, match=r"direction \+1.*too_short"):
+        identify_plant(recs)
