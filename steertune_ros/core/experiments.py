@@ -383,6 +383,9 @@ COAST_LAG_FACTOR = 1.7
 fraction short of the truth while the rate still builds up (``theta + 0.58 tau`` one lag after
 the delay): the coast it predicts is scaled up by it."""
 
+STEP_REST_FRACTION = 0.01
+"""Before a step, the drift must be below this fraction of the slowest step rate seen."""
+
 SPAN_LAGS = 4.0
 """A step runs past `StepConfig.duration` (up to `duration_max`) until it has lasted this many
 times its own delay plus lag (the time-axis intercept of its tangent, ``t - travel / rate``):
@@ -609,7 +612,8 @@ class _Experiment:
         n_short = sum(1 for ts, _ in settle if ts > t - s.settle_time - 1e-9)
         recent = np.array(list(settle)[n - n_short:]).T
         sigma = detection.noise_at_rest(recent[0], recent[1])
-        needed = max(n_short, detection.samples_for_slope(sigma, s.standstill_rate / STANDSTILL_Z,
+        rest_rate = self._standstill_rate()
+        needed = max(n_short, detection.samples_for_slope(sigma, rest_rate / STANDSTILL_Z,
                                                           dt, s.standstill_timeout))
         while len(settle) > needed:
             settle.popleft()
@@ -617,17 +621,21 @@ class _Experiment:
             if t - self._t_phase >= s.standstill_timeout:
                 self.abort(f"not at standstill: the sensor noise ({sigma:.4f} rad) needs more "
                            f"than standstill_timeout = {s.standstill_timeout} s to tell a drift "
-                           f"of {s.standstill_rate} rad/s from none")
+                           f"of {rest_rate:.4g} rad/s from none")
             return 0.0
         ts, angles = np.array(settle).T
         drift = abs(float(np.polyfit(ts - ts[-1], angles, 1)[0])) if len(ts) > 2 else 0.0
-        if drift <= s.standstill_rate:
+        if drift <= rest_rate:
             self.noise_sigma = sigma
             return None
         if t - self._t_phase >= s.standstill_timeout:
             self.abort(f"not at standstill: the angle drifts at {drift:.4f} rad/s with zero "
                        f"valve command after {s.standstill_timeout} s")
         return 0.0
+
+    def _standstill_rate(self) -> float:
+        """Largest drift that counts as standstill [rad/s]: `SafetyConfig.standstill_rate`."""
+        return self._safety.standstill_rate
 
     def _start_return(self, t: float, base: float, angle: float) -> None:
         """Begin driving back to the start angle from a base command just past the deadband."""
@@ -923,6 +931,7 @@ class StepExperiment(_Experiment):
         self._coast_time: dict = {}      # direction -> coast time learnt from the steps [s]
         self._scale: dict = {}           # direction -> amplitude factor learnt from the steps
         self._hold_samples = collections.deque(maxlen=50)
+        self._slowest = None             # slowest rate a step closed at [rad/s]
 
     def amplitudes(self) -> list:
         """Planned useful-actuation amplitude of each step, in the order the steps run.
@@ -1024,6 +1033,15 @@ class StepExperiment(_Experiment):
             return self._return_step(t, angle)
         return 0.0
 
+    def _standstill_rate(self) -> float:
+        """`SafetyConfig.standstill_rate`, and at most `STEP_REST_FRACTION` of the slowest
+        rate a step reached so far: a creep left at the onset reads as an early start of the
+        response, a delay biased low (for a slow plant, 0.05 s against 0.08 s)."""
+        rate = self._safety.standstill_rate
+        if self._slowest is not None:
+            rate = min(rate, STEP_REST_FRACTION * self._slowest)
+        return rate
+
     def _tangent(self, elapsed, sign):
         """Rate [rad/s] and delay plus lag [s] of the step so far, from a least-squares line
         through its last third (at least 20 samples): the rate is its slope, the delay plus lag
@@ -1050,6 +1068,7 @@ class StepExperiment(_Experiment):
         travel, rate, short = self._close
         self._scale[sign] = self._scale.get(sign, 1.0) * min(1.0, max(0.25, short))
         if rate > 0:
+            self._slowest = rate if self._slowest is None else min(self._slowest, rate)
             seen = 1.2 * (self._peak - travel) / rate
             self._coast_time[sign] = max(self._coast_time.get(sign, 0.0), seen)
 

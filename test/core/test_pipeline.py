@@ -756,3 +756,13 @@ def test_one_step_that_cannot_be_fitted_does_not_sink_the_run():
             del rec.t[m:], rec.u_valve[m:], rec.angle[m:]
     with pytest.raises(PipelineError, match=r"direction \+1.*too_short"):
         identify_plant(recs)
+
+
+def test_slow_plant_with_a_small_delay_is_not_biased_low():
+    """A long lag keeps the vehicle creeping after each return; a creep at the onset reads as
+    an early response (delay biased low by several standard errors) unless the step waits for
+    a drift small against its rate."""
+    cfg = PlantConfig(K=0.1, tau=0.9, delay=0.08, d_pos=0.35, d_neg=0.35, noise_sigma=0.002)
+    for seed in range(3):
+        plant = identify_offline(cfg, seed=seed).plant
+        assert abs(plant.theta - cfg.delay) <= 3 * plant.theta_se, (seed, plant.theta)
