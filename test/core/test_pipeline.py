@@ -766,3 +766,13 @@ def test_slow_plant_with_a_small_delay_is_not_biased_low():
     for seed in range(3):
         plant = identify_offline(cfg, seed=seed).plant
         assert abs(plant.theta - cfg.delay) <= 3 * plant.theta_se, (seed, plant.theta)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_deadband_at_the_default_ramp_start_is_identified(seed):
+    """An asymmetric deadband whose positive half-width sits at the default start (0.3)."""
+    cfg = PlantConfig(K=0.35, tau=0.04, delay=0.05, d_pos=0.3, d_neg=0.5, noise_sigma=0.002)
+    rep = identify_offline(cfg, seed=seed)
+    assert rep.deadband.start.d_pos == pytest.approx(0.3, abs=0.01)
+    assert rep.deadband.start.d_neg == pytest.approx(0.5, abs=0.01)
+    assert not rep.deadband.hysteresis
