@@ -216,11 +216,13 @@ def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10)
         kind = "start" if rec.segment is Segment.RAMP_UP else "stop"
         key = f"{kind}_{'pos' if rec.direction > 0 else 'neg'}"
         _, u, y = rec.arrays()
-        u, y = _shift(u, y, int(delay_samples))
         try:
+            u, y = _shift(u, y, int(delay_samples))
             fits[key] = identify_apos(u, y, min_segment=min_segment)
-        except DeadbandIdentificationError as exc:
+        except (DeadbandIdentificationError, PipelineError) as exc:
             if kind == "start":
+                if isinstance(exc, PipelineError):
+                    raise
                 raise PipelineError("deadband", f"ramp in direction "
                                     f"{rec.direction:+d}: {exc}") from None
             continue  # a missing stop current only disables the hysteresis compensation
