@@ -61,6 +61,8 @@ TOLERANCES = {
     "controller.deadband_stop_pos": Tolerance(abs=0.002),
     "controller.deadband_stop_neg": Tolerance(abs=0.002),
     "controller.g": Tolerance(),
+    "controller.gain_scale_pos": Tolerance(rel=0.01),
+    "controller.gain_scale_neg": Tolerance(rel=0.01),
     "search.from_rule": Tolerance(),
     "search.deadband_scale": Tolerance(abs=1e-9),
     "rule": Tolerance(),

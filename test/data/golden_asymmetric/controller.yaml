@@ -1,13 +1,15 @@
 controller:
   ros__parameters:
-    b0: 0.9524093898882134
-    deadband_neg: 0.41429999999999984
-    deadband_pos: 0.54498
-    deadband_stop_neg: 0.41429999999999984
-    deadband_stop_pos: 0.54498
+    b0: 0.9499394592117373
+    deadband_neg: 0.40985463978728914
+    deadband_pos: 0.5289021103044717
+    deadband_stop_neg: 0.40985463978728914
+    deadband_stop_pos: 0.5289021103044717
     g: 0.1
+    gain_scale_neg: 1.0
+    gain_scale_pos: 1.0
     half_gain: true
     input_delay: 0
-    k_eso: 2.0
-    omega_cl: 10.168478675187778
+    k_eso: 3.0
+    omega_cl: 7.965793368643143
     order: 1

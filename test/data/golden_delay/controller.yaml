@@ -1,11 +1,13 @@
 controller:
   ros__parameters:
-    b0: 0.29025229221908583
+    b0: 0.28943210810535497
     deadband_neg: 0.593835
     deadband_pos: 0.593835
-    deadband_stop_neg: 0.5491063465385336
-    deadband_stop_pos: 0.5525708084771628
+    deadband_stop_neg: 0.5482737589947938
+    deadband_stop_pos: 0.5500531339178623
     g: 0.1
+    gain_scale_neg: 1.0
+    gain_scale_pos: 1.0
     half_gain: true
     input_delay: 16
     k_eso: 2.5

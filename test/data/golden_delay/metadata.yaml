@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 170200000000
+    nanoseconds: 177400000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 68927
+  message_count: 71856
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 16921
+    message_count: 17641
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 16919
+    message_count: 17639
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 213
+    message_count: 227
   - topic_metadata:
       name: /controller/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -321,21 +321,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 850
+    message_count: 885
   - topic_metadata:
       name: /can/rx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 16921
+    message_count: 17641
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 16920
+    message_count: 17640
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -345,7 +345,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 170200000000
-    message_count: 68927
+      nanoseconds: 177400000000
+    message_count: 71856
   custom_data: {}
   ros_distro: ''
