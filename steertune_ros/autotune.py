@@ -313,8 +313,9 @@ class Autotune:
         def ready():
             s = self.monitor.summary
             return s if s and s.get("status") in statuses else None
-        summary = self._wait("tuner", ready, 60.0)
-        return summary
+        # no wall-clock guess for the search: a busy computer takes longer, and a tuner that
+        # dies is caught by the node process check; only --phase-timeout bounds it
+        return self._wait("tuner", ready)
 
     # -------------------------------------------------------------------------------- run
     def run(self) -> AutotuneResult:
