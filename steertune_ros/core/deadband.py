@@ -223,7 +223,7 @@ def direction_gain(u_comp: Any, scale_pos: float = 1.0, scale_neg: float = 1.0):
 
     .. math::
 
-        u' = \mathrm{clip}\left(u \, (s_+ [u > 0] + s_- [u < 0]), -1, 1\right)
+        u' = \\mathrm{clip}\\left(u \\, (s_+ [u > 0] + s_- [u < 0]), -1, 1\\right)
 
     A valve whose useful gain differs by direction (``K_+ != K_-``) looks like one of gain
     ``K`` both ways with ``s_+ = K / K_+`` and ``s_- = K / K_-``. Scalars or arrays.

@@ -58,7 +58,8 @@ def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
          "--validation-duration", validation],
         stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT)
     try:
-        _read_until(proc, line, 120.0)   # the valve is being driven now
+        _read_until(proc, line, 600.0)   # the valve is being driven now (wall time: a bound
+        # for a loaded machine, not a measure)
         proc.send_signal(signum)
         out, _ = proc.communicate(timeout=60)
     finally:
