@@ -612,7 +612,7 @@ class _Experiment:
         n_short = sum(1 for ts, _ in settle if ts > t - s.settle_time - 1e-9)
         recent = np.array(list(settle)[n - n_short:]).T
         sigma = detection.noise_at_rest(recent[0], recent[1])
-        rest_rate = self._standstill_rate()
+        rest_rate = self._standstill_rate(sigma, dt)
         needed = max(n_short, detection.samples_for_slope(sigma, rest_rate / STANDSTILL_Z,
                                                           dt, s.standstill_timeout))
         while len(settle) > needed:
@@ -633,8 +633,9 @@ class _Experiment:
                        f"valve command after {s.standstill_timeout} s")
         return 0.0
 
-    def _standstill_rate(self) -> float:
-        """Largest drift that counts as standstill [rad/s]: `SafetyConfig.standstill_rate`."""
+    def _standstill_rate(self, sigma: float, dt: float) -> float:
+        """Largest drift that counts as standstill [rad/s] at noise `sigma` and sample time
+        `dt`: `SafetyConfig.standstill_rate`."""
         return self._safety.standstill_rate
 
     def _start_return(self, t: float, base: float, angle: float) -> None:
@@ -1033,13 +1034,18 @@ class StepExperiment(_Experiment):
             return self._return_step(t, angle)
         return 0.0
 
-    def _standstill_rate(self) -> float:
+    def _standstill_rate(self, sigma: float, dt: float) -> float:
         """`SafetyConfig.standstill_rate`, and at most `STEP_REST_FRACTION` of the slowest
         rate a step reached so far: a creep left at the onset reads as an early start of the
-        response, a delay biased low (for a slow plant, 0.05 s against 0.08 s)."""
-        rate = self._safety.standstill_rate
+        response, a delay biased low (for a slow plant, 0.05 s against 0.08 s). Never below
+        what the noise lets half the standstill timeout resolve (`STANDSTILL_Z` standard
+        errors of the drift), so a noisy sensor waits longer, not forever."""
+        s = self._safety
+        rate = s.standstill_rate
         if self._slowest is not None:
-            rate = min(rate, STEP_REST_FRACTION * self._slowest)
+            n = max(3, int(0.5 * s.standstill_timeout / max(dt, 1e-9)))
+            resolvable = STANDSTILL_Z * detection.slope_standard_error(sigma, n, dt)
+            rate = min(rate, max(STEP_REST_FRACTION * self._slowest, resolvable))
         return rate
 
     def _tangent(self, elapsed, sign):

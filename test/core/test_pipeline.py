@@ -776,3 +776,11 @@ def test_deadband_at_the_default_ramp_start_is_identified(seed):
     assert rep.deadband.start.d_pos == pytest.approx(0.3, abs=0.01)
     assert rep.deadband.start.d_neg == pytest.approx(0.5, abs=0.01)
     assert not rep.deadband.hysteresis
+
+
+def test_creep_threshold_waits_only_as_long_as_the_noise_allows():
+    """Low gain and high noise: 1 % of the step rate cannot be told from zero within the
+    standstill timeout; the step waits for what the noise can resolve instead of aborting."""
+    cfg = PlantConfig(K=0.06, tau=0.3, delay=0.1, d_pos=0.3, d_neg=0.3, noise_sigma=0.009)
+    plant = identify_offline(cfg, seed=0).plant
+    assert plant.K == pytest.approx(cfg.K, rel=0.05)
