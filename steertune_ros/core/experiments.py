@@ -608,7 +608,9 @@ class _Experiment:
         if t - self._t_phase < s.settle_time:
             return 0.0
         n = len(settle)
-        dt = (t - settle[0][0]) / max(n - 1, 1)
+        if n < 3:
+            return 0.0
+        dt = (t - settle[0][0]) / (n - 1)
         n_short = sum(1 for ts, _ in settle if ts > t - s.settle_time - 1e-9)
         recent = np.array(list(settle)[n - n_short:]).T
         sigma = detection.noise_at_rest(recent[0], recent[1])
@@ -745,7 +747,7 @@ class RampExperiment(_Experiment):
             return 0.9
         return 0.05
 
-    def _settled(self, t) -> None:
+    def _settled(self) -> None:
         """Take the baseline and the motion threshold from the standstill just measured."""
         c, s = self.config, self._safety
         angles = [a for _, a in self._settle]
@@ -778,7 +780,7 @@ class RampExperiment(_Experiment):
             u = self._settle_step(t, angle)
             if u is not None:
                 return u
-            self._settled(t)
+            self._settled()
             if not self._home_set:
                 self._home, self._home_set = self._baseline, True
             if c.probe and sign not in self.probe_onsets:
