@@ -30,7 +30,8 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(RUN) $(BIN)/python -m pytest -m "not ros and not slow" $(PYTEST_ARGS)
 
-# Benchmarks and thesis reproductions (print tables; about 15 minutes in all).
+# Benchmarks and thesis reproductions (print tables; well over an hour in all: the identification
+# robustness bench alone runs 1000 identifications).
 bench: $(STAMP)
 	for b in bench/bench_*.py; do echo "== $$b"; $(RUN) $(BIN)/python $$b || exit 1; done
 
