@@ -216,16 +216,21 @@ def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10)
         kind = "start" if rec.segment is Segment.RAMP_UP else "stop"
         key = f"{kind}_{'pos' if rec.direction > 0 else 'neg'}"
         _, u, y = rec.arrays()
+        # a missing stop current (a ramp back down too short for the shift, or without a
+        # breakpoint) only disables the hysteresis compensation
         try:
             u, y = _shift(u, y, int(delay_samples))
-            fits[key] = identify_apos(u, y, min_segment=min_segment)
-        except (DeadbandIdentificationError, PipelineError) as exc:
+        except PipelineError:
             if kind == "start":
-                if isinstance(exc, PipelineError):
-                    raise
+                raise
+            continue
+        try:
+            fits[key] = identify_apos(u, y, min_segment=min_segment)
+        except DeadbandIdentificationError as exc:
+            if kind == "start":
                 raise PipelineError("deadband", f"ramp in direction "
                                     f"{rec.direction:+d}: {exc}") from None
-            continue  # a missing stop current only disables the hysteresis compensation
+            continue
     if "start_pos" not in fits and "start_neg" not in fits:
         raise PipelineError("deadband", "no ramp-up record in the experiment data")
     d_pos = fits.get("start_pos", fits.get("start_neg")).d_hat
@@ -261,8 +266,9 @@ class PlantResult:
     K_se, tau_se, theta_se : float
         Their standard errors.
     fits : dict
-        The `StepFit` of each step combined (`_usable_fits`), keyed ``"pos"``/``"neg"`` for the first step in each
-        direction and ``"pos_2"``, ``"neg_2"``, ... for the repeats (`StepConfig.repeats`).
+        The `StepFit` of each step combined (`_usable_fits`), keyed ``"pos"``/``"neg"`` for
+        the first step in each direction and ``"pos_2"``, ``"neg_2"``, ... for the repeats
+        (`StepConfig.repeats`).
     notes : tuple of str
         What the fit had to decide (e.g. a direction whose delay and lag were not separable).
     """
