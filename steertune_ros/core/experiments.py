@@ -929,7 +929,7 @@ class StepExperiment(_Experiment):
         self._record = None
         self._onset = 0.0
         self._start_angle = 0.0
-        self._close = None               # (travel, rate, short) when the valve closed after a step
+        self._close = None               # (travel, rate, amplitude factor) at a step's close
         self._peak = 0.0                 # largest travel since then
         self._coast_time: dict = {}      # direction -> coast time learnt from the steps [s]
         self._scale: dict = {}           # direction -> amplitude factor learnt from the steps
@@ -1010,8 +1010,8 @@ class StepExperiment(_Experiment):
                     return self.abort(f"no motion: the step in direction {sign:+d} moved the "
                                       f"angle only {travel:.4f} rad in {elapsed:g} s")
                 short = elapsed < SPAN_LAGS * lag and elapsed < duration - 1e-9
-                self._close = (travel, rate, (elapsed - lag) / ((SPAN_LAGS - 1.0) * lag)
-                               if short else 1.0)
+                factor = (elapsed - lag) / ((SPAN_LAGS - 1.0) * lag) if short else 1.0
+                self._close = (travel, rate, factor)
                 self._peak = travel
                 self._hold_samples.clear()
                 self._enter(Phase.HOLD, t)
@@ -1071,10 +1071,10 @@ class StepExperiment(_Experiment):
     def _learn(self, sign) -> None:
         """Keep the longest coast time seen in this direction (travel after the valve closed
         over the rate at closing: delay plus lag, with a 20 % allowance; it replaces the prior
-        `SafetyConfig.brake_time`), and shrink the later
-        steps of a step that ended too soon (`amplitudes`)."""
-        travel, rate, short = self._close
-        self._scale[sign] = self._scale.get(sign, 1.0) * min(1.0, max(0.25, short))
+        `SafetyConfig.brake_time`), and shrink the later steps of a step that ended too soon
+        (`amplitudes`)."""
+        travel, rate, factor = self._close
+        self._scale[sign] = self._scale.get(sign, 1.0) * min(1.0, max(0.25, factor))
         if rate > 0:
             self._slowest = rate if self._slowest is None else min(self._slowest, rate)
             seen = 1.2 * (self._peak - travel) / rate
