@@ -7,6 +7,7 @@ no decision rests on one sample.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -46,6 +47,7 @@ def noise_at_rest(t, y) -> float:
     return float(math.sqrt(float(r @ r) / (t.size - 2)))
 
 
+@functools.lru_cache(maxsize=256)
 def critical_z(n_tests: float, alpha: float = FALSE_ALARM) -> float:
     """One-sided normal quantile for family-wise level `alpha` over `n_tests` tests (Bonferroni)."""
     return float(stats.norm.isf(alpha / max(float(n_tests), 1.0)))

@@ -562,7 +562,7 @@ class _Experiment:
                               f"[{self._safety.angle_min}, {self._safety.angle_max}]")
         if self._last is not None:
             jump = abs(angle - self._last[1])
-            limit = self._safety.max_rate * (t - self._last[0]) + self._safety.jump_margin
+            limit = self._jump_limit(t - self._last[0])
             if jump > limit:
                 return self.abort(f"implausible angle jump from {self._last[1]:.4f} to "
                                   f"{angle:.4f} rad in {t - self._last[0]:.3f} s (more than "
@@ -584,6 +584,20 @@ class _Experiment:
         self._last = (t, angle)
         self._u = float(np.clip(u, -1.0, 1.0))
         return self._u
+
+    def _jump_limit(self, dt: float) -> float:
+        """Largest change between two samples `dt` apart that is not a sensor fault [rad]:
+        `SafetyConfig.max_rate` times `dt`, plus `SafetyConfig.jump_margin` or, where larger,
+        what the noise of two samples reaches once over the longest experiment (`critical_z`
+        over every sample pair). The noise is the last standstill's, before the first one
+        that of the recent samples about their line."""
+        s = self._safety
+        sigma = self.noise_sigma
+        if sigma <= 0.0 and len(self._recent_samples) >= 10:
+            sigma = detection.noise_at_rest(*zip(*self._recent_samples))
+        n_pairs = int(round(s.max_duration / max(dt, 1e-9)))
+        noise = detection.critical_z(n_pairs) * math.sqrt(2.0) * sigma
+        return s.max_rate * dt + max(s.jump_margin, noise)
 
     # -- sequencing ---------------------------------------------------------------------------
     def _enter(self, phase: Phase, t: float) -> None:
@@ -1039,7 +1053,7 @@ class StepExperiment(_Experiment):
     def _standstill_rate(self, sigma: float, dt: float) -> float:
         """`SafetyConfig.standstill_rate`, and at most `STEP_REST_FRACTION` of the slowest
         rate a step reached so far: a creep left at the onset reads as an early start of the
-        response, a delay biased low (for a slow plant, 0.05 s against 0.08 s). Never below
+        response, a delay biased low (`plant_id.fit_steps` fits what is left). Never below
         what the noise lets half the standstill timeout resolve (`STANDSTILL_Z` standard
         errors of the drift), so a noisy sensor waits longer, not forever."""
         s = self._safety

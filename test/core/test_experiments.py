@@ -352,6 +352,24 @@ def test_abort_on_bad_angle_mid_ramp(bad, text):
     assert_aborted(exp, text, t + TS)
 
 
+def test_jump_limit_is_sized_by_the_measured_noise():
+    """Noise of 0.01 rad: two samples differ by more than the 0.05 rad margin about once in
+    2000 pairs, so a fixed margin would abort a long experiment as a sensor fault; the limit
+    grows with the noise measured at standstill, and a real jump still aborts."""
+    noisy = dict(FAST, noise_sigma=0.01)
+    exp = RampExperiment()
+    t, y, _ = run_until_ramping(exp, make_plant(**noisy))
+    limit = exp._jump_limit(TS)
+    assert limit > 5.5 * math.sqrt(2.0) * 0.009 > exp._safety.jump_margin
+    assert exp.update(t, y + 0.5 * limit) != 0.0 and not exp.finished
+    assert exp.update(t + TS, y + 0.5 * limit + 1.05 * limit) == 0.0
+    assert_aborted(exp, "implausible angle jump", t + 2 * TS)
+    quiet = RampExperiment()
+    run_until_ramping(quiet, make_plant(**FAST))
+    assert quiet._jump_limit(TS) == pytest.approx(quiet._safety.max_rate * TS
+                                                  + quiet._safety.jump_margin)
+
+
 @pytest.mark.parametrize("bad_t, text", [(math.nan, "non-finite sample time"),
                                          (math.inf, "non-finite sample time"),
                                          ("1.0", "non-finite sample time"),
