@@ -30,7 +30,7 @@ from .deadband_id import DeadbandIdentificationError, identify_apos, identify_fl
 from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
                           StepExperiment)
 from .plant import PlantConfig, SteeringPlant
-from .plant_id import PlantIdentificationError, fit_step
+from .plant_id import THETA_MAX, PlantIdentificationError, fit_step, fit_steps
 from .tuning_rule import AdrcTuning, TuningError
 from .tuning_search import SearchConfig, SearchResult, Uncertainty, compensated
 
@@ -51,6 +51,7 @@ __all__ = [
     "significant_delay",
     "run_experiment",
     "identify_offline",
+    "identify_standstill_offline",
 ]
 
 HYSTERESIS_TOL = 0.005
@@ -271,6 +272,14 @@ class PlantResult:
         (`StepConfig.repeats`).
     notes : tuple of str
         What the fit had to decide (e.g. a direction whose delay and lag were not separable).
+    side_gains : dict
+        ``{"pos": (K, se), "neg": (K, se)}`` from the steps' flow lines, where they set `K`.
+    lag_sum_se : float
+        Standard error of ``theta + tau``.
+    split_resolved : bool
+        False where ``tau`` (and with it the split of ``theta + tau`` into delay and lag) is
+        more uncertain than `identify_plant` accepts but the sum is not: the plant is usable
+        only by a tuning that is checked across the split's range (`tune` with a search).
     """
 
     K: float
@@ -282,6 +291,8 @@ class PlantResult:
     fits: dict = field(default_factory=dict)
     notes: tuple = ()
     side_gains: dict = field(default_factory=dict)
+    lag_sum_se: float = float("nan")
+    split_resolved: bool = True
 
     @property
     def K_by_side(self) -> dict:
@@ -312,6 +323,7 @@ class PlantResult:
     def as_dict(self) -> dict:
         return {"K": self.K, "tau": self.tau, "theta": self.theta, "K_se": self.K_se,
                 "tau_se": self.tau_se, "theta_se": self.theta_se,
+                "lag_sum_se": self.lag_sum_se, "split_resolved": self.split_resolved,
                 "fits": {k: f.as_dict() for k, f in self.fits.items()}}
 
 
@@ -386,9 +398,20 @@ def _resolved(fit, max_rel_se: float, Ts: float) -> bool:
     return not _uncertain(fit, max_rel_se, Ts)
 
 
-def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
+def _sum_resolved(plant, max_rel_se: float, Ts: float) -> bool:
+    """True if the delay plus lag ``theta + tau`` is known to `max_rel_se` (or two samples)."""
+    se = plant.lag_sum_se
+    return math.isfinite(se) and se <= max(max_rel_se * (plant.theta + plant.tau), 2 * Ts)
+
+
+def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
                    Ts: float = 0.01, max_rel_se: float = 0.25) -> PlantResult:
-    """Fit ``K``, ``tau`` (and ``theta``) to each step record and combine them.
+    """Fit ``K``, ``tau`` (and ``theta``) to the step records.
+
+    With the delay (the default), one lag and one delay are fitted to all steps together, a
+    gain per step (`plant_id.fit_steps`), and ``K`` is the steps' gains combined. Without it,
+    each step is fitted alone by the thesis's (3.16)-(3.18) and the fits are combined by
+    inverse variance.
 
     Parameters
     ----------
@@ -401,9 +424,11 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
     Ts : float
         Sample time [s] (delay grid).
     max_rel_se : float
-        Reject a plant whose combined ``K`` or ``tau`` standard error exceeds this fraction of
-        the estimate (for ``tau``, or two samples if that is larger). A single step whose split
-        is poor does not reject the plant: its weight in the combination is small.
+        Reject a plant whose ``K`` standard error exceeds this fraction of the estimate. The
+        same bound applies to ``tau`` (or two samples, if larger); with the delay fitted, a
+        ``tau`` beyond it is accepted where ``theta + tau`` is within it: the split between
+        delay and lag is then reported as unresolved (`PlantResult.split_resolved`), and only a
+        tuning search that checks its tuning across the split's range may use the plant.
 
     Raises
     ------
@@ -417,53 +442,75 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = 0.5,
     if not steps:
         raise PipelineError("plant", "no step record in the experiment data")
 
-    def fit_all(with_delay):
+    def check_sides(fitted, failed):
         # A step that cannot be fitted is left out with a note; a direction none of whose steps
         # can be fitted rejects the plant, with its first step's reason.
-        out, failed = {}, {}
+        for key, reason in failed.items():
+            if not any(_side(k) == _side(key) for k in fitted):
+                raise PipelineError("plant", reason)
+        return [f"left out the {reason}" for reason in failed.values()]
+
+    if not fit_delay:
+        fits, failed = {}, {}
         for key, (label, t, y, u) in steps.items():
             try:
-                out[key] = fit_step(t, y, u, fit_delay=with_delay, theta_max=theta_max, Ts=Ts)
+                fits[key] = fit_step(t, y, u, fit_delay=False, theta_max=theta_max, Ts=Ts)
             except PlantIdentificationError as exc:
                 failed[key] = f"{label} ({exc.reason}): {exc}"
-        for key, reason in failed.items():
-            if not any(_side(k) == _side(key) for k in out):
-                raise PipelineError("plant", reason)
-        return out, [f"left out the {reason}" for reason in failed.values()]
+        notes = check_sides(fits, failed)
+        usable = _usable_fits(fits, steps, notes)
+        K, K_se = _combine_fits(usable.values(), "K")
+        tau, tau_se = _combine_fits(usable.values(), "tau")
+        result = PlantResult(K, tau, 0.0, K_se, tau_se, float("nan"), usable, tuple(notes),
+                             lag_sum_se=tau_se)
+        return _accepted(result, steps, max_rel_se, Ts)
 
-    fits, failed = fit_all(fit_delay)
-    notes = []
-    unresolved = [key for key, f in fits.items()
-                  if f.theta + f.tau <= SPLIT_FALLBACK_MAX
-                  and not _resolved(f, max_rel_se, Ts)] if fit_delay else []
-    if unresolved:
+    keys = list(steps)
+
+    def fit_shared(with_delay):
+        try:
+            joint = fit_steps([(t, y, u) for _, t, y, u in steps.values()],
+                              fit_delay=with_delay, theta_max=theta_max, Ts=Ts)
+        except PlantIdentificationError as exc:
+            what = "the steps' fit" if exc.step is None else steps[keys[exc.step]][0]
+            raise PipelineError("plant", f"{what} ({exc.reason}): {exc}") from None
+        fits = {keys[i]: f for i, f in zip(joint.fitted, joint.fits)}
+        notes = check_sides(fits, {keys[i]: f"{steps[keys[i]][0]} ({exc.reason}): {exc}"
+                                   for i, exc in joint.excluded})
+        K, K_se = joint.combined_gain()
+        f = joint.fits[0]
+        return PlantResult(K, f.tau, f.theta, K_se, f.tau_se, f.theta_se, fits, tuple(notes),
+                           lag_sum_se=joint.lag_sum_se)
+
+    result = fit_shared(True)
+    if result.theta + result.tau <= SPLIT_FALLBACK_MAX and not _resolved(result, max_rel_se, Ts):
         # The split of a short total lag into lag and delay is not identifiable (the lag at its
         # lower bound, or delay and lag trading off within their errors): describe the response
-        # by the lag alone, which fits it as well, and say so. One model for every step, so
-        # the combined lag is not a mix of lags with and without the delay taken out. Only for
-        # short totals: folding a long delay into the lag is the thesis's Chapter 4 failure, so
-        # there an unresolved split is rejected below.
-        lag, lag_failed = fit_all(False)
-        if all(_resolved(f, max_rel_se, Ts) for f in lag.values()):
-            failed = lag_failed
-            first = fits[unresolved[0]]
-            more = f" and {len(unresolved) - 1} more" if len(unresolved) > 1 else ""
-            lag_tau = _combine_fits(lag.values(), "tau")[0]
-            notes.append(f"{steps[unresolved[0]][0]}{more}: delay and lag not separable (delay "
-                         f"fit theta {first.theta:.3f} s, tau {first.tau:.4f} s); used the "
-                         f"lag-only fit for every step, tau {lag_tau:.3f} s")
-            fits = lag
-    notes.extend(failed)
-    usable = _usable_fits(fits, steps, notes)
-    K, K_se = _combine_fits(usable.values(), "K")
-    tau, tau_se = _combine_fits(usable.values(), "tau")
-    if all(f.model == "lag_delay" for f in usable.values()):
-        theta, theta_se = _combine_fits(usable.values(), "theta")
-    else:
-        theta, theta_se = 0.0, float("nan")
-    result = PlantResult(K, tau, theta, K_se, tau_se, theta_se, usable, tuple(notes))
-    for name, val, se in _uncertain(result, max_rel_se, Ts):
-        over = f" over {len(fits)} steps" if len(fits) > 1 else f" ({steps[next(iter(fits))][0]})"
+        # by the lag alone, which fits it as well, and say so. Only for short totals: folding a
+        # long delay into the lag is the thesis's Chapter 4 failure.
+        lag = fit_shared(False)
+        if _resolved(lag, max_rel_se, Ts):
+            result = replace(lag, notes=lag.notes + (
+                f"delay and lag not separable (delay fit theta {result.theta:.3f} s, tau "
+                f"{result.tau:.4f} s); used the lag-only fit, tau {lag.tau:.3f} s",))
+    return _accepted(result, steps, max_rel_se, Ts)
+
+
+def _accepted(result: PlantResult, steps: dict, max_rel_se: float, Ts: float) -> PlantResult:
+    """`result` if its estimates are resolved (`identify_plant`), else PipelineError."""
+    uncertain = _uncertain(result, max_rel_se, Ts)
+    if [name for name, _, _ in uncertain] == ["tau"] and math.isfinite(result.theta_se) \
+            and _sum_resolved(result, max_rel_se, Ts):
+        return replace(result, split_resolved=False, notes=result.notes + (
+            f"delay and lag not separated: theta {result.theta:.3f} s (standard error "
+            f"{result.theta_se:.3f} s) and tau {result.tau:.3f} s (standard error "
+            f"{result.tau_se:.3g} s) trade off; their sum {result.theta + result.tau:.3f} s "
+            f"(standard error {result.lag_sum_se:.3f} s) is resolved",))
+    for name, val, se in uncertain:
+        n = len(result.fits)
+        over = f" over {n} steps" if n > 1 else f" ({steps[next(iter(result.fits))][0]})"
+        if name == "tau" and math.isfinite(result.theta_se):
+            name, val, se = "theta + tau", result.theta + result.tau, result.lag_sum_se
         raise PipelineError("plant", f"{name} = {val:.4g} is too uncertain{over} (standard "
                             f"error {se:.3g}): more steps (step_experiment repeats) or a "
                             "larger u_step give the fit more signal against the noise")
@@ -671,6 +718,11 @@ def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_awa
     """
     if rule not in RULES:
         raise PipelineError("tuning", f"unknown rule {rule!r}; choose one of {RULES}")
+    if not plant.split_resolved and search is None:
+        raise PipelineError("tuning", f"the split of delay plus lag ({plant.theta:.3f} s + "
+                            f"{plant.tau:.3f} s) is unresolved and only the tuning search "
+                            "checks a tuning across it: run with the search, or more steps "
+                            "(step_experiment repeats) to resolve it")
     warnings = list(plant.notes)
     try:
         if rule == "thesis":
@@ -723,7 +775,8 @@ def search_model(deadband: DeadbandResult, plant: PlantResult, Ts: float,
 def _search(deadband, plant, tuning, rule, g, Ts, config, noise_sigma, runner) -> SearchResult:
     try:
         model = search_model(deadband, plant, Ts, noise_sigma)
-        unc = Uncertainty.from_fit(plant.K, plant.K_se, plant.theta_se)
+        unc = Uncertainty.from_fit(plant.K, plant.K_se, plant.theta_se,
+                                   lag_sum_se=plant.lag_sum_se)
         n = int(round(model.delay / Ts)) if rule != "thesis" else 0
         extra = {} if plant.gain_scales == (1.0, 1.0) else {"gain_scales": plant.gain_scales}
         return runner(model, tuning, delay_samples=n, g=g, uncertainty=unc, config=config,
@@ -774,11 +827,22 @@ def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig
                      step: StepConfig = StepConfig(), rule: str = "delay_aware",
                      fit_delay: bool = True, seed: Optional[int] = None,
                      g: float = 0.1, search: Optional[SearchConfig] = None) -> TuningReport:
-    """Run the whole standstill pipeline against a synthetic plant (valve normalised to 1).
+    """Run the whole standstill pipeline against a synthetic plant (valve normalised to 1):
+    `identify_standstill_offline`, then the rule (and the `search`) gives the controller
+    settings."""
+    deadband, plant_result = identify_standstill_offline(plant_config, ramp=ramp, step=step,
+                                                         fit_delay=fit_delay, seed=seed)
+    return tune(deadband, plant_result, rule=rule, g=g, Ts=plant_config.Ts, search=search)
+
+
+def identify_standstill_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig(),
+                                step: StepConfig = StepConfig(), fit_delay: bool = True,
+                                seed: Optional[int] = None):
+    """Run the experiments against a synthetic plant and identify it, as the tuner does.
 
     The ramp identifies the deadband, the steps (compensated with it) identify the plant, the
     ramp is re-fitted with the identified delay, the steps' flow lines refine the half-widths
-    (`identify_standstill`), and the rule gives the controller settings.
+    (`identify_standstill`). Returns ``(DeadbandResult, PlantResult)``.
     """
     if plant_config.v_max != 1.0:
         raise PipelineError("experiment", "identify_offline expects a normalised valve "
@@ -792,6 +856,5 @@ def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig
     step = StepConfig(**{**step.__dict__, "d_pos": deadband.start.d_pos,
                          "d_neg": deadband.start.d_neg})
     step_records = run_experiment(plant, StepExperiment(step), Ts=Ts)
-    deadband, plant_result = identify_standstill(ramp_records, step_records,
-                                                 fit_delay=fit_delay, Ts=Ts, deadband=deadband)
-    return tune(deadband, plant_result, rule=rule, g=g, Ts=Ts, search=search)
+    return identify_standstill(ramp_records, step_records, fit_delay=fit_delay, Ts=Ts,
+                               deadband=deadband)

@@ -11,16 +11,21 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from scipy import stats
 from scipy.optimize import least_squares, minimize_scalar
+
+from .detection import FALSE_ALARM
 
 __all__ = [
     "PlantIdentificationError",
     "StepFit",
+    "JointStepFit",
     "step_response",
     "fit_step",
+    "fit_steps",
 ]
 
 _REASONS = ("no_motion", "saturated", "too_short", "not_converged", "bad_input")
@@ -29,6 +34,8 @@ _REASONS = ("no_motion", "saturated", "too_short", "not_converged", "bad_input")
 MIN_SAMPLES = 20
 #: The active part after the delay must last at least this many fitted lags.
 MIN_SPAN_TAU = 1.0
+#: Largest transport delay the fits search by default [s].
+THETA_MAX = 0.5
 
 
 class PlantIdentificationError(ValueError):
@@ -39,6 +46,9 @@ class PlantIdentificationError(ValueError):
     reason : str
         One of ``"no_motion"``, ``"saturated"``, ``"too_short"``, ``"not_converged"``,
         ``"bad_input"``.
+    step : int or None
+        For `fit_steps`, the index of the step whose data the error is about (None: the
+        shared fit).
     """
 
     def __init__(self, reason: str, message: str) -> None:
@@ -46,6 +56,7 @@ class PlantIdentificationError(ValueError):
             raise ValueError(f"unknown reason {reason!r}")
         super().__init__(f"{reason}: {message}")
         self.reason = reason
+        self.step = None
 
 
 @dataclass(frozen=True)
@@ -92,6 +103,58 @@ class StepFit:
         return {k: (v if isinstance(v, str) else (int(v) if isinstance(v, (int, np.integer))
                                                   else float(v)))
                 for k, v in dataclasses.asdict(self).items()}
+
+
+@dataclass(frozen=True)
+class JointStepFit:
+    """Result of `fit_steps`: one lag (and delay) shared by every step, a gain per step.
+
+    Attributes
+    ----------
+    fits : tuple of StepFit
+        One per step fitted, in input order: its own gain ``K``, ``K_se``, ``rmse``, ``r2`` and
+        ``n_samples``; ``tau``, ``theta``, their standard errors and ``nfev`` are the shared
+        fit's, the same in every entry.
+    excluded : tuple of (int, PlantIdentificationError)
+        The steps left out (index into the input) and why: data no fit can use.
+    lag_sum_se : float
+        Standard error of ``theta + tau``, the offset of the ramp asymptote, which the steps pin
+        much better than its split into delay and lag (for the ``"lag"`` model, that of tau).
+    cov : ndarray
+        Covariance of ``(K_1, ..., K_n, tau[, theta])`` over the fitted steps.
+    rss, dof : float, int
+        Residual sum of squares and its degrees of freedom (samples less parameters).
+    creep : bool
+        True if the model includes each step's initial rate (a vehicle still creeping at the
+        onset, `fit_steps`).
+    """
+
+    fits: tuple
+    excluded: tuple
+    lag_sum_se: float
+    cov: np.ndarray = field(repr=False, compare=False)
+    rss: float = float("nan")
+    dof: int = 0
+    creep: bool = False
+
+    @property
+    def fitted(self) -> tuple:
+        """Input indices of `fits`."""
+        left_out = {i for i, _ in self.excluded}
+        return tuple(i for i in range(len(self.fits) + len(left_out)) if i not in left_out)
+
+    def combined_gain(self, positions=None) -> tuple:
+        """``(K, se)``: the inverse-variance weighted gain of `fits` at `positions` (default
+        all), its standard error from the covariance (the gains share the lag and delay, so
+        their errors are correlated)."""
+        idx = list(range(len(self.fits)) if positions is None else positions)
+        var = np.array([self.fits[i].K_se ** 2 for i in idx])
+        K = np.array([self.fits[i].K for i in idx])
+        if not (np.all(np.isfinite(var)) and np.all(var > 0)):
+            return float(np.mean(K)), float("nan")
+        w = (1.0 / var) / np.sum(1.0 / var)
+        v = float(w @ self.cov[np.ix_(idx, idx)] @ w)
+        return float(w @ K), (math.sqrt(v) if v >= 0 else float("nan"))
 
 
 def _shape(ts: np.ndarray, tau: float) -> np.ndarray:
@@ -185,8 +248,11 @@ def _check_saturated(t, y, direction, sigma, dt):
             "step, before the stop is reached")
 
 
-def _covariance_se(J: np.ndarray, rss: float, n: int, n_y0: float) -> np.ndarray:
-    p = J.shape[1]
+def _covariance(J: np.ndarray, rss: float, offsets) -> np.ndarray:
+    """Covariance ``s^2 (J^T J)^{-1}`` of the estimate, plus the noise of each subtracted
+    initial angle; `offsets` holds ``(rows, n_y0)`` per step (``n_y0 = 0``: given, exact).
+    NaN where ``J^T J`` is singular."""
+    n, p = J.shape
     s2 = rss / max(n - p, 1)
     JTJ = J.T @ J
     try:
@@ -194,13 +260,18 @@ def _covariance_se(J: np.ndarray, rss: float, n: int, n_y0: float) -> np.ndarray
             raise np.linalg.LinAlgError
         JTJ_inv = np.linalg.inv(JTJ)
     except np.linalg.LinAlgError:
-        return np.full(p, np.nan)
+        return np.full((p, p), np.nan)
     cov = s2 * JTJ_inv
-    if n_y0 > 0:
-        # An error in the subtracted initial angle shifts every sample alike; the model has no
-        # offset, so it moves the estimate by (J^T J)^{-1} J^T 1 per rad of y0 error.
-        g = JTJ_inv @ J.sum(axis=0)
-        cov = cov + np.outer(g, g) * s2 / n_y0
+    for rows, n_y0 in offsets:
+        if n_y0 > 0:
+            # An error in a step's initial angle shifts its samples alike; the model has no
+            # offset, so it moves the estimate by (J^T J)^{-1} J_rows^T 1 per rad of y0 error.
+            g = JTJ_inv @ J[rows].sum(axis=0)
+            cov = cov + np.outer(g, g) * s2 / n_y0
+    return cov
+
+
+def _standard_errors(cov: np.ndarray) -> np.ndarray:
     d = np.diag(cov)
     return np.where(d >= 0, np.sqrt(np.abs(d)), np.nan)
 
@@ -220,7 +291,7 @@ def _asymptote_guess(ts, y, u):
     return float(K0), float(min(tau0, 10.0 * span))
 
 
-def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float = 0.5,
+def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float = THETA_MAX,
              Ts: float | None = None, y0: float | None = None) -> StepFit:
     """Identify ``K`` and ``tau`` (and optionally the delay) from a step experiment.
 
@@ -277,6 +348,84 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
         ``saturated`` (the rate falls to about zero at the end: a stop was hit),
         ``not_converged`` (solver failure, or ``K <= 0`` / ``tau <= 0``).
     """
+    ts, ya, u, Ts, theta_max, n_y0, t, y, y0 = _active_part(t, y, u_step, Ts, theta_max, y0)
+    if fit_delay:
+        fit = _fit_lag_delay(t, y, u, Ts, theta_max, True) if n_y0 else \
+            _fit_lag_delay(t, y - y0, u, Ts, theta_max, False)
+    else:
+        fit = _fit_lag(ts, ya, u, n_y0)
+    _check_span(float(ts[-1]), fit)
+    return fit
+
+
+def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
+              Ts: float | None = None) -> JointStepFit:
+    """Identify one ``tau`` (and ``theta``) from several step experiments, a gain per step.
+
+    Minimises the sum of (3.17) over the steps,
+
+    .. math::
+
+        J = \\sum_j \\sum_{i} \\left[\\varphi_j(t_i) - y_{0,j}
+            - y(t_i; K_j, \\tau, \\theta)\\right]^2,
+
+    by the profile and refinement of `fit_step` (``fit_delay=True``; with ``False`` the delay
+    grid is only ``theta = 0``). This is the maximum-likelihood estimate for white sensor
+    noise of the plant the steps share; a combination of separate fits, weighted by their own
+    standard errors, leans toward the steps whose noise happened to make the lag look large (the
+    error of a lag estimate grows as the lag shrinks). Each step keeps its own gain: steps at
+    different currents pass different flow past a misestimated deadband.
+
+    Parameters
+    ----------
+    steps : sequence of (t, y, u_step)
+        Each as `fit_step` takes it.
+    fit_delay, theta_max, Ts
+        As in `fit_step`; ``Ts`` defaults to the first step's median sample interval.
+
+    Returns
+    -------
+    JointStepFit
+        Steps that fail the checks of `fit_step` before any fit are left out (`excluded`).
+
+    Raises
+    ------
+    PlantIdentificationError
+        The first step's error if no step can be used, else the shared fit's
+        (``not_converged``, ``too_short`` if even the longest step is shorter than one lag).
+    """
+    parts, excluded = [], []
+    for i, (t, y, u_step) in enumerate(steps):
+        try:
+            _, _, u, Ts, theta_max, _, t, y, _ = _active_part(t, y, u_step, Ts, theta_max, None)
+        except PlantIdentificationError as exc:
+            exc.step = i
+            excluded.append((i, exc))
+            continue
+        parts.append((t, y, u, True))
+    if not parts:
+        if excluded:
+            raise excluded[0][1]
+        raise PlantIdentificationError("bad_input", "no step to fit")
+    joint = _fit_creep_if_significant(parts, Ts, theta_max, fit_delay)
+    _check_span(max(float(ts[-1]) for ts, _, _, _ in parts), joint.fits[0])
+    return dataclasses.replace(joint, excluded=tuple(excluded))
+
+
+def _check_span(span: float, fit) -> None:
+    if fit.tau > 0 and span - fit.theta < MIN_SPAN_TAU * fit.tau:
+        raise PlantIdentificationError(
+            "too_short", f"the active part lasts {span - fit.theta:.3g} s after the delay, less "
+            f"than {MIN_SPAN_TAU:g} x the fitted tau={fit.tau:.3g} s: K and tau cannot be "
+            "separated; use a smaller step amplitude or a longer step")
+
+
+def _active_part(t, y, u_step, Ts, theta_max, y0):
+    """Check one step's data: ``(ts, y - y0, u, Ts, theta_max, n_y0)`` over ``t >= 0``, then
+    all of it, ``(t, y, y0)``.
+
+    Raises the `PlantIdentificationError` of `fit_step` for data no fit can use.
+    """
     t, y, u, Ts, theta_max, y0, n_y0 = _check_inputs(t, y, u_step, Ts, theta_max, y0)
     sigma = _noise_sigma(y)
     active = t >= 0.0
@@ -299,17 +448,7 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
             f"u_step={u:g}: the fit would need K < 0 (swapped valve or sensor sign?)")
     dt = float(np.median(np.diff(ts)))
     _check_saturated(ts, ya, math.copysign(1.0, u), sigma, dt)
-
-    if fit_delay:
-        fit = _fit_lag_delay(ts, ya, u, Ts, theta_max, n_y0)
-    else:
-        fit = _fit_lag(ts, ya, u, n_y0)
-    if fit.tau > 0 and ts[-1] - fit.theta < MIN_SPAN_TAU * fit.tau:
-        raise PlantIdentificationError(
-            "too_short", f"the active part lasts {ts[-1] - fit.theta:.3g} s after the delay, less "
-            f"than {MIN_SPAN_TAU:g} x the fitted tau={fit.tau:.3g} s: K and tau cannot be "
-            "separated; use a smaller step amplitude or a longer step")
-    return fit
+    return ts, ya, u, Ts, theta_max, n_y0, t, y, y0
 
 
 def _check_inputs(t, y, u_step, Ts, theta_max, y0):
@@ -355,7 +494,7 @@ def _finish(ts, y, u, K, tau, theta, J, nfev, model, n_y0):
     r = y - K * u * _shape(np.maximum(ts - theta, 0.0), tau)
     rss = float(r @ r)
     n = ts.size
-    se = _covariance_se(J, rss, n, n_y0)
+    se = _standard_errors(_covariance(J, rss, [(slice(None), n_y0)]))
     tss = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - rss / tss if tss > 0 else float("nan")
     theta_se = float(se[2]) if model == "lag_delay" else float("nan")
@@ -398,65 +537,186 @@ def _fit_lag(ts, y, u, n_y0):
     return _finish(ts, y, u, K, tau, 0.0, jac(res.x), res.nfev, "lag", n_y0)
 
 
-def _fit_lag_delay(ts, y, u, Ts, theta_max, n_y0):
-    span = float(ts[-1])
-    theta_hi = min(theta_max, span - 10.0 * float(np.median(np.diff(ts))))
-    if theta_hi < 0:
-        theta_hi = 0.0
-    thetas = np.arange(0.0, theta_hi + 0.5 * Ts, Ts)
-    thetas = thetas[thetas <= theta_hi + 1e-12]
-    tau_lo, tau_hi = 0.05 * Ts, 10.0 * span
+def _fit_lag_delay(t, y, u, Ts, theta_max, offset):
+    return _fit_creep_if_significant([(t, y, u, offset)], Ts, theta_max, True).fits[0]
+
+
+def _profile_reach(thetas: np.ndarray, profile: np.ndarray, theta: float, rss: float,
+                   s2: float) -> float:
+    """Largest distance from `theta` to where the profile RSS ``min over tau`` on the delay
+    grid rises `s2` above the optimum `rss` (one standard error for one parameter), the
+    crossing interpolated between grid points; at a grid end, the distance to the end."""
+    limit = rss + s2
+    reach = 0.0
+    for side in (-1, 1):
+        pts = thetas[thetas * side > theta * side]
+        vals = profile[thetas * side > theta * side]
+        if side < 0:
+            pts, vals = pts[::-1], vals[::-1]
+        prev_t, prev_c = theta, rss
+        edge = prev_t
+        for t_k, c_k in zip(pts, vals):
+            if c_k > limit:
+                frac = (limit - prev_c) / (c_k - prev_c) if c_k > prev_c else 0.0
+                edge = prev_t + min(max(frac, 0.0), 1.0) * (t_k - prev_t)
+                break
+            prev_t, prev_c, edge = t_k, max(c_k, rss), t_k
+        reach = max(reach, abs(edge - theta))
+    return float(reach)
+
+
+def _creep(t: np.ndarray, tau: float) -> np.ndarray:
+    """Angle change from a rate of 1 at ``t = 0`` decaying through the lag with zero input:
+    ``tau (1 - e^{-t/tau})`` for ``t >= 0``, continued by its tangent ``t`` before."""
+    return np.where(t >= 0.0, -tau * np.expm1(-np.maximum(t, 0.0) / tau), t)
+
+
+def _creep_dtau(t: np.ndarray, tau: float) -> np.ndarray:
+    tp = np.maximum(t, 0.0)
+    e = np.exp(-tp / tau)
+    return np.where(t >= 0.0, -np.expm1(-tp / tau) - (tp / tau) * e, 0.0)
+
+
+def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
+    """Least squares of the steps `parts` (``(t, y, u, offset)`` each: every sample, the
+    initial angle free where `offset`, else already subtracted) with one lag (and delay)
+    shared by all and, per step, a gain, an initial rate and the initial angle.
+
+    A vehicle still creeping at the onset (a long lag decays slowly after the return) would
+    otherwise read as an early response: the delay biased low by about the creep's fraction
+    of the step rate times the lag. The creep is the lag's zero-input response, so it costs
+    one linear parameter per step (`_creep`). The nonlinear ``(tau, theta)`` are found by the
+    grid profile of `fit_step` over the sum of the steps' residual sums of squares, the linear
+    ones projected out at each grid point, then refined jointly.
+    """
+    spans = [float(t[-1]) for t, _, _, _ in parts]
+    if with_theta:
+        theta_hi = max(0.0, min(min(theta_max, span - 10.0 * float(np.median(np.diff(t))))
+                                for (t, _, _, _), span in zip(parts, spans)))
+        thetas = np.arange(0.0, theta_hi + 0.5 * Ts, Ts)
+        thetas = thetas[thetas <= theta_hi + 1e-12]
+    else:
+        theta_hi, thetas = 0.0, np.zeros(1)
+    tau_lo, tau_hi = 0.05 * Ts, 10.0 * max(spans)
     log_taus = np.linspace(math.log(tau_lo), math.log(tau_hi), 48)
+
+    # Every step's samples in one array; per-step sums by reduceat.
+    T = np.concatenate([t for t, _, _, _ in parts])
+    Y = np.concatenate([y for _, y, _, _ in parts])
+    U = np.concatenate([np.full(t.size, u) for t, _, u, _ in parts])
+    starts = np.cumsum([0] + [t.size for t, _, _, _ in parts[:-1]])
+    free = np.array([off for _, _, _, off in parts], bool)
+    counts = np.array([t.size for t, _, _, _ in parts], float)
+    sum_y = np.add.reduceat(Y, starts)
+    sum_yy = np.add.reduceat(Y * Y, starts)
+
+    def linear_fit(C, G):
+        """Least squares of the linear parameters [y0, v0, K] per step for creep columns `C`
+        and step columns `G` (``(B, N)`` for B lags): ``(RSS summed over the steps (B,),
+        coefficients (B, steps, 3))``; y0 is held at 0 for a step whose angle is given."""
+        def per_step(X):
+            return np.add.reduceat(X, starts, axis=-1)
+        A = np.empty(C.shape[:-1] + (starts.size, 3, 3))
+        rhs = np.empty(C.shape[:-1] + (starts.size, 3))
+        sc, sg = per_step(C), per_step(G)
+        A[..., 0, 0] = counts
+        A[..., 0, 1] = A[..., 1, 0] = sc
+        A[..., 0, 2] = A[..., 2, 0] = sg
+        A[..., 1, 1] = per_step(C * C)
+        A[..., 1, 2] = A[..., 2, 1] = per_step(C * G)
+        A[..., 2, 2] = per_step(G * G)
+        rhs[..., 0] = sum_y
+        rhs[..., 1] = per_step(C * Y)
+        rhs[..., 2] = per_step(G * Y)
+        for col, used in ((0, free), (1, np.full(free.size, creep))):
+            if not used.all():      # a parameter held at zero
+                A[..., ~used, col, :] = 0.0
+                A[..., ~used, :, col] = 0.0
+                A[..., ~used, col, col] = 1.0
+                rhs[..., ~used, col] = 0.0
+        try:
+            coef = np.linalg.solve(A, rhs[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            coef = np.stack([np.linalg.lstsq(a, r, rcond=None)[0]
+                             for a, r in zip(A.reshape(-1, 3, 3), rhs.reshape(-1, 3))]
+                            ).reshape(rhs.shape)
+        rss = sum_yy - np.einsum("...i,...i->...", coef, rhs)
+        return rss.sum(axis=-1), coef
+
     taus = np.exp(log_taus)
-    yy = float(y @ y)
-
-    def vp_cost(G):
-        # Residual sum of squares after the optimal linear gain: ||y||^2 - <g,y>^2/<g,g>.
-        gg = np.einsum("...i,...i->...", G, G)
-        gy = G @ y
-        with np.errstate(divide="ignore", invalid="ignore"):
-            c = yy - np.where(gg > 0, gy * gy / gg, 0.0)
-        return c, np.where(gg > 0, gy / np.where(gg > 0, gg, 1.0), 0.0)
-
-    best = (np.inf, 0.0, 0.0, 0.0)
+    C_grid = np.stack([_creep(T, tau) for tau in taus])
+    best = (np.inf, 0.0, 0.0)
+    profile = []                        # least RSS over tau at each grid delay
     for theta in thetas:
-        tsd = np.maximum(ts - theta, 0.0)
-        G = u * (tsd[None, :] + taus[:, None] * np.expm1(-tsd[None, :] / taus[:, None]))
-        cost, _ = vp_cost(G)
+        Td = np.maximum(T - theta, 0.0)
+        cost, _ = linear_fit(C_grid, U * (Td[None, :] + taus[:, None]
+                                          * np.expm1(-Td[None, :] / taus[:, None])))
         i = int(np.argmin(cost))
         lo, hi = log_taus[max(i - 1, 0)], log_taus[min(i + 1, log_taus.size - 1)]
 
-        def prof(lt, tsd=tsd):
-            return float(vp_cost(u * _shape(tsd, math.exp(lt))[None, :])[0][0])
+        def prof(lt, Td=Td):
+            tau = math.exp(lt)
+            return float(linear_fit(_creep(T, tau), U * _shape(Td, tau))[0])
 
+        lt, c = log_taus[i], float(cost[i])
         if hi > lo:
             r = minimize_scalar(prof, bounds=(lo, hi), method="bounded",
                                 options={"xatol": 1e-6})
-            lt, c = float(r.x), float(r.fun)
-            if cost[i] < c:
-                lt, c = log_taus[i], float(cost[i])
-        else:
-            lt, c = log_taus[i], float(cost[i])
+            if float(r.fun) <= c:
+                lt, c = float(r.x), float(r.fun)
+        profile.append(c)
         if c < best[0]:
-            tau = math.exp(lt)
-            g = u * _shape(tsd, tau)
-            best = (c, float(g @ y / (g @ g)), tau, float(theta))
-    _, K0, tau0, theta0 = best
-    if not K0 > 0:
-        raise PlantIdentificationError(
-            "not_converged", f"the delay grid found no positive gain (best K={K0:.4g}); the angle "
-            "moves against the sign of u_step")
+            best = (c, math.exp(lt), float(theta))
+    _, tau0, theta0 = best
+    _, coef0 = linear_fit(_creep(T, tau0), U * _shape(np.maximum(T - theta0, 0.0), tau0))
+    # Parameters: per step [y0 (where free), v0 (with the creep), K], then tau[, theta].
+    layout, n_lin = [], 0
+    for off in free:
+        cols = {}
+        for name, used in (("y0", off), ("v0", creep), ("K", True)):
+            if used:
+                cols[name], n_lin = n_lin, n_lin + 1
+        layout.append(cols)
+    lin0 = [float(c[k]) for c, cols in zip(coef0, layout)
+            for k, name in enumerate(("y0", "v0", "K")) if name in cols]
+    rows, start = [], 0
+    for t, _, _, _ in parts:
+        rows.append(slice(start, start + t.size))
+        start += t.size
+
+    def split(p):
+        return p[n_lin], (p[n_lin + 1] if with_theta else 0.0)
 
     def resid(p):
-        K, tau, theta = p
-        return K * u * _shape(np.maximum(ts - theta, 0.0), tau) - y
+        tau, theta = split(p)
+        out = []
+        for (t, y, u, _), cols in zip(parts, layout):
+            model = p[cols["K"]] * u * _shape(np.maximum(t - theta, 0.0), tau) - y
+            if "v0" in cols:
+                model = model + p[cols["v0"]] * _creep(t, tau)
+            out.append(model + p[cols["y0"]] if "y0" in cols else model)
+        return np.concatenate(out)
 
     def jac(p):
-        return _jacobian(ts, p[0], p[1], p[2], u, True)
+        tau, theta = split(p)
+        J = np.zeros((start, p.size))
+        for (t, _, u, _), cols, rw in zip(parts, layout, rows):
+            d = _jacobian(t, p[cols["K"]], tau, theta, u, with_theta)
+            J[rw, cols["K"]] = d[:, 0]
+            J[rw, n_lin] = d[:, 1]
+            if with_theta:
+                J[rw, n_lin + 1] = d[:, 2]
+            if "y0" in cols:
+                J[rw, cols["y0"]] = 1.0
+            if "v0" in cols:
+                J[rw, cols["v0"]] = _creep(t, tau)
+                J[rw, n_lin] += p[cols["v0"]] * _creep_dtau(t, tau)
+        return J
 
-    lower = [-np.inf, tau_lo, 0.0]
-    upper = [np.inf, np.inf, max(theta_hi, 1e-12)]
-    x0 = [K0, min(max(tau0, tau_lo), 0.5 * tau_hi), min(theta0, upper[2])]
+    lower = [-np.inf] * n_lin + [tau_lo] + ([0.0] if with_theta else [])
+    upper = [np.inf] * n_lin + [np.inf] + ([max(theta_hi, 1e-12)] if with_theta else [])
+    x0 = lin0 + [min(max(tau0, tau_lo), 0.5 * tau_hi)] + \
+        ([min(theta0, upper[-1])] if with_theta else [])
     try:
         res = least_squares(resid, x0, jac=jac, method="trf", bounds=(lower, upper),
                             x_scale="jac")
@@ -465,6 +725,70 @@ def _fit_lag_delay(ts, y, u, Ts, theta_max, n_y0):
     if not res.success:
         raise PlantIdentificationError(
             "not_converged", f"delay refinement did not converge: {res.message}")
-    K, tau, theta = res.x
-    _physical(K, tau, "the delay fit")
-    return _finish(ts, y, u, K, tau, theta, jac(res.x), res.nfev, "lag_delay", n_y0)
+    tau, theta = split(res.x)
+    gains = [float(res.x[cols["K"]]) for cols in layout]
+    for k in gains:
+        _physical(k, tau, "the delay fit" if with_theta else "the lag fit")
+    J = jac(res.x)
+    r = resid(res.x)
+    rss = float(r @ r)
+    cov = _covariance(J, rss, [])
+    held = with_theta and tau < Ts
+    if held:
+        # A lag below one sample, where the data hardly depend on it (J^T J near singular, the
+        # curvature meaningless at the bound): the other estimates' errors with the lag held
+        # there; its own, and the split's, from the profile below.
+        keep = [j for j in range(res.x.size) if j != n_lin]
+        cov = np.full_like(cov, np.nan)
+        cov[np.ix_(keep, keep)] = _covariance(J[:, keep], rss, [])
+    se = _standard_errors(cov)
+    model = "lag_delay" if with_theta else "lag"
+    tau_se = float(se[n_lin])
+    theta_se = float(se[n_lin + 1]) if with_theta else float("nan")
+    if with_theta and held:
+        lag_sum_se = theta_se
+    elif with_theta:
+        var = cov[n_lin, n_lin] + cov[n_lin + 1, n_lin + 1] + 2.0 * cov[n_lin, n_lin + 1]
+        lag_sum_se = float(math.sqrt(var)) if var >= 0 else float("nan")
+    else:
+        lag_sum_se = tau_se
+    if with_theta:
+        # Where delay and lag trade off along a flat valley, the curvature at the optimum
+        # (and, with the lag held, the conditional error) understates how far the split can
+        # move: take the profile's reach where it is wider. The lag moves against the delay.
+        reach = _profile_reach(thetas, np.array(profile), theta, rss,
+                               rss / max(start - res.x.size, 1))
+        if not theta_se >= reach:
+            theta_se = reach
+        if held or tau_se < reach:
+            tau_se = reach
+    gain_index = [cols["K"] for cols in layout]
+    fits = []
+    for i, ((t, y, _, _), rw) in enumerate(zip(parts, rows)):
+        rss_i = float(r[rw] @ r[rw])
+        tss = float(np.sum((y - y.mean()) ** 2))
+        fits.append(StepFit(K=gains[i], tau=float(tau), theta=float(theta),
+                            K_se=float(se[gain_index[i]]), tau_se=tau_se, theta_se=theta_se,
+                            rmse=math.sqrt(rss_i / t.size),
+                            r2=1.0 - rss_i / tss if tss > 0 else float("nan"),
+                            n_samples=int(np.count_nonzero(t >= 0.0)), nfev=int(res.nfev),
+                            model=model))
+    keep = gain_index + list(range(n_lin, res.x.size))
+    return JointStepFit(tuple(fits), (), lag_sum_se, cov[np.ix_(keep, keep)], rss,
+                        int(start - res.x.size), creep)
+
+
+def _fit_creep_if_significant(parts, Ts, theta_max, with_theta) -> "JointStepFit":
+    """`_fit_shared` without the initial rates, or with them where they reduce the residuals
+    more than noise would (F test at `FALSE_ALARM`): a free rate per step costs precision on a
+    noisy record that no creep biases."""
+    plain = _fit_shared(parts, Ts, theta_max, with_theta, creep=False)
+    try:
+        crept = _fit_shared(parts, Ts, theta_max, with_theta, creep=True)
+    except PlantIdentificationError:
+        return plain
+    q = plain.dof - crept.dof
+    if not (q > 0 and crept.dof > 0 and crept.rss > 0):
+        return plain
+    F = (plain.rss - crept.rss) / q / (crept.rss / crept.dof)
+    return crept if F > stats.f.isf(FALSE_ALARM, q, crept.dof) else plain

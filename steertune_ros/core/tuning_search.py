@@ -34,6 +34,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from .plant import PlantConfig
+from .plant_id import THETA_MAX
 from .reference import sine_sweep
 from .simulate import batch_closed_loop
 from .tuning_rule import AdrcTuning, thesis_rule
@@ -153,7 +154,9 @@ class Uncertainty:
     ``K e^{-theta s}/(s (tau s + 1))``) much better than the split between delay and lag: on
     the 4.5.2 plant, with one step per direction, the split moves by up to 20 ms from seed to
     seed while the sum stays within 5 ms. The corners therefore move theta and tau against
-    each other by `theta` and their sum by `lag_sum`, instead of moving both the same way.
+    each other by `theta` (as far as the plant allows: `perturbed_plants`) and their sum by
+    `lag_sum`, instead of moving both the same way. Where the steps cannot split the sum at
+    all (a short lag behind a long delay under noise), `theta` spans the whole split.
 
     Attributes
     ----------
@@ -186,11 +189,12 @@ class Uncertainty:
 
     @classmethod
     def from_fit(cls, K: float, K_se: float, theta_se: float,
-                 floor: "Uncertainty" = None) -> "Uncertainty":
+                 floor: "Uncertainty" = None, lag_sum_se: float = float('nan')) -> "Uncertainty":
         """Three standard errors of the fit, but never less than `floor` (default the class).
 
         ``theta_se`` is the standard error of the delay, which is that of the split (the fit
-        trades theta against tau one for one); the sum keeps the floor's `lag_sum`.
+        trades theta against tau one for one); ``lag_sum_se`` that of ``theta + tau`` (NaN:
+        the floor's `lag_sum`).
         """
         floor = floor or cls()
 
@@ -198,7 +202,8 @@ class Uncertainty:
             return 3.0 * se / scale if math.isfinite(se) and se > 0 else 0.0
 
         return replace(floor, K_rel=min(0.5, max(floor.K_rel, three(K_se, K))),
-                       theta=min(0.2, max(floor.theta, three(theta_se))))
+                       lag_sum=min(THETA_MAX, max(floor.lag_sum, three(lag_sum_se))),
+                       theta=min(THETA_MAX, max(floor.theta, three(theta_se))))
 
 
 @dataclass(frozen=True)
@@ -279,7 +284,10 @@ def perturbed_plants(model: PlantConfig, unc: Uncertainty, seed: int) -> list:
     """
     K, tau, th = model.K, model.tau, model.delay
     dd, dK, ds = unc.deadband_rel, unc.K_rel, unc.lag_sum
-    dth = min(unc.theta, 0.8 * tau) if th > 0 else 0.0   # the split cannot remove the lag
+    # The split moves by `unc.theta` each way, as far as the plant allows: it cannot remove
+    # the lag (toward more delay), nor more delay than there is (toward more lag).
+    dth = min(unc.theta, 0.8 * tau) if th > 0 else 0.0
+    dth_lag = min(unc.theta, th)
     limit = 0.999 * model.v_max
 
     def plant(k, **kw):
@@ -295,7 +303,7 @@ def perturbed_plants(model: PlantConfig, unc: Uncertainty, seed: int) -> list:
         replace(model, seed=seed),
         plant(1),
         plant(2, K=K * (1 - dK), tau=tau - dth, delay=th + dth + ds),
-        plant(3, K=K * (1 + dK), tau=tau + dth, delay=max(0.0, th - dth - ds)),
+        plant(3, K=K * (1 + dK), tau=tau + dth_lag, delay=max(0.0, th - dth_lag - ds)),
         plant(4, deadband=1 - dd, tau=tau - dth, delay=th + dth),
         plant(5, deadband=1 + dd, K=K * (1 + dK)),
         plant(6, tau=tau - dth, delay=th + dth,

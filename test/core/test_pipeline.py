@@ -28,7 +28,7 @@ from steertune_ros.core.pipeline import (RAMP_DEADBAND_SE, RULES, DeadbandResult
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
 from steertune_ros.core.plant_id import StepFit, fit_step
 from steertune_ros.core.tuning_rule import thesis_rule
-from steertune_ros.core.tuning_search import SearchConfig
+from steertune_ros.core.tuning_search import SearchConfig, Uncertainty, perturbed_plants
 
 TS = 0.01
 SIGMA = 0.002
@@ -319,15 +319,57 @@ def test_no_hysteresis_reported_for_plant_without_it(name):
 
 # ------------------------------------------------------------------------------------- plant
 def test_plant_unresolved_short_split_uses_the_lag_only_fit():
-    """K = 0.145, tau = 0.05 s, no delay: the delay fit cannot split 0.05 s into lag and delay
-    (it puts the lag at its lower bound); the pipeline describes it by the lag alone."""
-    rep = identify_offline(PlantConfig(K=0.145, tau=0.05, d_pos=0.54, d_neg=0.54,
-                                       noise_sigma=SIGMA, seed=1), seed=1, rule="thesis")
+    """K = 0.145, tau = 0.03 s, no delay, noisy: even the steps together cannot split 0.03 s
+    into lag and delay; the pipeline describes the response by the lag alone."""
+    rep = identify_offline(PlantConfig(K=0.145, tau=0.03, d_pos=0.54, d_neg=0.54,
+                                       noise_sigma=3 * SIGMA, seed=1), seed=1, rule="thesis")
     assert rep.plant.notes and all("not separable" in n for n in rep.plant.notes)
     assert {f.model for f in rep.plant.fits.values()} == {"lag"}
-    assert rep.plant.theta == 0.0 and abs(rep.plant.tau - 0.05) < 0.01
+    assert rep.plant.theta == 0.0 and abs(rep.plant.tau - 0.03) < 0.01
     assert abs(rep.plant.K - 0.145) < 0.003
     assert set(rep.plant.notes) <= set(rep.warnings)
+
+
+def split_unresolved_steps(seed):
+    """Step records of a slow, noisy plant with a short lag behind a long delay: the steps pin
+    delay plus lag, not its split (K 0.06, lag 0.05 s, delay 0.2 s, noise 0.006 rad)."""
+    cfg = PlantConfig(K=0.06, tau=0.05, delay=0.2, d_pos=0.3, d_neg=0.3, noise_sigma=0.006,
+                      seed=seed)
+    plant = SteeringPlant(cfg)
+    plant.reset(seed=seed)
+    return cfg, run_experiment(plant, StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3)))
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_plant_unresolved_split_is_reported_and_its_range_checked(seed):
+    """The sum is resolved and the split is not: the plant is accepted with the split marked
+    unresolved, its errors covering the truth, and the search's corners spanning the truth;
+    the rule alone refuses it."""
+    cfg, recs = split_unresolved_steps(seed)
+    res = identify_plant(recs)
+    assert not res.split_resolved and "not separated" in res.notes[-1]
+    assert abs(res.theta + res.tau - (cfg.delay + cfg.tau)) < 3 * res.lag_sum_se
+    assert abs(res.theta - cfg.delay) < 3 * res.theta_se
+    assert res.tau_se > 0.25 * res.tau
+    unc = Uncertainty.from_fit(res.K, res.K_se, res.theta_se, lag_sum_se=res.lag_sum_se)
+    model = PlantConfig(K=res.K, tau=res.tau, delay=res.theta, d_pos=0.3, d_neg=0.3)
+    corners = perturbed_plants(model, unc, seed=0)
+    assert min(p.delay for p in corners) <= cfg.delay <= max(p.delay for p in corners)
+    db = DeadbandResult(Deadband(0.3, 0.3, 1.0), Deadband(0.3, 0.3, 1.0))
+    with pytest.raises(PipelineError, match="split of delay plus lag .* unresolved") as info:
+        tune(db, res)
+    assert info.value.stage == "tuning"
+
+
+def test_plant_unresolved_sum_is_rejected_by_name():
+    """A plant whose delay plus lag is not resolved either is rejected, naming the sum: the
+    same steps read by a sensor ten times as noisy."""
+    _, recs = split_unresolved_steps(0)
+    rng = np.random.default_rng(0)
+    for rec in recs:
+        rec.angle[:] = list(np.asarray(rec.angle) + rng.normal(0.0, 0.06, len(rec.angle)))
+    with pytest.raises(PipelineError, match=r"theta \+ tau = .* too uncertain over 8 steps"):
+        identify_plant(recs)
 
 
 def test_plant_rejects_uncertain_fit():
@@ -367,26 +409,37 @@ def two_noise_levels():
     return out
 
 
-def assert_inverse_variance(res, name):
-    """`res.<name>` and its standard error are the inverse-variance combination of the fits;
-    return the fits' values and standard errors."""
-    v = np.array([getattr(f, name) for f in res.fits.values()])
-    se = np.array([getattr(f, name + "_se") for f in res.fits.values()])
+def assert_shared_fit(res):
+    """Every step carries the plant's one lag and delay; `res.K` is the inverse-variance
+    combination of the steps' gains. Return the steps' gains and standard errors."""
+    for f in res.fits.values():
+        assert (f.tau, f.theta, f.tau_se, f.theta_se) == (res.tau, res.theta, res.tau_se,
+                                                          res.theta_se)
+    v = np.array([f.K for f in res.fits.values()])
+    se = np.array([f.K_se for f in res.fits.values()])
     w = 1.0 / se ** 2
-    np.testing.assert_allclose(getattr(res, name), np.sum(w * v) / np.sum(w), rtol=1e-12)
-    np.testing.assert_allclose(getattr(res, name + "_se"), np.sqrt(1.0 / np.sum(w)), rtol=1e-12)
+    np.testing.assert_allclose(res.K, np.sum(w * v) / np.sum(w), rtol=1e-12)
     return v, se
 
 
 def test_plant_inverse_variance_combination():
     res = identify_plant(two_noise_levels(), max_rel_se=0.5)  # the noisy side is loose
     assert set(res.fits) == {"pos", "neg"}
-    for name in ("K", "tau", "theta"):
-        v, se = assert_inverse_variance(res, name)
-        # The combined estimate leans toward the quieter (+1) direction.
-        assert abs(getattr(res, name) - v[0]) < abs(getattr(res, name) - v[1])
-        assert getattr(res, name + "_se") < se.min()
+    v, se = assert_shared_fit(res)
+    # The combined gain leans toward the quieter (+1) direction and is tighter than either.
+    assert abs(res.K - v[0]) < abs(res.K - v[1])
+    assert res.K_se < se.min()
     assert res.fits["pos"].K_se < res.fits["neg"].K_se
+
+
+def test_plant_combined_gain_error_counts_the_shared_lag():
+    """The steps' gains share one lag, so their errors are correlated: the combined gain's
+    standard error is that of the weighted mean under the joint covariance, at least the
+    independent-errors value here (the lag moves every gain the same way)."""
+    res = identify_plant(records("thesis", "step"))
+    _, se = assert_shared_fit(res)
+    independent = math.sqrt(1.0 / np.sum(1.0 / se ** 2))
+    assert res.K_se >= independent
 
 
 def test_plant_single_direction_is_that_fit():
@@ -399,12 +452,11 @@ def test_plant_single_direction_is_that_fit():
 
 
 def test_plant_repeated_steps_combine_every_step():
-    """Four steps per direction (the default): eight fits, keyed by direction and repeat, all
-    in the inverse-variance combination, which is tighter than any one of them."""
+    """Four steps per direction (the default): eight steps in one fit, keyed by direction and
+    repeat, whose delay is tighter than that of one step per direction."""
     res = identify_plant(records("thesis", "step"))
     assert list(res.fits) == ["pos", "neg", "pos_2", "neg_2", "pos_3", "neg_3", "pos_4", "neg_4"]
-    for name in ("K", "tau", "theta"):
-        assert_inverse_variance(res, name)
+    assert_shared_fit(res)
     single = identify_plant(records("thesis", "step", repeats=1))
     assert res.theta_se < 0.7 * single.theta_se
 
@@ -414,9 +466,9 @@ def test_plant_combined_uncertainty_rejects_the_plant():
         identify_plant(records("thesis", "step"), max_rel_se=1e-4)
 
 
-def test_plant_mixed_split_uses_one_model_for_every_step():
-    """A short total lag whose split only some steps resolve: every step gets the lag-only
-    fit (no combined tau mixing lags with and without the delay taken out)."""
+def test_plant_split_no_step_resolves_alone_is_resolved_by_all():
+    """A short total lag whose split only some steps resolve alone: one lag and one delay
+    fitted to all steps together resolve it."""
     pc = PlantConfig(K=0.145, tau=0.05, d_pos=0.54, d_neg=0.54, noise_sigma=SIGMA, seed=2)
     plant = SteeringPlant(pc)
     plant.reset(seed=2)
@@ -425,9 +477,9 @@ def test_plant_mixed_split_uses_one_model_for_every_step():
     resolved = [f.tau_se <= max(0.25 * f.tau, 2 * TS) for f in alone]
     assert 0 < resolved.count(False) < len(resolved)   # this seed: some steps do not split
     res = identify_plant(recs)
-    assert {f.model for f in res.fits.values()} == {"lag"}
-    assert res.theta == 0.0 and math.isnan(res.theta_se)
-    assert len(res.notes) == 1 and "every step" in res.notes[0]
+    assert {f.model for f in res.fits.values()} == {"lag_delay"} and res.split_resolved
+    assert abs(res.theta + res.tau - 0.05) < 3 * res.lag_sum_se
+    assert not res.notes
 
 
 def thesis_steps_with_wrong_deadband(d_hat=0.53, seed=4):
@@ -766,6 +818,17 @@ def test_slow_plant_with_a_small_delay_is_not_biased_low():
     for seed in range(3):
         plant = identify_offline(cfg, seed=seed).plant
         assert abs(plant.theta - cfg.delay) <= 3 * plant.theta_se, (seed, plant.theta)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_long_lag_quiet_sensor_delay_is_not_biased_by_creep(seed):
+    """A lag of 1.3 s and a quiet sensor: the delay's standard error is ~2 ms, and a drift of
+    1 % of the step rate left at the onset would shift it by ~13 ms; the fit takes the creep
+    in (`plant_id.fit_steps`)."""
+    cfg = PlantConfig(K=0.12, tau=1.3, delay=0.09, d_pos=0.2, d_neg=0.2, noise_sigma=0.0007)
+    plant = identify_offline(cfg, seed=seed).plant
+    assert plant.theta_se < 0.004
+    assert abs(plant.theta - cfg.delay) <= 2 * plant.theta_se, (plant.theta, plant.theta_se)
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -8,6 +8,7 @@ from scipy.integrate import solve_ivp
 
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
 from steertune_ros.core.plant_id import (PlantIdentificationError, StepFit, _jacobian, fit_step,
+                                         fit_steps,
                                          step_response)
 
 TS = 0.01
@@ -264,3 +265,115 @@ def test_bad_options():
     assert reason(t, y, 0.5, Ts=0.0) == "bad_input"
     assert reason(t, y, 0.5, theta_max=-1.0, fit_delay=True) == "bad_input"
     assert reason(t, y, 0.5, y0=float("nan")) == "bad_input"
+
+
+# ------------------------------------------------------------------------- several steps at once
+def shared_plant_steps(seed, sigma, K=0.06, tau=0.05, delay=0.2, n=8, T=2.5):
+    """`n` steps of one plant, alternating sign, gains differing by 10 % from step to step."""
+    steps = []
+    for i in range(n):
+        u = (0.8 if i % 2 == 0 else -0.6)
+        k = K * (1.0 + 0.1 * (i % 3))
+        t, y = step_experiment(k, tau, sigma, 100 * seed + i, u, T, delay=delay, n_pre=50)
+        steps.append((t, y, u))
+    return steps
+
+
+def test_fit_steps_noise_free_is_exact_with_a_gain_per_step():
+    steps = shared_plant_steps(0, 0.0, n=4)
+    joint = fit_steps(steps, Ts=TS)
+    np.testing.assert_allclose([joint.fits[0].tau, joint.fits[0].theta], [0.05, 0.2],
+                               rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose([f.K for f in joint.fits],
+                               [0.06 * (1.0 + 0.1 * (i % 3)) for i in range(4)], rtol=1e-6)
+    assert joint.fitted == (0, 1, 2, 3) and joint.excluded == ()
+
+
+def test_fit_steps_of_one_step_is_fit_step():
+    (t, y, u), = shared_plant_steps(3, 0.002, n=1)
+    one = fit_steps([(t, y, u)], Ts=TS).fits[0]
+    assert one == fit_step(t, y, u, fit_delay=True, Ts=TS)
+
+
+def test_fit_steps_leaves_out_a_step_without_motion():
+    steps = shared_plant_steps(1, 0.002, n=3)
+    t, y, _ = steps[1]
+    flat = (t, np.random.default_rng(0).normal(0.0, 0.002, t.size), -0.6)
+    joint = fit_steps([steps[0], flat, steps[2]], Ts=TS)
+    assert joint.fitted == (0, 2) and len(joint.fits) == 2
+    (index, exc), = joint.excluded
+    assert index == 1 and exc.step == 1 and exc.reason == "no_motion"
+    with pytest.raises(PlantIdentificationError, match="no_motion") as info:
+        fit_steps([flat], Ts=TS)
+    assert info.value.step == 0
+
+
+def test_fit_steps_is_unbiased_where_separate_fits_combined_are_not():
+    """A short lag behind a long delay under noise: the split is poorly determined in each
+    step, and a lag estimate's error grows as the lag shrinks, so weighting separate fits by
+    their own errors leans toward lags that came out large. Over 20 seeds the shared fit's
+    mean lag error is within two standard errors of the mean, the combination's is not; the
+    shared fit's delay error stays within three of its own standard errors."""
+    joint_err, combined_err = [], []
+    for seed in range(20):
+        steps = shared_plant_steps(seed, 0.006)
+        joint = fit_steps(steps, Ts=TS).fits[0]
+        assert abs(joint.theta - 0.2) < 3 * joint.theta_se
+        joint_err.append(joint.tau - 0.05)
+        alone = [fit_step(t, y, u, fit_delay=True, Ts=TS) for t, y, u in steps]
+        w = np.array([1.0 / f.tau_se ** 2 for f in alone])
+        combined_err.append(float(np.sum(w * [f.tau for f in alone]) / np.sum(w)) - 0.05)
+    joint_err, combined_err = np.array(joint_err), np.array(combined_err)
+    assert abs(joint_err.mean()) < 2.0 * joint_err.std() / math.sqrt(joint_err.size)
+    assert combined_err.mean() > 2.5 * combined_err.std() / math.sqrt(combined_err.size)
+
+
+def test_fit_steps_split_error_spans_the_flat_valley():
+    """Where delay and lag trade off, the shared fit's delay error is at least the reach of
+    the profile RSS (over the delay grid) one noise variance above the optimum."""
+    steps = shared_plant_steps(2, 0.006)
+    joint = fit_steps(steps, Ts=TS)
+    f = joint.fits[0]
+    # The profile recomputed independently: at each grid delay the best lag by a fine grid.
+    thetas = np.arange(0.0, 0.31, TS)
+    taus = np.exp(np.linspace(math.log(5e-4), math.log(1.0), 400))
+    n = sum(int(np.count_nonzero(t >= 0)) for t, _, _ in steps)
+    rss_min, prof = None, []
+    for th in thetas:
+        best = np.inf
+        for tau in taus:
+            rss = 0.0
+            for t, y, u in steps:
+                a = t >= 0
+                g = step_response(t[a], 1.0, tau, u, th)
+                ya = y[a] - np.mean(y[t <= 0])
+                rss += float(ya @ ya - (g @ ya) ** 2 / (g @ g))
+            best = min(best, rss)
+        prof.append(best)
+    prof = np.array(prof)
+    rss_min = prof.min()
+    s2 = rss_min / (n - len(steps) - 2)
+    inside = thetas[prof <= rss_min + s2]
+    reach = max(f.theta - inside.min(), inside.max() - f.theta)
+    assert f.theta_se >= 0.9 * reach
+    assert f.tau_se >= 0.9 * reach
+
+
+def creeping_step(v0, seed, K=0.1, tau=1.2, theta=0.1, u=0.8, sigma=0.0005):
+    """A step taken while the angle still creeps at `v0` [rad/s], decaying through the lag:
+    the exact response ``y0 + v0 tau (1 - e^{-t/tau}) + step_response``, zero input before."""
+    t = np.arange(-50, 400) * TS
+    y = 0.2 + v0 * tau * -np.expm1(-t / tau) + step_response(t, K, tau, u, theta)
+    return t, y + np.random.default_rng(seed).normal(0.0, sigma, t.size), u
+
+
+def test_fit_steps_takes_in_a_creep_at_the_onset():
+    """A creep of 1 % of the step rate would bias the delay ~12 ms low; the fit includes each
+    step's initial rate where it is significant, and not where there is none."""
+    steps = [creeping_step(0.0008, seed) for seed in range(4)]
+    joint = fit_steps(steps, Ts=TS)
+    f = joint.fits[0]
+    assert joint.creep and abs(f.theta - 0.1) < max(3 * f.theta_se, 0.002)
+    assert abs(f.K - 0.1) < 3 * f.K_se
+    still = fit_steps([creeping_step(0.0, seed) for seed in range(4)], Ts=TS)
+    assert not still.creep and abs(still.fits[0].theta - 0.1) < 3 * still.fits[0].theta_se

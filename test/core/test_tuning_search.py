@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from steertune_ros.core.plant import PlantConfig
+from steertune_ros.core.plant_id import THETA_MAX
 from steertune_ros.core.reference import sine_sweep
 from steertune_ros.core.simulate import batch_closed_loop
 from steertune_ros.core.tuning_rule import AdrcTuning, delay_aware_rule, thesis_rule
@@ -138,8 +139,21 @@ def test_perturbed_plants_move_split_against_sum():
 def test_uncertainty_from_fit_uses_three_standard_errors_with_floor():
     u = Uncertainty.from_fit(K=0.145, K_se=0.0002, theta_se=0.009)
     assert u.theta == pytest.approx(0.027) and u.K_rel == Uncertainty().K_rel
-    u = Uncertainty.from_fit(K=0.145, K_se=0.01, theta_se=float("nan"))
+    assert u.lag_sum == Uncertainty().lag_sum
+    u = Uncertainty.from_fit(K=0.145, K_se=0.01, theta_se=float("nan"), lag_sum_se=0.005)
     assert u.K_rel == pytest.approx(0.03 / 0.145) and u.theta == Uncertainty().theta
+    assert u.lag_sum == pytest.approx(0.015)
+    assert Uncertainty.from_fit(K=0.145, K_se=0.0, theta_se=3.0).theta == THETA_MAX
+
+
+def test_perturbed_plants_move_a_wide_split_as_far_as_the_plant_allows():
+    """A split error larger than the lag and than the delay: toward more delay the lag keeps a
+    fifth of itself; toward more lag the delay goes to zero, the sum kept short by lag_sum."""
+    model = dataclasses.replace(MODEL, tau=0.05, delay=0.1)
+    unc = Uncertainty(theta=0.3, lag_sum=0.01)
+    _, _, slow, fast, *_ = perturbed_plants(model, unc, seed=0)
+    assert slow.tau == pytest.approx(0.2 * 0.05) and slow.delay == pytest.approx(0.1 + 0.04 + 0.01)
+    assert fast.delay == 0.0 and fast.tau == pytest.approx(0.05 + 0.1)
 
 
 @pytest.mark.parametrize("kwargs, match", [
