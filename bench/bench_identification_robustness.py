@@ -4,8 +4,9 @@ Run: ``python bench/bench_identification_robustness.py [--plants 200] [--seeds 5
 [--nrmse-runs 40] [--jobs 2]``. Prints tables; not part of the test suite.
 
 Every (plant, seed) runs the standstill pipeline exactly as the tuner does
-(`pipeline.identify_offline` with the default experiments and rule): ramp, steps,
-identification, tuning. The plant family is drawn from a fixed seed:
+(`pipeline.identify_standstill_offline` and `tune` with the default experiments and rule):
+ramp, steps, identification, tuning (with the search where the NRMSE is measured or the plant's
+delay/lag split is unresolved, which only the search tunes). The plant family is drawn from a fixed seed:
 
 ========================  ====================================================
 K                         0.05-0.5 rad/s, log-uniform
@@ -40,8 +41,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from steertune_ros.core.deadband import Deadband  # noqa: E402
 from steertune_ros.core.pipeline import (DeadbandResult, PipelineError,  # noqa: E402
-                                         PlantResult, TuningReport, identify_offline,
-                                         significant_delay, tune)
+                                         PlantResult, TuningReport,
+                                         identify_standstill_offline, significant_delay,
+                                         tune)
 from steertune_ros.core.plant import PlantConfig  # noqa: E402
 from steertune_ros.core.reference import sine_sweep  # noqa: E402
 from steertune_ros.core.simulate import batch_closed_loop  # noqa: E402
@@ -107,18 +109,23 @@ def run(job):
     """One (plant, seed): identification errors, or the failure reason."""
     index, plant, seed, with_nrmse = job
     t0 = time.perf_counter()
-    search = SearchConfig() if with_nrmse else None
     try:
-        report = identify_offline(plant, seed=seed, search=search)
+        db, pl = identify_standstill_offline(plant, seed=seed)
+        # The tuner runs the search; here it runs where its result is measured, and where the
+        # plant needs it (an unresolved delay/lag split is only tuned by the search).
+        search = SearchConfig() if with_nrmse or not pl.split_resolved else None
+        report = tune(db, pl, search=search, Ts=plant.Ts)
     except PipelineError as exc:
         return {"index": index, "seed": seed, "ok": False, "reason": str(exc),
                 "wall": time.perf_counter() - t0}
-    db, pl = report.deadband, report.plant
     k_side = {side: k for side, (k, _) in pl.K_by_side.items()}
     out = {"index": index, "seed": seed, "ok": True, "wall": time.perf_counter() - t0,
            "tau": pl.tau / plant.tau - 1.0,
            "theta": significant_delay(pl, TS) - plant.delay,
            "d_pos": db.start.d_pos - plant.d_pos, "d_neg": db.start.d_neg - plant.d_neg,
+           "tau_z": z_score(pl.tau - plant.tau, pl.tau_se),
+           "theta_z": z_score(pl.theta - plant.delay, pl.theta_se),
+           "split_resolved": pl.split_resolved,
            "hyst_true": plant.d_stop_pos is not None, "hyst_found": db.hysteresis,
            "warnings": list(report.warnings)}
     if len(k_side) == 2:
@@ -135,6 +142,11 @@ def run(job):
         out.update(nrmse_ident=ident["nrmse"], nrmse_true=best["nrmse"],
                    hfr_ident=ident["hfr"], sat_ident=ident["saturation"])
     return out
+
+
+def z_score(error: float, se: float) -> float:
+    """`error` in units of its standard error `se` (NaN without one)."""
+    return error / se if math.isfinite(se) and se > 0 else math.nan
 
 
 def percentiles(values, scale=1.0):
@@ -157,8 +169,13 @@ def main(argv=None) -> int:
     jobs = [(args.first + i, p, s, i < args.nrmse_runs and s == 0)
             for i, p in enumerate(plants) for s in range(args.seeds)]
     t0 = time.perf_counter()
+    results = []
     with multiprocessing.get_context("fork").Pool(args.jobs) as pool:
-        results = pool.map(run, jobs, chunksize=1)
+        for r in pool.imap(run, jobs, chunksize=1):
+            results.append(r)
+            if len(results) % max(1, len(jobs) // 10) == 0:
+                print(f"  {len(results)} of {len(jobs)} runs done, "
+                      f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     wall = time.perf_counter() - t0
     ok = [r for r in results if r["ok"]]
     print(f"{len(ok)} of {len(results)} (plant, seed) identified and tuned "
@@ -180,6 +197,14 @@ def main(argv=None) -> int:
                               ("d_neg", "d- [V_max]", 1), ("stop_pos", "stop+ [V_max]", 1),
                               ("stop_neg", "stop- [V_max]", 1)):
         print(f"| {label} | {percentiles([r[key] for r in ok if key in r], scale)} |")
+    resolved = [r for r in ok if r["split_resolved"]]
+    print(f"\ndelay/lag split unresolved (sum resolved; tuned by the search over the split) on "
+          f"{len(ok) - len(resolved)} of {len(ok)} runs; among the {len(resolved)} others: "
+          f"tau [%] {percentiles([r['tau'] for r in resolved], 100)}, theta [ms] "
+          f"{percentiles([r['theta'] for r in resolved], 1000)}")
+    print("error / own standard error (p50 / p95 / max): tau "
+          f"{percentiles([r['tau_z'] for r in ok if math.isfinite(r['tau_z'])])}, theta "
+          f"{percentiles([r['theta_z'] for r in ok if math.isfinite(r['theta_z'])])}")
     no_hyst = [r for r in ok if not r["hyst_true"]]
     false_h = sum(r["hyst_found"] for r in no_hyst)
     with_h = [r for r in ok if r["hyst_true"]]
