@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.9499394592117373
-    deadband_neg: 0.40985463978728914
-    deadband_pos: 0.5289021103044717
-    deadband_stop_neg: 0.40985463978728914
-    deadband_stop_pos: 0.5289021103044717
+    b0: 0.9501971811118792
+    deadband_neg: 0.4105337429552898
+    deadband_pos: 0.5284839750181303
+    deadband_stop_neg: 0.4105337429552898
+    deadband_stop_pos: 0.5284839750181303
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

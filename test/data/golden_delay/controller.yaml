@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.28943210810535497
+    b0: 0.2895522900161233
     deadband_neg: 0.593835
     deadband_pos: 0.593835
-    deadband_stop_neg: 0.5482737589947938
-    deadband_stop_pos: 0.5500531339178623
+    deadband_stop_neg: 0.5490928200006928
+    deadband_stop_pos: 0.5498689381907559
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

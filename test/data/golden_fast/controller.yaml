@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.4138042366409648
-    deadband_neg: 0.4737472064651352
-    deadband_pos: 0.4737652925281059
-    deadband_stop_neg: 0.4737472064651352
-    deadband_stop_pos: 0.4737652925281059
+    b0: 0.41400852435048424
+    deadband_neg: 0.4747618585753048
+    deadband_pos: 0.47384597470817563
+    deadband_stop_neg: 0.4747618585753048
+    deadband_stop_pos: 0.47384597470817563
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
