@@ -53,10 +53,13 @@ def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     errlog = open(tmp_path.parent / f"{tmp_path.name}.stderr", "w+")
     line, validation = PHASES[phase]
+    # A suite started in the background inherits SIGINT ignored, and so would the child:
+    # give it the default disposition a user's terminal gives it.
     proc = subprocess.Popen(
         [sys.executable, "-m", "steertune_ros.autotune", "--output-dir", str(tmp_path),
          "--validation-duration", validation],
-        stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT)
+        stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _read_until(proc, line, 600.0)   # the valve is being driven now (wall time: a bound
         # for a loaded machine, not a measure)
