@@ -74,7 +74,9 @@ class StepFit:
         pre-step samples, none when the caller passes `y0`), which shifts every sample alike and
         otherwise dominates the error of tau. ``theta_se`` is NaN for the ``"lag"`` model; the step
         response is continuously differentiable in theta, so the same formula holds for the delay.
-        NaN where ``J^T J`` is singular.
+        NaN where ``J^T J`` is singular. For the ``"lag_delay"`` model (`fit_steps`) the initial
+        angle is a fitted parameter instead, and ``theta_se`` (and ``tau_se``) are at least the
+        reach of the profile over the delay grid.
     rmse, r2 : float
         Root-mean-square residual [rad] and coefficient of determination.
     n_samples : int
@@ -314,7 +316,9 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
     bounded 1-D minimisation in ``log tau``. The best grid point starts a joint bounded
     trust-region-reflective refinement (``least_squares(method="trf")``, ``theta`` in
     ``[0, theta_max]``, ``tau >= 0.05 Ts``). The global grid keeps the fit off the local minima a
-    noisy or slightly tilted trace can create.
+    noisy or slightly tilted trace can create. This is `fit_steps` of one step: the samples at
+    ``t <= 0`` enter the fit, with the initial angle (unless `y0` is given) and, where
+    significant, the initial rate as further linear parameters.
 
     Parameters
     ----------
