@@ -145,17 +145,16 @@ class JointStepFit:
         left_out = {i for i, _ in self.excluded}
         return tuple(i for i in range(len(self.fits) + len(left_out)) if i not in left_out)
 
-    def combined_gain(self, positions=None) -> tuple:
-        """``(K, se)``: the inverse-variance weighted gain of `fits` at `positions` (default
-        all), its standard error from the covariance (the gains share the lag and delay, so
-        their errors are correlated)."""
-        idx = list(range(len(self.fits)) if positions is None else positions)
-        var = np.array([self.fits[i].K_se ** 2 for i in idx])
-        K = np.array([self.fits[i].K for i in idx])
+    def combined_gain(self) -> tuple:
+        """``(K, se)``: the inverse-variance weighted gain of `fits`, its standard error from
+        the covariance (the gains share the lag and delay, so their errors are correlated)."""
+        n = len(self.fits)
+        var = np.array([f.K_se ** 2 for f in self.fits])
+        K = np.array([f.K for f in self.fits])
         if not (np.all(np.isfinite(var)) and np.all(var > 0)):
             return float(np.mean(K)), float("nan")
         w = (1.0 / var) / np.sum(1.0 / var)
-        v = float(w @ self.cov[np.ix_(idx, idx)] @ w)
+        v = float(w @ self.cov[:n, :n] @ w)
         return float(w @ K), (math.sqrt(v) if v >= 0 else float("nan"))
 
 
@@ -250,10 +249,10 @@ def _check_saturated(t, y, direction, sigma, dt):
             "step, before the stop is reached")
 
 
-def _covariance(J: np.ndarray, rss: float, offsets) -> np.ndarray:
-    """Covariance ``s^2 (J^T J)^{-1}`` of the estimate, plus the noise of each subtracted
-    initial angle; `offsets` holds ``(rows, n_y0)`` per step (``n_y0 = 0``: given, exact).
-    NaN where ``J^T J`` is singular."""
+def _covariance(J: np.ndarray, rss: float, n_y0: int = 0) -> np.ndarray:
+    """Covariance ``s^2 (J^T J)^{-1}`` of the estimate, plus the noise of a subtracted initial
+    angle, the mean of `n_y0` samples (0: given, exact, or fitted). NaN where ``J^T J`` is
+    singular."""
     n, p = J.shape
     s2 = rss / max(n - p, 1)
     JTJ = J.T @ J
@@ -264,12 +263,11 @@ def _covariance(J: np.ndarray, rss: float, offsets) -> np.ndarray:
     except np.linalg.LinAlgError:
         return np.full((p, p), np.nan)
     cov = s2 * JTJ_inv
-    for rows, n_y0 in offsets:
-        if n_y0 > 0:
-            # An error in a step's initial angle shifts its samples alike; the model has no
-            # offset, so it moves the estimate by (J^T J)^{-1} J_rows^T 1 per rad of y0 error.
-            g = JTJ_inv @ J[rows].sum(axis=0)
-            cov = cov + np.outer(g, g) * s2 / n_y0
+    if n_y0 > 0:
+        # An error in the subtracted initial angle shifts every sample alike; the model has no
+        # offset, so it moves the estimate by (J^T J)^{-1} J^T 1 per rad of y0 error.
+        g = JTJ_inv @ J.sum(axis=0)
+        cov = cov + np.outer(g, g) * s2 / n_y0
     return cov
 
 
@@ -498,7 +496,7 @@ def _finish(ts, y, u, K, tau, theta, J, nfev, model, n_y0):
     r = y - K * u * _shape(np.maximum(ts - theta, 0.0), tau)
     rss = float(r @ r)
     n = ts.size
-    se = _standard_errors(_covariance(J, rss, [(slice(None), n_y0)]))
+    se = _standard_errors(_covariance(J, rss, n_y0))
     tss = float(np.sum((y - y.mean()) ** 2))
     r2 = 1.0 - rss / tss if tss > 0 else float("nan")
     theta_se = float(se[2]) if model == "lag_delay" else float("nan")
@@ -620,8 +618,9 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
         coefficients (B, steps, 3))``; y0 is held at 0 for a step whose angle is given."""
         def per_step(X):
             return np.add.reduceat(X, starts, axis=-1)
-        A = np.empty(C.shape[:-1] + (starts.size, 3, 3))
-        rhs = np.empty(C.shape[:-1] + (starts.size, 3))
+        batch = np.broadcast_shapes(C.shape, G.shape)[:-1]
+        A = np.empty(batch + (starts.size, 3, 3))
+        rhs = np.empty(batch + (starts.size, 3))
         sc, sg = per_step(C), per_step(G)
         A[..., 0, 0] = counts
         A[..., 0, 1] = A[..., 1, 0] = sc
@@ -647,8 +646,14 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
         rss = sum_yy - np.einsum("...i,...i->...", coef, rhs)
         return rss.sum(axis=-1), coef
 
+    def creep_columns(tau_values):
+        # Held at zero (`linear_fit` masks the rate) without evaluating them.
+        if not creep:
+            return np.zeros((1, T.size))
+        return np.stack([_creep(T, tau) for tau in tau_values])
+
     taus = np.exp(log_taus)
-    C_grid = np.stack([_creep(T, tau) for tau in taus])
+    C_grid = creep_columns(taus)
     best = (np.inf, 0.0, 0.0)
     profile = []                        # least RSS over tau at each grid delay
     for theta in thetas:
@@ -660,7 +665,7 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
 
         def prof(lt, Td=Td):
             tau = math.exp(lt)
-            return float(linear_fit(_creep(T, tau), U * _shape(Td, tau))[0])
+            return float(linear_fit(creep_columns([tau]), U * _shape(Td, tau)[None, :])[0][0])
 
         lt, c = log_taus[i], float(cost[i])
         if hi > lo:
@@ -672,7 +677,9 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
         if c < best[0]:
             best = (c, math.exp(lt), float(theta))
     _, tau0, theta0 = best
-    _, coef0 = linear_fit(_creep(T, tau0), U * _shape(np.maximum(T - theta0, 0.0), tau0))
+    _, coef0 = linear_fit(creep_columns([tau0]),
+                          U * _shape(np.maximum(T - theta0, 0.0), tau0)[None, :])
+    coef0 = coef0[0]
     # Parameters: per step [y0 (where free), v0 (with the creep), K], then tau[, theta].
     layout, n_lin = [], 0
     for off in free:
@@ -736,7 +743,7 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
     J = jac(res.x)
     r = resid(res.x)
     rss = float(r @ r)
-    cov = _covariance(J, rss, [])
+    cov = _covariance(J, rss)
     held = with_theta and tau < Ts
     if held:
         # A lag below one sample, where the data hardly depend on it (J^T J near singular, the
@@ -744,7 +751,7 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
         # there; its own, and the split's, from the profile below.
         keep = [j for j in range(res.x.size) if j != n_lin]
         cov = np.full_like(cov, np.nan)
-        cov[np.ix_(keep, keep)] = _covariance(J[:, keep], rss, [])
+        cov[np.ix_(keep, keep)] = _covariance(J[:, keep], rss)
     se = _standard_errors(cov)
     model = "lag_delay" if with_theta else "lag"
     tau_se = float(se[n_lin])
