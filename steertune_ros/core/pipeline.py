@@ -383,6 +383,11 @@ SPLIT_FALLBACK_MAX = 0.1
 """Largest delay + lag [s] whose unresolved split falls back to the lag-only fit."""
 
 
+def _known(value: float, se: float, max_rel_se: float, floor: float) -> bool:
+    """True if `se` is finite and at most `max_rel_se` of `value`, or `floor` if larger."""
+    return math.isfinite(se) and se <= max(max_rel_se * abs(value), floor)
+
+
 def _uncertain(fit, max_rel_se: float, Ts: float) -> list:
     """``(name, value, se)`` of the estimates of `fit` whose standard error is too large.
 
@@ -391,7 +396,7 @@ def _uncertain(fit, max_rel_se: float, Ts: float) -> list:
     """
     return [(name, val, se) for name, val, se, floor in (("K", fit.K, fit.K_se, 0.0),
                                                          ("tau", fit.tau, fit.tau_se, 2 * Ts))
-            if not (math.isfinite(se) and se <= max(max_rel_se * abs(val), floor))]
+            if not _known(val, se, max_rel_se, floor)]
 
 
 def _resolved(fit, max_rel_se: float, Ts: float) -> bool:
@@ -400,8 +405,7 @@ def _resolved(fit, max_rel_se: float, Ts: float) -> bool:
 
 def _sum_resolved(plant, max_rel_se: float, Ts: float) -> bool:
     """True if the delay plus lag ``theta + tau`` is known to `max_rel_se` (or two samples)."""
-    se = plant.lag_sum_se
-    return math.isfinite(se) and se <= max(max_rel_se * (plant.theta + plant.tau), 2 * Ts)
+    return _known(plant.theta + plant.tau, plant.lag_sum_se, max_rel_se, 2 * Ts)
 
 
 def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
