@@ -1,8 +1,8 @@
 """Benchmark a full simulated autotune run (ROS nodes, lockstep) against the same pipeline offline.
 
-Run (rclpy needs a private network namespace)::
+Run from the project root (rclpy needs a private network namespace)::
 
-    cd /work/main && tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_autotune.py
+    tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_autotune.py
 
 The ROS run is `Autotune(...).run()` with the default simulated vehicle (vehicle, bridge and
 recorder in this process, the experiment, controller and tuner nodes in autotune's child

@@ -1,8 +1,8 @@
 """Benchmark CAN angle frame -> valve frame latency through the CAN bridge and the controller.
 
-Run (rclpy needs a private network namespace)::
+Run from the project root (rclpy needs a private network namespace)::
 
-    cd /work/main && tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_latency.py
+    tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_latency.py
 
 Wall clock, not lockstep: a test-side python-can virtual bus plays the angle sensor at 100 Hz
 (`SteeringProtocol.encode_angle` with a rolling counter) and each sample's latency is

@@ -1,8 +1,8 @@
 """Benchmark replay speed as a multiple of real time, for every golden bag in test/data.
 
-Run (rclpy needs a private network namespace)::
+Run from the project root (rclpy needs a private network namespace)::
 
-    cd /work/main && tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_replay.py
+    tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_replay.py
 
 Per bag:
 

@@ -98,7 +98,7 @@ def test_every_default_tolerance_is_finite_and_non_negative():
 
 
 @given(st.floats(-1e6, 1e6), st.floats(0, 1), st.floats(0, 1))
-@example(13.0, 0.0, 2.220446049250313e-16)   # a width of 1.6 ulp: failed CI once (stop 11)
+@example(13.0, 0.0, 2.220446049250313e-16)   # a width of 1.6 ulp, where rounding can break symmetry
 def test_tolerance_is_symmetric_around_the_recorded_value(old, a, r):
     tol = Tolerance(abs=a, rel=r)
     width = a + r * abs(old)

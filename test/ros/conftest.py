@@ -2,7 +2,7 @@
 
 Every test in this directory is marked ``ros`` (it starts rclpy), so ``-m "not ros"`` runs the
 plain-Python suite alone. Run these inside a private network namespace, e.g.
-``/work/shared/tools/netns-run .venv/bin/python -m pytest test/ros``.
+``tools/netns-exec .venv/bin/python -m pytest test/ros`` from the project root.
 """
 
 from __future__ import annotations
