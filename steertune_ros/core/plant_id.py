@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy import stats
@@ -350,13 +351,13 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
         ``saturated`` (the rate falls to about zero at the end: a stop was hit),
         ``not_converged`` (solver failure, or ``K <= 0`` / ``tau <= 0``).
     """
-    ts, ya, u, Ts, theta_max, n_y0, t, y, y0 = _active_part(t, y, u_step, Ts, theta_max, y0)
+    d = _step_data(t, y, u_step, Ts, theta_max, y0)
     if fit_delay:
-        fit = _fit_lag_delay(t, y, u, Ts, theta_max, True) if n_y0 else \
-            _fit_lag_delay(t, y - y0, u, Ts, theta_max, False)
+        fit = _fit_lag_delay(d.t, d.y, d.u, d.Ts, d.theta_max, True) if d.n_y0 else \
+            _fit_lag_delay(d.t, d.y - d.y0, d.u, d.Ts, d.theta_max, False)
     else:
-        fit = _fit_lag(ts, ya, u, n_y0)
-    _check_span(float(ts[-1]), fit)
+        fit = _fit_lag(d.ts, d.ya, d.u, d.n_y0)
+    _check_span(float(d.ts[-1]), fit)
     return fit
 
 
@@ -399,12 +400,13 @@ def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
     parts, excluded = [], []
     for i, (t, y, u_step) in enumerate(steps):
         try:
-            _, _, u, Ts, theta_max, _, t, y, _ = _active_part(t, y, u_step, Ts, theta_max, None)
+            d = _step_data(t, y, u_step, Ts, theta_max, None)
         except PlantIdentificationError as exc:
             exc.step = i
             excluded.append((i, exc))
             continue
-        parts.append((t, y, u, True))
+        Ts, theta_max = d.Ts, d.theta_max
+        parts.append((d.t, d.y, d.u, True))
     if not parts:
         if excluded:
             raise excluded[0][1]
@@ -422,12 +424,25 @@ def _check_span(span: float, fit) -> None:
             "separated; use a smaller step amplitude or a longer step")
 
 
-def _active_part(t, y, u_step, Ts, theta_max, y0):
-    """Check one step's data: ``(ts, y - y0, u, Ts, theta_max, n_y0)`` over ``t >= 0``, then
-    all of it, ``(t, y, y0)``.
+class _StepData(NamedTuple):
+    """One step's checked data: all samples ``t, y``, the initial angle ``y0`` (the mean of
+    ``n_y0`` samples at ``t <= 0``, or as the caller gave it with ``n_y0 = 0``), and the active
+    part ``ts, ya = y - y0`` at ``t >= 0``; ``u``, ``Ts`` and ``theta_max`` as floats."""
 
-    Raises the `PlantIdentificationError` of `fit_step` for data no fit can use.
-    """
+    t: np.ndarray
+    y: np.ndarray
+    y0: float
+    n_y0: int
+    ts: np.ndarray
+    ya: np.ndarray
+    u: float
+    Ts: float
+    theta_max: float
+
+
+def _step_data(t, y, u_step, Ts, theta_max, y0) -> _StepData:
+    """Check one step's data; raise the `PlantIdentificationError` of `fit_step` for data no
+    fit can use."""
     t, y, u, Ts, theta_max, y0, n_y0 = _check_inputs(t, y, u_step, Ts, theta_max, y0)
     sigma = _noise_sigma(y)
     active = t >= 0.0
@@ -450,7 +465,7 @@ def _active_part(t, y, u_step, Ts, theta_max, y0):
             f"u_step={u:g}: the fit would need K < 0 (swapped valve or sensor sign?)")
     dt = float(np.median(np.diff(ts)))
     _check_saturated(ts, ya, math.copysign(1.0, u), sigma, dt)
-    return ts, ya, u, Ts, theta_max, n_y0, t, y, y0
+    return _StepData(t, y, y0, n_y0, ts, ya, u, Ts, theta_max)
 
 
 def _check_inputs(t, y, u_step, Ts, theta_max, y0):
