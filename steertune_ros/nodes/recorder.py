@@ -6,7 +6,10 @@ candump), so the bag also holds frames the bridge rejected; angle-sensor frames 
 ``/can/rx`` and valve frames to ``/can/tx`` as ``can_msgs/msg/Frame``. The bag is flushed every
 second, so a crash loses at most about a second; a bag whose writer was killed can be rescued
 with ``python -m steertune_ros.bag.reader recover <bag>/<file>.mcap <out>.mcap`` (see README).
-A write error (disk full, unwritable) is reported on /diagnostics and never stops the loop.
+A write error (disk full, unwritable) is reported on /diagnostics and never stops the loop. A
+message or frame the bag cannot encode (a CAN FD frame with more than 8 data bytes, a time
+stamp before the epoch) is dropped and counted (``dropped`` on /diagnostics); closing always
+finalises the bag.
 """
 
 from __future__ import annotations
@@ -108,6 +111,7 @@ class Recorder(Node):
         name = p("bag_name").value or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
         self.path = Path(p("output_dir").value) / name
         self.errors = 0
+        self.dropped = 0          # messages and frames the bag cannot encode
         self.last_error = ""
         self._lock = threading.Lock()
         self._writer = BagWriter(self.path)  # BagError here: cannot record, refuse to start
@@ -149,6 +153,8 @@ class Recorder(Node):
                 return
             try:
                 self._writer.write(topic, data, stamp_ns)
+            except ValueError:
+                self.dropped += 1
             except BagError as exc:
                 self._fail(str(exc))
 
@@ -168,6 +174,8 @@ class Recorder(Node):
                     topic, stamp_ns=stamp_ns, can_id=msg.arbitration_id, data=bytes(msg.data),
                     is_extended=msg.is_extended_id, is_rtr=msg.is_remote_frame,
                     is_error=msg.is_error_frame, dlc=msg.dlc, frame_id=str(msg.channel or ""))
+            except ValueError:
+                self.dropped += 1     # not a classic CAN frame can_msgs/msg/Frame can hold
             except BagError as exc:
                 self._fail(str(exc))
 
@@ -193,30 +201,34 @@ class Recorder(Node):
         level = DiagnosticStatus.OK if self.healthy else DiagnosticStatus.ERROR
         self._diag_pub.publish(diagnostics_message(self, status_message(
             "steertune/recorder", level, self.last_error or "recording",
-            {"path": str(self.path), "messages": count, "errors": self.errors})))
+            {"path": str(self.path), "messages": count, "errors": self.errors,
+             "dropped": self.dropped})))
 
     def close(self) -> None:
-        """Stop sniffing and finalise the bag (idempotent)."""
-        if self._notifier is not None:
-            self._notifier.stop(timeout=0.2)
-            self._notifier = None
-        if self._bus is not None:
-            # Frames still queued (the bridge's last zero-current frame among them) go in too.
-            try:
-                while (msg := self._bus.recv(timeout=0.0)) is not None:
-                    self._on_frame(msg)
-            except (can.CanError, OSError) as exc:   # a failed bus: keep what was written
-                self._fail(f"cannot sniff CAN frames: {exc}")
-            try:
-                self._bus.shutdown()
-            except (can.CanError, OSError):
-                pass
-            self._bus = None
-        with self._lock:
-            try:
-                self._writer.close()
-            except BagError as exc:
-                self._fail(str(exc))
+        """Stop sniffing and finalise the bag (idempotent; the bag is finalised whatever fails)."""
+        try:
+            if self._notifier is not None:
+                notifier, self._notifier = self._notifier, None
+                notifier.stop(timeout=0.2)
+            if self._bus is not None:
+                bus, self._bus = self._bus, None
+                # Frames still queued (the bridge's last zero-current frame among them) go in.
+                try:
+                    while (msg := bus.recv(timeout=0.0)) is not None:
+                        self._on_frame(msg)
+                except (can.CanError, OSError) as exc:   # a failed bus: keep what was written
+                    self._fail(f"cannot sniff CAN frames: {exc}")
+                finally:
+                    try:
+                        bus.shutdown()
+                    except (can.CanError, OSError):
+                        pass
+        finally:
+            with self._lock:
+                try:
+                    self._writer.close()
+                except BagError as exc:
+                    self._fail(str(exc))
 
     def destroy_node(self):
         self.close()

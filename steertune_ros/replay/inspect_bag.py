@@ -3,23 +3,44 @@
 Prints the topics with types and counts, the duration, the experiment phases (from the
 experiments' ``~/status``: when each phase began, in which direction), the tuner's results, the
 validation score if the run had one, and whether the bag meets the replay contract. Works
-without ROS (mcap_ros2 decodes the messages). Exit status 0, or 2 for an unreadable bag.
+without ROS (mcap_ros2 decodes the messages). Exit status 0, or 2 for a bag that cannot be
+read or whose recorded YAML does not have the structure the nodes write (one line on stderr
+says why).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
-import yaml
-
-from ..bag.reader import BagReader
+from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import BagError
 from ..topics import TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
-from .recording import EXPERIMENTS, ReplayError, load_recording
+from .recording import EXPERIMENTS, ReplayError, check_summary, load_recording
 
 __all__ = ["inspect_bag", "phases", "main"]
 
+VALIDATION_NUMBERS = ("nrmse", "hfr", "saturation")
+"""Values of the validation result (``/controller/validation``) that are numbers."""
+
+
+def _direction(text: str, topic: str) -> int:
+    """The sign of a status ``direction`` value: -1, 0 or +1."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise BagError(f"{topic}: a direction is not a finite number", "invalid")
+    return (value > 0) - (value < 0)
+
+
+def _number(value, spec: str) -> str:
+    """`value` formatted with `spec` if it is a number, else as it is."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return format(float(value), spec)
+    return "missing" if value is None else str(value)
 
 
 def phases(reader: BagReader, name: str) -> list[tuple[float, str, int, str]]:
@@ -31,7 +52,7 @@ def phases(reader: BagReader, name: str) -> list[tuple[float, str, int, str]]:
     last = None
     for bag_msg, msg in reader.decoded(topic):
         values = {kv.key: kv.value for kv in msg.values}
-        key = (values.get("phase", msg.message), int(float(values.get("direction", 0))))
+        key = (values.get("phase", msg.message), _direction(values.get("direction", "0"), topic))
         if key != last:
             out.append((bag_msg.log_time_ns * 1e-9, key[0], key[1], values.get("reason", "")))
             last = key
@@ -39,19 +60,24 @@ def phases(reader: BagReader, name: str) -> list[tuple[float, str, int, str]]:
 
 
 def _last_yaml(reader: BagReader, topic: str):
+    """The YAML of the last message on `topic` (None if it has none)."""
     if topic not in reader.topics:
         return None
     last = None
     for _, msg in reader.decoded(topic):
         last = msg.data
-    try:
-        return yaml.safe_load(last) if last is not None else None
-    except yaml.YAMLError:
-        return None
+    return load_yaml(last, topic) if last is not None else None
 
 
 def inspect_bag(path, *, recover: bool = False) -> str:
-    """Return the summary text of the bag at `path` (raises BagError if unreadable)."""
+    """Return the summary text of the bag at `path`.
+
+    Raises
+    ------
+    BagError
+        The bag cannot be read, or its tuner summary, validation result or experiment status
+        does not have the structure the nodes write (reason ``"invalid"``).
+    """
     reader = BagReader(path, recover=recover)
     lines = [f"bag: {path}{'  (damaged: recovered part only)' if reader.recovered else ''}",
              f"duration: {reader.duration * 1e-9:.3f} s, messages: {reader.message_count}",
@@ -68,32 +94,49 @@ def inspect_bag(path, *, recover: bool = False) -> str:
             sign = {1: "+", -1: "-"}.get(direction, " ")
             lines.append(f"  {t:9.3f} s  {phase:12s} {sign}  {reason}".rstrip())
     summary = _last_yaml(reader, TUNER_SUMMARY_TOPIC)
-    if isinstance(summary, dict):
-        lines.append(f"tuner: {summary.get('status')}"
-                     f"{' (' + summary['reason'] + ')' if summary.get('reason') else ''}")
+    if summary is not None:
+        try:
+            summary = check_summary(summary)
+        except ReplayError as exc:
+            raise BagError(str(exc), "invalid") from None
+        reason = summary.get("reason")
+        lines.append(f"tuner: {summary.get('status')}{f' ({reason})' if reason else ''}")
         d, p, c = (summary.get(k) or {} for k in ("deadband", "plant", "controller"))
         if d:
-            lines.append(f"  deadband: d+ {d.get('d_pos', float('nan')):.4f}  d- "
-                         f"{d.get('d_neg', float('nan')):.4f} of V_max" +
-                         (f"  (stop: d+ {d['d_stop_pos']:.4f}  d- {d['d_stop_neg']:.4f})"
+            lines.append(f"  deadband: d+ {_number(d.get('d_pos'), '.4f')}  d- "
+                         f"{_number(d.get('d_neg'), '.4f')} of V_max" +
+                         (f"  (stop: d+ {_number(d.get('d_stop_pos'), '.4f')}  d- "
+                          f"{_number(d.get('d_stop_neg'), '.4f')})"
                           if "d_stop_pos" in d else ""))
         if p:
-            lines.append(f"  plant: K {p['K']:.4f}  tau {p['tau']:.4f} s  theta "
-                         f"{p['theta']:.3f} s")
+            lines.append(f"  plant: K {_number(p.get('K'), '.4f')}  tau "
+                         f"{_number(p.get('tau'), '.4f')} s  theta "
+                         f"{_number(p.get('theta'), '.3f')} s")
         if c:
             lines.append("  controller: " + "  ".join(
                 f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {v}" for k, v in c.items()))
     validation = _last_yaml(reader, VALIDATION_TOPIC)
-    if isinstance(validation, dict) and "nrmse" in validation:
-        lines.append(f"validation: NRMSE {validation['nrmse']:.3f}  HFR "
-                     f"{validation['hfr']:.4f}  at valve limit "
-                     f"{100 * validation.get('saturation', 0.0):.1f}%")
+    if validation is not None:
+        if not isinstance(validation, dict):
+            raise BagError(f"{VALIDATION_TOPIC} is not a YAML mapping", "invalid")
+        for key in VALIDATION_NUMBERS:
+            value = validation.get(key)
+            if value is not None and not (isinstance(value, float) or (
+                    isinstance(value, int) and not isinstance(value, bool)
+                    and abs(value) < 2**63)):
+                raise BagError(f"{VALIDATION_TOPIC}: {key} is not a number", "invalid")
+        if "nrmse" in validation:
+            lines.append(f"validation: NRMSE {_number(validation['nrmse'], '.3f')}  HFR "
+                         f"{_number(validation.get('hfr'), '.4f')}  at valve limit "
+                         f"{_number(100 * float(validation.get('saturation') or 0.0), '.1f')}%")
     try:
         rec = load_recording(path, recover=recover)
         lines.append(f"replayable: yes ({len(rec.frames)} angle frames over "
                      f"{rec.duration:.1f} s, experiments "
                      f"{', '.join(f'{e.name} at {e.start:.2f} s' for e in rec.experiments)})")
     except ReplayError as exc:
+        if exc.invalid:
+            raise BagError(str(exc), "invalid") from None
         lines.append(f"replayable: no: {exc}")
     return "\n".join(lines)
 

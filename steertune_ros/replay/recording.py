@@ -19,22 +19,30 @@ topic                         type                      needed for
 The frames replay needs are those of ``/can/rx`` from the first experiment's start to the
 last one's end. :func:`load_recording` checks all of it and raises :class:`ReplayError` with a
 message that names what is missing or wrong.
+
+The YAML documents are untrusted input like the rest of the bag: each is size capped
+(``BagLimits.max_yaml_bytes``) and checked against the structure the nodes write
+(:func:`check_summary`, :func:`check_config`), values included (types, the int64 range of
+ROS integers), so that nothing downstream meets a type it does not expect.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-import yaml
+import math
 
-from ..bag.reader import BagReader
+import numpy as np
+
+from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import CAN_FRAME_TYPE, BagError
-from ..core.experiments import ExperimentError, array_from_message
+from ..core.experiments import ExperimentError, array_from_message, records_from_array
 from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC
+from .compare import TOLERANCES
 
 __all__ = ["ReplayError", "RecordedFrame", "RecordedExperiment", "Recording", "load_recording",
-           "EXPERIMENTS", "TUNED_STATUSES", "REQUIRED_TOPICS"]
+           "check_summary", "check_config", "check_parameters", "EXPERIMENTS",
+           "TUNED_STATUSES", "REQUIRED_TOPICS"]
 
 EXPERIMENTS = ("ramp_experiment", "step_experiment")
 TUNED_STATUSES = ("tuned", "applied", "tuned_not_applied", "apply_failed")
@@ -53,12 +61,15 @@ REQUIRED_TOPICS = {
 class ReplayError(RuntimeError):
     """The bag cannot be replayed; the message says what is missing or wrong.
 
-    ``damaged`` is True when the file itself is truncated or corrupt (recovery may help).
+    ``damaged`` is True when the file itself is truncated or corrupt (recovery may help);
+    ``invalid`` when recorded content does not have the structure the nodes write (a
+    malformed bag, not merely an incomplete one).
     """
 
-    def __init__(self, message: str, damaged: bool = False):
+    def __init__(self, message: str, damaged: bool = False, invalid: bool = False):
         super().__init__(message)
         self.damaged = damaged
+        self.invalid = invalid
 
 
 @dataclass(frozen=True)
@@ -119,24 +130,168 @@ class Recording:
         return self.frames[-1].t - self.frames[0].t if self.frames else 0.0
 
 
+_INT64 = 2**63
+SUMMARY_TEXT = ("status", "stage", "reason", "rule")
+"""Summary keys that hold text."""
+SUMMARY_SECTIONS = ("deadband", "plant", "controller", "search")
+"""Summary keys that hold a mapping of values."""
+SUMMARY_NUMBERS = ("deadband.d_pos", "deadband.d_neg", "deadband.d_stop_pos",
+                   "deadband.d_stop_neg", "plant.K", "plant.tau", "plant.theta")
+"""Summary values that are numbers (inspect prints them as such)."""
+SUMMARY_REQUIRED = {"deadband": ("d_pos", "d_neg"), "plant": ("K", "tau", "theta")}
+"""Keys every summary section the tuner writes holds."""
+
+
 def _yaml(text: str, what: str) -> dict:
     try:
-        value = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ReplayError(f"{what} is not valid YAML: {exc}") from None
+        value = load_yaml(text, what)
+    except BagError as exc:
+        raise ReplayError(str(exc), invalid=True) from None
     if not isinstance(value, dict):
-        raise ReplayError(f"{what} is not a YAML mapping")
+        raise ReplayError(f"{what} is not a YAML mapping", invalid=True)
+    return value
+
+
+def _is_scalar(value) -> bool:
+    """A bool, an int64, a float or a string (what a ROS parameter or a summary value is)."""
+    if isinstance(value, int) and not isinstance(value, bool):
+        return -_INT64 <= value < _INT64
+    return isinstance(value, (bool, float, str))
+
+
+def _is_number(value) -> bool:
+    return not isinstance(value, (bool, str)) and _is_scalar(value)
+
+
+def _mapping(value, what: str) -> dict:
+    if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+        raise ReplayError(f"{what} is not a mapping with string keys", invalid=True)
+    return value
+
+
+def check_parameters(value, what: str) -> dict:
+    """Check recorded ROS parameters: a mapping of names to values a node can be given.
+
+    Values are ``None``, a bool, an int64, a float, a string, or a list of one of these
+    types (not None).
+
+    Raises
+    ------
+    ReplayError
+        Naming the parameter (never its value).
+    """
+    params = _mapping(value, what)
+    for name, item in params.items():
+        if item is None or _is_scalar(item):
+            continue
+        if isinstance(item, list) and all(_is_scalar(v) for v in item) and \
+                len({type(v) for v in item}) <= 1:
+            continue
+        raise ReplayError(f"{what}: parameter {name[:60]!r} has a value no ROS parameter "
+                          "can hold", invalid=True)
+    return params
+
+
+def check_summary(value, what: str = TUNER_SUMMARY_TOPIC) -> dict:
+    """Check a tuner summary (``/tuner/summary``) has the structure the tuner writes.
+
+    The text keys (`SUMMARY_TEXT`) hold strings, the sections (`SUMMARY_SECTIONS`) mappings,
+    every compared value of `compare.TOLERANCES` is a scalar, the values of
+    `SUMMARY_NUMBERS` are numbers and ``tuner_parameters`` are ROS parameters. Absent keys
+    (older summaries) are fine.
+
+    Raises
+    ------
+    ReplayError
+        Naming the key that is wrong.
+    """
+    summary = _mapping(value, what)
+    for key in SUMMARY_TEXT:
+        if summary.get(key) is not None and not isinstance(summary[key], str):
+            raise ReplayError(f"{what}: {key} is not a string", invalid=True)
+    for key in SUMMARY_SECTIONS:
+        if summary.get(key) is not None:
+            section = _mapping(summary[key], f"{what}: {key}")
+            for name in SUMMARY_REQUIRED.get(key, ()):
+                if name not in section:
+                    raise ReplayError(f"{what}: {key}.{name} is missing", invalid=True)
+    controller = summary.get("controller") or {}
+    for key, item in controller.items():
+        if not _is_scalar(item):
+            raise ReplayError(f"{what}: controller.{key[:60]} is not a number or a string",
+                              invalid=True)
+    for name in TOLERANCES:
+        item = _value(summary, name)
+        if item is not None and not _is_scalar(item):
+            raise ReplayError(f"{what}: {name} is not a number or a string", invalid=True)
+    for name in SUMMARY_NUMBERS:
+        item = _value(summary, name)
+        if item is not None and not _is_number(item):
+            raise ReplayError(f"{what}: {name} is not a number", invalid=True)
+    if summary.get("tuner_parameters") is not None:
+        check_parameters(summary["tuner_parameters"], f"{what}: tuner_parameters")
+    return summary
+
+
+def check_config(value, what: str, *, started: bool = True) -> dict:
+    """Check a node's ``~/config`` (``{node, parameters}``, experiments with ``start_stamp``).
+
+    Parameters
+    ----------
+    value : object
+        The parsed YAML.
+    what : str
+        The topic, for messages.
+    started : bool
+        An experiment's config: ``start_stamp`` (a finite number) and ``parameters`` are
+        required.
+
+    Raises
+    ------
+    ReplayError
+        Naming what is missing or wrong.
+    """
+    config = _mapping(value, what)
+    if started:
+        if "start_stamp" not in config or "parameters" not in config:
+            raise ReplayError(f"{what} lacks start_stamp or parameters", invalid=True)
+        stamp = config["start_stamp"]
+        if not _is_number(stamp) or not math.isfinite(stamp):
+            raise ReplayError(f"{what}: start_stamp is not a finite number", invalid=True)
+    if config.get("parameters") is not None:
+        check_parameters(config["parameters"], f"{what}: parameters")
+    return config
+
+
+def _value(summary: dict, name: str):
+    """The value at dotted `name`, None where a level is missing or not a mapping."""
+    value = summary
+    for part in name.split("."):
+        if not isinstance(value, dict) or part not in value:
+            return None
+        value = value[part]
     return value
 
 
 def _float_array(msg, topic: str) -> np.ndarray:
     try:
         data = array_from_message(msg)
+        if data.size:
+            records_from_array(data)      # the checks replay's tuner mode applies
     except ExperimentError as exc:
-        raise ReplayError(f"{topic}: {exc}") from None
+        raise ReplayError(f"{topic}: {exc}", invalid=True) from None
     if data.size == 0:
         raise ReplayError(f"{topic}: the experiment recorded no samples")
     return data
+
+
+_SHOWN_TOPICS = 12
+
+
+def _short(text: str, limit: int = 80) -> str:
+    """`text` from a bag on one line and shortened, for a message."""
+    text = text.replace("\n", " ")
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 def _check_topics(reader: BagReader) -> None:
@@ -144,10 +299,12 @@ def _check_topics(reader: BagReader) -> None:
     counts = reader.message_counts
     missing = [t for t in REQUIRED_TOPICS if t not in topics or counts.get(t, 0) == 0]
     if missing:
-        raise ReplayError(f"bag lacks {', '.join(missing)} (has "
-                          f"{', '.join(sorted(t for t in topics if counts.get(t)))}); see "
-                          "the replay contract in docs/replay.md")
-    wrong = [f"{t} is {topics[t]}, not {want}" for t, want in REQUIRED_TOPICS.items()
+        present = sorted(_short(t) for t in topics if counts.get(t))
+        shown = ", ".join(present[:_SHOWN_TOPICS]) + \
+            (f" and {len(present) - _SHOWN_TOPICS} more" if len(present) > _SHOWN_TOPICS else "")
+        raise ReplayError(f"bag lacks {', '.join(missing)} (has {shown}); see the replay "
+                          "contract in docs/replay.md")
+    wrong = [f"{t} is {_short(topics[t])}, not {want}" for t, want in REQUIRED_TOPICS.items()
              if topics[t] != want]
     if wrong:
         raise ReplayError("wrong message types: " + "; ".join(wrong))
@@ -189,17 +346,18 @@ def load_recording(path, *, recover: bool = False) -> Recording:
                                             bytes(msg.data[:dlc]), bool(msg.is_extended),
                                             bool(msg.is_error)))
             elif topic == TUNER_SUMMARY_TOPIC:
-                summaries.append(_yaml(msg.data, topic))
+                summaries.append(check_summary(_yaml(msg.data, topic), topic))
             elif topic == BRIDGE_CONFIG_TOPIC:
-                bridge = dict(_yaml(msg.data, topic).get("parameters") or {})
+                config = check_config(_yaml(msg.data, topic), topic, started=False)
+                bridge = dict(config.get("parameters") or {})
             else:
                 name, kind = topic.strip("/").split("/")
                 if kind == "data":
                     data[name].append(_float_array(msg, topic))
                 else:
-                    configs[name].append(_yaml(msg.data, topic))
+                    configs[name].append(check_config(_yaml(msg.data, topic), topic))
     except BagError as exc:
-        raise ReplayError(f"unreadable bag: {exc}",
+        raise ReplayError(f"unreadable bag: {exc}", invalid=True,
                           damaged=exc.reason in ("truncated", "corrupt")) from None
 
     experiments = []
@@ -209,11 +367,8 @@ def load_recording(path, *, recover: bool = False) -> Recording:
                               f"{len(data[name])} result(s); replay needs one finished run "
                               "of each experiment")
         config = configs[name][0]
-        try:
-            start = float(config["start_stamp"])
-            parameters = dict(config["parameters"])
-        except (KeyError, TypeError, ValueError):
-            raise ReplayError(f"/{name}/config lacks start_stamp or parameters") from None
+        start = float(config["start_stamp"])
+        parameters = dict(config["parameters"] or {})
         experiments.append(RecordedExperiment(name, start, parameters, data[name][0]))
     experiments.sort(key=lambda e: e.start)
 
@@ -221,8 +376,8 @@ def load_recording(path, *, recover: bool = False) -> Recording:
     if not tuned:
         last = summaries[-1]
         raise ReplayError(f"no tuned result in {TUNER_SUMMARY_TOPIC} (last status "
-                          f"{last.get('status')!r}: {last.get('reason', '')}); nothing to "
-                          "compare with")
+                          f"{_short(last.get('status') or '')!r}: "
+                          f"{_short(last.get('reason') or '')}); nothing to compare with")
     first = experiments[0].start
     frames = [f for f in frames if f.t >= first - 1e-9]
     if not frames:

@@ -113,11 +113,16 @@ class _Player(Node):
 
 
 def _overrides(parameters: dict, keep=None) -> list[Parameter]:
+    """Recorded parameters as overrides (`keep`: only these names); ReplayError if unusable."""
     out = []
     for name, value in parameters.items():
         if name == "use_sim_time" or (keep is not None and name not in keep):
             continue
-        out.append(Parameter(name, value=value))
+        try:
+            out.append(Parameter(name, value=value))
+        except (TypeError, ValueError):
+            raise ReplayError(f"recorded parameter {name[:60]!r} has a value no ROS parameter "
+                              "can hold") from None
     return out
 
 
