@@ -1,7 +1,12 @@
 # Default parameters of the steertune_ros nodes (ros2 run ... --ros-args --params-file this).
 # autotune loads this file unless --params-file names another. Vehicle-specific values to check
-# before a real run: the articulation range (angle_min/angle_max), the ramp's highest start and
-# the valve limit (can_bridge v_max_ma).
+# before a real run: the articulation range (angle_min/angle_max, one block for every node), the
+# ramp's highest start and the valve limit (can_bridge v_max_ma).
+/**:
+  ros__parameters:
+    angle_min: -0.7     # mechanical articulation range [rad]
+    angle_max: 0.7
+    margin: 0.1         # distance kept from it: the bridge's hard window, the experiments' window
 can_bridge:
   ros__parameters:
     cmd_timeout: 0.1
@@ -10,9 +15,6 @@ ramp_experiment:
   ros__parameters:
     start: 0.3
     slope: 0.015
-    angle_min: -0.7
-    angle_max: 0.7
-    margin: 0.1
 step_experiment:
   ros__parameters:
     repeats: 4          # steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
@@ -20,9 +22,6 @@ step_experiment:
     u_step_low: 0.4     # the first repeat: a second valve current for the flow line (deadband)
     duration: 2.5
     travel_limit: 0.3
-    angle_min: -0.7
-    angle_max: 0.7
-    margin: 0.1
 controller:
   ros__parameters:
     angle_timeout: 0.1

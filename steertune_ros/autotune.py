@@ -321,6 +321,9 @@ class Autotune:
     def run(self) -> AutotuneResult:
         result = AutotuneResult()
         try:
+            if not self.simulated and not self.args.yes:
+                # before any node exists: nothing on the bus may answer a commander
+                raise AutotuneError("refusing to move a real vehicle without --yes")
             try:
                 self._start()
             except (BagError, BusError, ProtocolError, PlantError, ValueError) as exc:
@@ -328,8 +331,6 @@ class Autotune:
                 raise AutotuneError(f"cannot start: {exc}") from None
             result.bag = str(self.recorder.path)
             self._wait("angle", lambda: self.node_process.reported("angle"), 20.0)
-            if not self.simulated and not self.args.yes:
-                raise AutotuneError("refusing to move a real vehicle without --yes")
             self._require_recording()
             self._say(f"autotune on {self.args.interface}:{self.channel}"
                       f"{' (simulated vehicle)' if self.simulated else ''}; bag {result.bag}")

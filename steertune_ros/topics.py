@@ -7,11 +7,12 @@ raw CAN frames under `CAN_RX_TOPIC` and `CAN_TX_TOPIC`.
 __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
-    "CONFIG_TOPIC", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "BRIDGE_CONFIG_TOPIC",
+    "VALVE_ARM_TOPIC", "CONFIG_TOPIC", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "BRIDGE_CONFIG_TOPIC",
 ]
 
 ANGLE_TOPIC = "/steering/angle"
 VALVE_CMD_TOPIC = "/steering/valve_cmd"
+VALVE_ARM_TOPIC = "/steering/valve_arm"            # the bridge announces who holds the valve
 REFERENCE_TOPIC = "/steering/reference"
 CONTROLLER_OUTPUT_TOPIC = "/controller/output"
 RAMP_DATA_TOPIC = "/ramp_experiment/data"

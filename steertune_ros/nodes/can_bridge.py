@@ -1,17 +1,26 @@
-"""CAN bridge: angle sensor frames in, valve current frames out, with command and sensor watchdogs.
+"""CAN bridge: angle sensor frames in, valve current frames out, guarded by the safety supervisor.
 
-Frames are decoded and encoded from the DBC (config/steering.dbc by default). The bridge
-publishes every valid angle frame on ``/steering/angle`` and forwards each command from
-``/steering/valve_cmd`` to the valve at once, scaled by ``v_max_ma``. It sends zero current when
-the newest command is older than ``cmd_timeout`` (checked on every angle frame and by a watchdog
-timer), when no angle frame arrived for ``sensor_timeout``, on a non-finite command, and on
-shutdown. All timing is on the node clock, so ``use_sim_time`` works.
+Frames are decoded and encoded from the DBC (config/steering.dbc by default); the bus only
+delivers the DBC's two identifiers (kernel ``can_filters`` on socketcan, python-can's filter
+elsewhere). Every angle frame passes the supervisor (`steertune_ros.canbus.supervisor`: status,
+alive counter, payload conflicts, sensor period) before it is published on ``/steering/angle``;
+every command on ``/steering/valve_cmd`` passes it before it reaches the valve: only the writer
+that holds the arm (claimed on that topic, announced on ``/steering/valve_arm``), answering a
+sample the bridge published, within the articulation window (``angle_min``, ``angle_max``,
+``margin``). Anything else is zero current or no frame, counted, and an ERROR on /diagnostics.
+
+The bridge also sends zero current when the holder's newest command is older than
+``cmd_timeout`` (checked on every angle frame and by a watchdog timer), when no angle frame
+arrived for ``sensor_timeout``, on a non-finite command, and on shutdown. Nothing but zero goes
+out until a commander holds the arm. The safety parameters are read-only, except the two
+timeouts, which may only be tightened at run time. All timing is on the node clock, so
+``use_sim_time`` works.
 
 A bus that fails (receive raises, e.g. the interface went down or bus-off; or ``SEND_FAILURES``
 sends in a row fail) is reported on /diagnostics as an ERROR with the cause; the bridge tries
 to send zero current and re-opens the bus every ``reconnect_period`` until it works again. No
-command is forwarded while the bus is down, and after it is back the commanders, which saw the
-angle go stale, have stopped and must be started or armed again.
+command is forwarded while the bus is down, and after it is back the sensor must prove itself
+again and the commanders, which saw the angle go stale, must be started or armed again.
 """
 
 from __future__ import annotations
@@ -21,6 +30,7 @@ import math
 import threading
 
 import can
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
@@ -29,22 +39,40 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from ..canbus.bus import FrameListener, bus_state_name, open_bus
-from ..canbus.protocol import ProtocolError, SteeringProtocol, counter_delta
+from ..canbus.protocol import ProtocolError, SteeringProtocol
+from ..canbus.supervisor import ValveSupervisor
 from .spin import spin_node
-from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
-                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, angle_message, config_message,
-                         diagnostics_message, sec_to_stamp, stamp_to_sec, status_message)
+from .interfaces import (ANGLE_TOPIC, CLAIM, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS,
+                         NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RELEASE, VALVE_ARM_TOPIC,
+                         VALVE_CMD_TOPIC, angle_message, config_message, diagnostics_message,
+                         sec_to_stamp, stamp_to_sec, status_message)
+from .vehicle import declare_window, loosened, window_of
 
-__all__ = ["CanBridge", "main"]
+__all__ = ["CanBridge", "SAFETY_EVENTS", "main"]
 
 SEND_FAILURES = 3  # consecutive failed sends after which the bus counts as failed
-RESYNC_AFTER = 3  # consecutive out-of-order frames after which the sender is taken to have reset
-COUNTER_MEMORY = 64  # recent angle frames whose counters a late command can still be matched to
+TIGHTEN_ONLY = ("cmd_timeout", "sensor_timeout")  # safety timeouts: run-time changes may shrink
+# Counters that make the diagnostic level ERROR in the period they grow (each its own cause).
+SAFETY_EVENTS = (
+    "rejected_foreign_command", "rejected_claim", "rejected_release", "rejected_future_stamp",
+    "rejected_unknown_stamp", "rejected_stale_command", "rejected_command_nan",
+    "rejected_command_shape", "blocked_untrusted", "window_blocked", "arm_revoked",
+    "counter_conflict", "counter_jump", "counter_backward", "foreign_valve_frame",
+    "period_fault", "rejected_late", "rejected_bad_crc", "rejected_bad_dlc",
+    "rejected_out_of_range", "rejected_status_fault", "rejected_not_finite",
+    "rejected_decode_error", "sensor_silent_zero", "stale_command_zero",
+)
 
 
 def _float_param(description, lo, hi, step=0.0):
     return ParameterDescriptor(description=description, floating_point_range=[
         FloatingPointRange(from_value=lo, to_value=hi, step=step)])
+
+
+def _source(info) -> bytes:
+    """The identity of a command's writer: its DDS publisher GID (empty if rmw gives none)."""
+    gid = (info or {}).get("publisher_gid") or {}
+    return bytes(gid.get("data", b""))
 
 
 class CanBridge(Node):
@@ -67,9 +95,12 @@ class CanBridge(Node):
             description="Valve current at a normalised command of 1 [mA]",
             floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3000.0)], **ro))
         self.declare_parameter("cmd_timeout", 0.1, _float_param(
-            "A command older than this is stale and zero current is sent [s]", 0.005, 5.0))
+            "A command older than this is stale and zero current is sent [s]; may only be "
+            "lowered at run time", 0.005, 5.0))
         self.declare_parameter("sensor_timeout", 0.1, _float_param(
-            "No angle frame for this long: sensor silent, zero current [s]", 0.005, 5.0))
+            "No angle frame for this long: sensor silent, zero current [s]; may only be "
+            "lowered at run time", 0.005, 5.0))
+        declare_window(self)
         self.declare_parameter("watchdog_period", 0.01, ParameterDescriptor(
             description="Period of the zero-current watchdog [s]", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1.0)]))
@@ -81,6 +112,7 @@ class CanBridge(Node):
                         "a frame older than sensor_timeout on arrival is rejected as late) "
                         "or from the node clock at reception ('receive')", **ro))
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(lambda params: self._timeouts_changed())
 
         p = self.get_parameter
         dbc = p("dbc_file").value or None
@@ -89,13 +121,16 @@ class CanBridge(Node):
         if p("stamp_source").value not in ("frame", "receive"):
             raise ValueError("stamp_source must be 'frame' or 'receive'")
         self._protocol = SteeringProtocol(dbc)
+        cycle = self._protocol.angle_cycle_time
+        if cycle is None:
+            raise ValueError("the DBC gives the angle frame no GenMsgCycleTime")
         self._lock = threading.Lock()
-        self._counts = collections.Counter()
+        self._supervisor = ValveSupervisor(
+            cycle, window_of(self), p("cmd_timeout").value, self._protocol.status_choices)
+        self._counts = self._supervisor.counts       # one set of counters for the node
+        self._reported = collections.Counter()      # counts at the previous diagnostics
         self._last_counter = None
-        self._counters = collections.OrderedDict()  # stamp ns -> counter of recent frames
-        self._out_of_order_run = 0
-        self._last_angle = None          # (t, angle)
-        self._last_cmd_stamp = None      # stamp seconds of the newest command
+        self._last_angle = None          # (t, angle) of the newest published sample
         self._last_cmd = 0.0
         self._sent_zero_for_stale = False
         self._bus_state = "UNKNOWN"
@@ -106,6 +141,8 @@ class CanBridge(Node):
 
         self._angle_pub = self.create_publisher(JointState, ANGLE_TOPIC, CONTROL_QOS,
                                                 event_callbacks=NO_QOS_EVENTS_PUB)
+        self._arm_pub = self.create_publisher(String, VALVE_ARM_TOPIC, LATCHED_QOS,
+                                              event_callbacks=NO_QOS_EVENTS_PUB)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10,
                                                event_callbacks=NO_QOS_EVENTS_PUB)
         self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS,
@@ -127,11 +164,21 @@ class CanBridge(Node):
                                f"0x{self._protocol.valve_frame_id:X}")
 
     # ------------------------------------------------------------------------------- bus
+    def _can_filters(self) -> list[dict]:
+        """Receive only the DBC's angle and valve identifiers (kernel filters on socketcan).
+
+        The filters match the identifier bits only, not the frame format: a frame with the right
+        bits in the other format reaches the decoder and is rejected and counted there.
+        """
+        return [{"can_id": frame_id, "can_mask": 0x1FFFFFFF if frame_id > 0x7FF else 0x7FF}
+                for frame_id in (self._protocol.angle_frame_id, self._protocol.valve_frame_id)]
+
     def _open(self) -> None:
         """Open the bus and start receiving (raises BusError)."""
         interface, channel, bitrate = self._bus_args
         self._bus = open_bus(interface, channel, bitrate,
-                             preserve_timestamps=interface == "virtual")
+                             preserve_timestamps=interface == "virtual",
+                             can_filters=self._can_filters())
         listener = FrameListener(self._on_frame, lambda exc: self._bus_failed(
             f"receive failed: {type(exc).__name__}: {exc}"))
         self._notifier = can.Notifier(self._bus, [listener], timeout=0.05)
@@ -181,30 +228,43 @@ class CanBridge(Node):
             self._send_failures = 0
             self._last_angle = None      # the sensor must prove itself alive again
             self._last_counter = None
+            self._supervisor.forget_sensor("bus re-opened: sensor not verified yet")
+        self._announce_arm_events()
         self._next_reconnect = None
         self._counts["reconnects"] += 1
         self.get_logger().info("CAN bus re-opened")
 
     # ------------------------------------------------------------------------ parameters
     def _on_set_parameters(self, params):
-        for param in params:
-            if param.name in ("cmd_timeout", "sensor_timeout") and not math.isfinite(param.value):
-                return SetParametersResult(successful=False, reason=f"{param.name} must be "
-                                           "finite")
-        return SetParametersResult(successful=True)
+        problem = loosened(self, params, TIGHTEN_ONLY)
+        return SetParametersResult(successful=not problem, reason=problem)
+
+    def _timeouts_changed(self) -> None:
+        with self._lock:
+            self._supervisor.cmd_timeout = self.get_parameter("cmd_timeout").value
 
     # ---------------------------------------------------------------------------- frames in
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_frame(self, msg: can.Message) -> None:
-        """Decode one received frame (python-can notifier thread)."""
+        """Handle one received frame (python-can notifier thread); count it when done."""
+        try:
+            self._handle_frame(msg)
+        finally:
+            self._counts["rx_frames"] += 1
+
+    def _handle_frame(self, msg: can.Message) -> None:
         if msg.is_error_frame:
             self._counts["error_frames"] += 1
             return
+        if msg.arbitration_id == self._protocol.valve_frame_id:
+            with self._lock:          # the bridge does not receive its own frames
+                self._supervisor.on_foreign_valve_frame()
+            self._after_fault()
+            return
         if msg.arbitration_id != self._protocol.angle_frame_id:
-            if msg.arbitration_id != self._protocol.valve_frame_id:
-                self._counts["unknown_id"] += 1
+            self._counts["unknown_id"] += 1     # only where the bus filter lets it through
             return
         try:
             sample = self._protocol.decode_angle(msg)
@@ -215,62 +275,82 @@ class CanBridge(Node):
                 self._now() - sample.timestamp > self.get_parameter("sensor_timeout").value:
             self._counts["rejected_late"] += 1   # taken longer than the sensor timeout: stale
             return
+        t = sample.timestamp if self._stamp_from_frame else self._now()
         with self._lock:
-            if self._last_counter is not None:
-                delta = counter_delta(self._last_counter, sample.counter)
-                if delta == 0:
-                    self._counts["duplicate"] += 1
-                    return
-                if delta > 128:
-                    self._out_of_order_run += 1
-                    if self._out_of_order_run < RESYNC_AFTER:
-                        self._counts["out_of_order"] += 1
-                        return
-                    self._counts["resync"] += 1
-                elif delta > 1:
-                    self._counts["missed"] += delta - 1
-            self._out_of_order_run = 0
-            self._last_counter = sample.counter
-            t = sample.timestamp if self._stamp_from_frame else self._now()
-            rate = 0.0
-            if self._last_angle is not None and t > self._last_angle[0]:
-                rate = (sample.angle - self._last_angle[1]) / (t - self._last_angle[0])
-            self._last_angle = (t, sample.angle)
-            self._counters[int(round(t * 1e9))] = sample.counter
-            while len(self._counters) > COUNTER_MEMORY:
-                self._counters.popitem(last=False)
-            self._counts["angle_frames"] += 1
-            valve = self._last_cmd
-            stale = self._command_stale(t)
+            rate = self._supervisor.on_angle(sample.counter, bytes(msg.data), sample.status, t,
+                                             sample.angle)
+            if rate is not None:
+                self._last_counter = sample.counter
+                self._last_angle = (t, sample.angle)
+                self._counts["angle_frames"] += 1
+                valve = self._last_cmd
+                stale = self._command_stale(t)
+        if rate is None:
+            self._after_fault(sample.counter)
+            return
         self._angle_pub.publish(angle_message(sec_to_stamp(t), sample.angle, rate, valve))
         if stale:
             self._send_zero_once()
 
+    def _after_fault(self, counter=None) -> None:
+        """Answer a withheld frame: zero current while the supervisor distrusts the sensor
+        (every such frame, so a lockstep simulator advances and an amplifier stays at zero);
+        announce arm changes."""
+        if not self._supervisor.trusted and (counter is not None or self._last_cmd != 0.0):
+            self._send(0.0, counter)
+        self._announce_arm_events()
+
     def _command_stale(self, t: float) -> bool:
-        timeout = self.get_parameter("cmd_timeout").value
-        return self._last_cmd_stamp is not None and t - self._last_cmd_stamp > timeout
+        last = self._supervisor.last_command
+        return last is not None and t - last > self.get_parameter("cmd_timeout").value
 
     # -------------------------------------------------------------------------- frames out
-    def _on_command(self, msg: JointState) -> None:
+    def _on_command(self, msg: JointState, info) -> None:
+        """Handle one command, claim or release (executor thread); count it when done.
+
+        `info` is rclpy's MessageInfo (the callback takes two arguments): its publisher GID
+        names the writer.
+        """
+        try:
+            self._handle_command(msg, info)
+        finally:
+            self._counts["commands"] += 1
+
+    def _handle_command(self, msg: JointState, info) -> None:
         if self._closed:
             return
         if len(msg.effort) != 1:
             self._counts["rejected_command_shape"] += 1
             return
-        u = float(msg.effort[0])
+        source = _source(info)
+        kind = msg.header.frame_id
+        if kind in (CLAIM, RELEASE):
+            name = msg.name[0] if len(msg.name) == 1 else "?"
+            with self._lock:
+                if kind == CLAIM:
+                    self._supervisor.claim(source, name)
+                else:
+                    self._supervisor.release(source)
+            self._announce_arm_events()
+            return
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         with self._lock:
-            self._last_cmd_stamp = stamp_to_sec(msg.header.stamp)
-            answering = self._counters.get(stamp_ns)
-        if not math.isfinite(u):
-            self._counts["rejected_command_nan"] += 1
-            self._send(0.0, answering)
+            decision = self._supervisor.command(source, stamp_ns, float(msg.effort[0]))
+        self._announce_arm_events()
+        if not decision.send:
             return
-        if abs(u) > 1.0:
-            self._counts["clipped_command"] += 1
-            u = max(-1.0, min(1.0, u))
-        self._sent_zero_for_stale = False
-        self._send(u, answering)
+        if decision.u != 0.0:
+            self._sent_zero_for_stale = False
+        self._send(decision.u, decision.counter)
+
+    def _announce_arm_events(self) -> None:
+        with self._lock:
+            events, self._supervisor.events = self._supervisor.events, []
+        for event, commander, reason in events:
+            self._arm_pub.publish(String(data=yaml.safe_dump(
+                {"event": event, "commander": commander, "reason": reason}, sort_keys=False)))
+            if event in ("refused", "revoked"):
+                self.get_logger().error(f"valve arm {event} for {commander}: {reason}")
 
     def _send(self, u: float, counter=None, force: bool = False) -> None:
         """Send a valve frame; its counter names the angle frame it answers (default: latest).
@@ -317,8 +397,7 @@ class CanBridge(Node):
         with self._lock:
             silent = (self._last_angle is not None and
                       now - self._last_angle[0] > self.get_parameter("sensor_timeout").value)
-            stale = self._last_cmd_stamp is not None and self._command_stale(
-                self._last_angle[0] if self._last_angle else now)
+            stale = self._command_stale(self._last_angle[0] if self._last_angle else now)
         if silent:
             self._counts["sensor_silent_zero"] += 1
             self._send(0.0)
@@ -328,24 +407,44 @@ class CanBridge(Node):
     # -------------------------------------------------------------------------- reporting
     def counts(self) -> dict:
         """Return a copy of the frame and fault counters."""
-        return dict(self._counts)
+        with self._lock:
+            return dict(self._counts)
+
+    @property
+    def supervisor(self) -> ValveSupervisor:
+        """The safety supervisor (read its state under no assumptions of thread safety)."""
+        return self._supervisor
 
     def _publish_diagnostics(self) -> None:
         failure = self._bus_failure
         self._bus_state = "FAILED" if failure else bus_state_name(self._bus)
         now = self._now()
         age = None if self._last_angle is None else now - self._last_angle[0]
+        with self._lock:
+            counts = dict(self._counts)
+            fault, faulted = self._supervisor.fault, self._supervisor.faulted
+            holder = self._supervisor.holder
+        previous, self._reported = self._reported, collections.Counter(counts)
+        grown = sorted(k for k in SAFETY_EVENTS if counts.get(k, 0) > previous[k])
         level, message = DiagnosticStatus.OK, "ok"
         if failure:
             level, message = DiagnosticStatus.ERROR, f"CAN bus failed: {failure}; reconnecting"
+        elif faulted:
+            level, message = DiagnosticStatus.ERROR, f"sensor not trusted: {fault}"
+        elif grown:
+            level, message = DiagnosticStatus.ERROR, "rejected: " + ", ".join(
+                f"{k} +{counts[k] - previous[k]}" for k in grown)
         elif age is None:
             level, message = DiagnosticStatus.WARN, "no angle frame yet"
         elif age > self.get_parameter("sensor_timeout").value:
             level, message = DiagnosticStatus.ERROR, f"angle sensor silent for {age:.3f} s"
+        elif fault:
+            level, message = DiagnosticStatus.WARN, fault
         elif self._bus_state in ("ERROR", "PASSIVE"):
             level, message = DiagnosticStatus.ERROR, f"CAN bus {self._bus_state}"
-        values = {"bus_state": self._bus_state, "last_command": f"{self._last_cmd:.4f}"}
-        values.update({k: v for k, v in sorted(self._counts.items())})
+        values = {"bus_state": self._bus_state, "last_command": f"{self._last_cmd:.4f}",
+                  "armed_for": holder[1] if holder else ""}
+        values.update({k: v for k, v in sorted(counts.items())})
         self._diag_pub.publish(diagnostics_message(
             self, status_message("steertune/can_bridge", level, message, values)))
 

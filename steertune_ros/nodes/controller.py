@@ -33,9 +33,10 @@ from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, REFERENCE_QOS, REFERENCE_TOPIC,
-                         VALIDATION_TOPIC, VALVE_CMD_TOPIC, LatestAngle, diagnostics_message,
-                         status_message, valve_command_message)
+                         VALIDATION_TOPIC, VALVE_ARM_TOPIC, VALVE_CMD_TOPIC, LatestAngle,
+                         ValveArm, diagnostics_message, status_message, valve_command_message)
 from .spin import spin_node
+from .vehicle import declare_window, loosened, window_of
 
 __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "validation_metrics", "main"]
 
@@ -133,12 +134,16 @@ class Controller(Node):
             description="Controller sample time [s] (the sensor frame period)", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=0.1)]))
         self.declare_parameter("angle_timeout", 0.1, _fdesc(
-            "Angle older than this: stop commanding and disarm [s]", 0.005, 5.0))
+            "Angle older than this: stop commanding and disarm [s]; may only be lowered at run "
+            "time", 0.005, 5.0))
         self.declare_parameter("reference_mode", "topic", ParameterDescriptor(
             description="'topic': follow /steering/reference; 'sweep': run the validation "
                         "sine sweep once from arming, then disarm"))
         for name, (default, desc, lo, hi) in {**TUNING, **SWEEP}.items():
             self.declare_parameter(name, default, _fdesc(desc, lo, hi))
+        declare_window(self)
+        self._window = window_of(self)
+        self._check_reference_limits({})
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._accepted)
 
@@ -167,6 +172,9 @@ class Controller(Node):
         self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS,
                                  event_callbacks=NO_QOS_EVENTS_SUB)
         self.create_subscription(Float64, REFERENCE_TOPIC, self._on_reference, REFERENCE_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
+        self._valve_arm = ValveArm(self, self._cmd_pub)
+        self.create_subscription(String, VALVE_ARM_TOPIC, self._on_valve_arm, LATCHED_QOS,
                                  event_callbacks=NO_QOS_EVENTS_SUB)
         self.create_service(SetBool, "~/arm", self._on_arm)
         self.create_timer(0.02, self._watchdog)
@@ -214,6 +222,10 @@ class Controller(Node):
                                                                                   "sweep"):
             return SetParametersResult(successful=False,
                                        reason="reference_mode must be 'topic' or 'sweep'")
+        problem = loosened(self, params, ("angle_timeout",)) or \
+            self._check_reference_limits(overrides, raise_error=False)
+        if problem:
+            return SetParametersResult(successful=False, reason=problem)
         for a, b in (("deadband_stop_pos", "deadband_pos"), ("deadband_stop_neg",
                                                               "deadband_neg")):
             if float(self._value(a, overrides)) > float(self._value(b, overrides)):
@@ -227,6 +239,19 @@ class Controller(Node):
         except (AdrcError, DeadbandError, ReferenceSignalError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
+
+    def _check_reference_limits(self, overrides, raise_error: bool = True) -> str:
+        """The reference limits must lie in the articulation window (less its margin)."""
+        lo, hi = self._window.inner
+        r_min = float(self._value("reference_min", overrides))
+        r_max = float(self._value("reference_max", overrides))
+        problem = ""
+        if r_min < lo - 1e-12 or r_max > hi + 1e-12:
+            problem = (f"reference limits [{r_min}, {r_max}] leave the articulation window "
+                       f"[{lo:.4g}, {hi:.4g}] rad (angle_min/angle_max less margin)")
+        if problem and raise_error:
+            raise ValueError(problem)
+        return problem
 
     def _accepted(self, params) -> None:
         """Mark the new values for the next sample boundary (bumpless retune there)."""
@@ -281,6 +306,7 @@ class Controller(Node):
         x0[0] = self._reference_at(t) - angle
         self._adrc.reset(x0=x0)
         self._armed = True
+        self._valve_arm.claim(stamp)
         self._publish_status("armed")
         self._control(stamp, t, angle)  # answer the newest sample at once (lockstep)
         return True, "armed"
@@ -293,6 +319,7 @@ class Controller(Node):
         sample = self._angle.sample
         stamp = sample[0] if sample else self.get_clock().now().to_msg()
         self._cmd_pub.publish(valve_command_message(stamp, 0.0))
+        self._valve_arm.release(stamp)
         self._publish_status("disarmed", reason)
         self.get_logger().info(f"controller disarmed: {reason}")
         return True, reason
@@ -307,9 +334,18 @@ class Controller(Node):
         if sample is not None and self._armed:
             self._control(*sample)
 
+    def _on_valve_arm(self, msg: String) -> None:
+        reason = self._valve_arm.lost(msg)
+        if reason and self._armed:
+            self.disarm(reason)
+
     def _control(self, stamp, t, angle) -> None:
         if not math.isfinite(angle):
             self.disarm(f"non-finite angle {angle}")
+            return
+        if not self._window.lower <= angle <= self._window.upper:
+            self.disarm(f"implausible angle {angle:.6g} rad outside the articulation range "
+                        f"[{self._window.lower}, {self._window.upper}]")
             return
         self._apply_pending()
         if self._sweep is not None and t - self._sweep_t0 > self._sweep.duration:
@@ -317,8 +353,12 @@ class Controller(Node):
             self.disarm("sweep complete")
             return
         r = self._reference_at(t)
-        u = self._adrc.step(r, angle)
-        u_valve = float(self._compensator(u))
+        try:
+            u = self._adrc.step(r, angle)
+            u_valve = float(self._compensator(u))
+        except (AdrcError, DeadbandError, ArithmeticError, ValueError) as exc:
+            self.disarm(f"control step failed: {exc}")
+            return
         self._cmd_pub.publish(valve_command_message(stamp, u_valve))
         out = Float64MultiArray()
         out.layout.dim = [MultiArrayDimension(label=",".join(OUTPUT_FIELDS),
@@ -340,8 +380,9 @@ class Controller(Node):
                 self._sweep_offset * math.exp(-elapsed / SWEEP_BLEND)
         else:
             r = self._reference
-        return min(max(r, self.get_parameter("reference_min").value),
-                   self.get_parameter("reference_max").value)
+        lo, hi = self._window.inner
+        return min(max(r, self.get_parameter("reference_min").value, lo),
+                   self.get_parameter("reference_max").value, hi)
 
     def _finish_sweep(self) -> None:
         """Score the validation sweep and publish the result (latched)."""
@@ -366,8 +407,8 @@ class Controller(Node):
         values = {"state": state, "reason": reason, "order": p.order, "b0": p.b0,
                   "omega_cl": p.omega_cl, "k_eso": p.k_eso, "input_delay": p.input_delay,
                   "mode": self.get_parameter("reference_mode").value}
-        level = DiagnosticStatus.ERROR if "stale" in reason or "non-finite" in reason else \
-            DiagnosticStatus.OK
+        level = DiagnosticStatus.ERROR if any(word in reason for word in (
+            "stale", "non-finite", "implausible", "failed", "valve arm")) else DiagnosticStatus.OK
         return status_message("steertune/controller", level, reason or state, values)
 
     def _publish_status(self, state: str, reason: str = "") -> None:

@@ -24,8 +24,10 @@ from std_srvs.srv import Trigger
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
 from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
-                         NO_QOS_EVENTS_SUB, VALVE_CMD_TOPIC, LatestAngle, config_message,
-                         diagnostics_message, status_message, valve_command_message)
+                         NO_QOS_EVENTS_SUB, VALVE_ARM_TOPIC, VALVE_CMD_TOPIC, LatestAngle,
+                         ValveArm, config_message, diagnostics_message, status_message,
+                         valve_command_message)
+from .vehicle import WINDOW_PARAMS, declare_window, loosened
 
 __all__ = ["ExperimentNode", "float_descriptor", "records_message"]
 
@@ -50,9 +52,6 @@ def records_message(records) -> Float64MultiArray:
 
 
 SAFETY_PARAMS = {
-    "angle_min": (-0.7, "Mechanical articulation range, lower end [rad]", -3.2, 0.0),
-    "angle_max": (0.7, "Mechanical articulation range, upper end [rad]", 0.0, 3.2),
-    "margin": (0.1, "Distance kept from the mechanical range [rad]", 0.0, 1.0),
     "max_duration": (SafetyConfig.max_duration, "Hard time limit of the experiment [s]", 1.0,
                      3600.0),
     "settle_time": (1.0, "Zero-valve standstill check before each direction [s]", 0.1, 30.0),
@@ -78,12 +77,14 @@ class ExperimentNode(Node):
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name, **kwargs)
+        declare_window(self)
         for pname, (default, desc, lo, hi) in {**SAFETY_PARAMS, **self.EXPERIMENT_PARAMS}.items():
             self.declare_parameter(pname, default, float_descriptor(desc, lo, hi))
         self.declare_parameter("directions", [1, -1], ParameterDescriptor(
             description="Directions run in order, each 1 or -1"))
         self.declare_parameter("angle_timeout", 0.1, float_descriptor(
-            "An angle older than this aborts the experiment [s]", 0.005, 5.0))
+            "An angle older than this aborts the experiment [s]; may only be lowered at run time",
+            0.005, 5.0))
         self._declare_extra()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._experiment = None
@@ -100,6 +101,9 @@ class ExperimentNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10,
                                                event_callbacks=NO_QOS_EVENTS_PUB)
         self.create_subscription(JointState, ANGLE_TOPIC, self._on_angle, CONTROL_QOS,
+                                 event_callbacks=NO_QOS_EVENTS_SUB)
+        self._valve_arm = ValveArm(self, self._cmd_pub)
+        self.create_subscription(String, VALVE_ARM_TOPIC, self._on_valve_arm, LATCHED_QOS,
                                  event_callbacks=NO_QOS_EVENTS_SUB)
         self.create_service(Trigger, "~/start", self._on_start)
         self.create_service(Trigger, "~/abort", self._on_abort)
@@ -118,7 +122,8 @@ class ExperimentNode(Node):
 
     # -- parameters -------------------------------------------------------------------------
     def _safety(self) -> SafetyConfig:
-        return SafetyConfig(**{k: self.get_parameter(k).value for k in SAFETY_PARAMS})
+        return SafetyConfig(**{k: self.get_parameter(k).value
+                               for k in (*WINDOW_PARAMS, *SAFETY_PARAMS)})
 
     def _directions(self) -> tuple:
         return tuple(int(d) for d in self.get_parameter("directions").value)
@@ -132,6 +137,9 @@ class ExperimentNode(Node):
                     d not in (1, -1) for d in param.value)):
                 return SetParametersResult(successful=False,
                                            reason="directions must be a list of 1 and -1")
+        problem = loosened(self, params, ("angle_timeout",))
+        if problem:
+            return SetParametersResult(successful=False, reason=problem)
         if self.running:
             return SetParametersResult(successful=False,
                                        reason="cannot change parameters while running")
@@ -181,6 +189,7 @@ class ExperimentNode(Node):
         self.get_logger().info(f"started {self.get_name()}")
         # What the bag needs to run this experiment again identically (see replay).
         self._config_pub.publish(config_message(self, start_stamp=self._angle.sample[1]))
+        self._valve_arm.claim(self._angle.sample[0])
         # Answer the newest sample at once: in lockstep simulation the vehicle waits for it.
         self._step(*self._angle.sample)
         return True, "started"
@@ -199,6 +208,7 @@ class ExperimentNode(Node):
             sample = self._angle.sample
             stamp = sample[0] if sample else self.get_clock().now().to_msg()
             self._cmd_pub.publish(valve_command_message(stamp, 0.0))
+            self._valve_arm.release(stamp)
             self.get_logger().warning(f"{self.get_name()} aborted: {reason}")
             self._publish_status()
 
@@ -208,11 +218,17 @@ class ExperimentNode(Node):
         if sample is not None and self.running:
             self._step(*sample)
 
+    def _on_valve_arm(self, msg: String) -> None:
+        reason = self._valve_arm.lost(msg)
+        if reason and self.running:
+            self.abort(reason)
+
     def _step(self, stamp, t, angle) -> None:
         exp = self._experiment
         u = exp.update(t, angle)
         self._cmd_pub.publish(valve_command_message(stamp, u))
         if exp.finished:
+            self._valve_arm.release(stamp)
             if exp.done:
                 self._data_pub.publish(records_message(exp.records))
                 self.get_logger().info(f"{self.get_name()} finished; data published")

@@ -10,6 +10,12 @@ Every topic uses a standard message type:
   [-1, 1]]`` (valve current / V_max, after deadband compensation); ``position`` and ``velocity``
   are NaN (not applicable); ``header.stamp`` is the stamp of the angle sample the command was
   computed from, so the bridge can tell a fresh command from a stale one in any time base.
+  The same writer arms and disarms its node at the bridge: ``header.frame_id = "claim"`` or
+  ``"release"`` with ``name = [fully qualified node name]`` and ``effort = [0]``
+  (`valve_arm_message`). The bridge forwards commands only from the writer that holds the arm.
+- ``/steering/valve_arm`` (std_msgs/String, latched): YAML ``{event, commander, reason}`` from
+  the bridge, event one of granted, refused, released, revoked; a commander that is refused or
+  revoked stops commanding (`ValveArm`).
 - ``/steering/reference`` (std_msgs/Float64): articulation angle reference [rad].
 - ``~/config`` of the bridge and the experiment nodes (std_msgs/String, latched): YAML
   ``{node, parameters}`` (plus ``start_stamp`` [s], the stamp of the angle sample an experiment
@@ -34,19 +40,22 @@ from std_msgs.msg import String
 
 from ..topics import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROLLER_OUTPUT_TOPIC, RAMP_DATA_TOPIC,
                       REFERENCE_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC,
-                      VALVE_CMD_TOPIC)
+                      VALVE_ARM_TOPIC, VALVE_CMD_TOPIC)
 
 __all__ = [
-    "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
+    "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "VALVE_ARM_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
     "JOINT_NAME",
     "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS", "NO_QOS_EVENTS_PUB", "NO_QOS_EVENTS_SUB",
-    "LatestAngle", "angle_message", "valve_command_message", "stamp_to_sec", "sec_to_stamp",
+    "LatestAngle", "ValveArm", "angle_message", "valve_command_message", "valve_arm_message",
+    "CLAIM", "RELEASE", "stamp_to_sec", "sec_to_stamp",
     "status_message", "status_values", "diagnostics_message", "CONFIG_TOPIC",
     "parameter_values", "config_message",
 ]
 
 JOINT_NAME = "articulation"
+CLAIM = "claim"        # header.frame_id of the message that arms a commander at the bridge
+RELEASE = "release"    # ... and of the one that disarms it
 
 
 # The 100 Hz loop is event-driven (the sensor frame triggers the control step), so a lost sample
@@ -137,6 +146,47 @@ def valve_command_message(stamp: TimeMsg, command: float) -> JointState:
     msg.velocity = [math.nan]
     msg.effort = [float(command)]
     return msg
+
+
+def valve_arm_message(stamp: TimeMsg, kind: str, commander: str) -> JointState:
+    """Build the claim (`CLAIM`) or release (`RELEASE`) of `commander` for ``/steering/valve_cmd``."""
+    if kind not in (CLAIM, RELEASE):
+        raise ValueError(f"valve arm message kind must be {CLAIM!r} or {RELEASE!r}")
+    msg = valve_command_message(stamp, 0.0)
+    msg.header.frame_id = kind
+    msg.name = [commander]
+    return msg
+
+
+class ValveArm:
+    """A commander's view of the bridge's arm: claim, release, and hear whether it was lost.
+
+    `claim` and `release` go out on the commander's own command publisher (one writer, so the
+    bridge sees them in order with the commands). `on_arm` takes ``/steering/valve_arm``
+    messages and returns the bridge's reason when this commander was refused or revoked.
+    """
+
+    def __init__(self, node, publisher):
+        self._name = node.get_fully_qualified_name()
+        self._pub = publisher
+
+    def claim(self, stamp: TimeMsg) -> None:
+        self._pub.publish(valve_arm_message(stamp, CLAIM, self._name))
+
+    def release(self, stamp: TimeMsg) -> None:
+        self._pub.publish(valve_arm_message(stamp, RELEASE, self._name))
+
+    def lost(self, msg: String) -> str:
+        """The bridge's reason if `msg` says this commander lost (or never got) the arm."""
+        try:
+            event = yaml.safe_load(msg.data)
+        except yaml.YAMLError:
+            return ""
+        if not isinstance(event, dict) or event.get("commander") != self._name:
+            return ""
+        if event.get("event") in ("refused", "revoked"):
+            return f"valve arm {event['event']} by the bridge: {event.get('reason', '')}"
+        return ""
 
 
 def status_message(name: str, level: int, message: str, values: dict) -> DiagnosticStatus:

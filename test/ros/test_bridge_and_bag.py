@@ -26,8 +26,10 @@ from steertune_ros.bag.reader import BagReader
 from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import SteeringProtocol
 from steertune_ros.nodes.can_bridge import CanBridge
-from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CONTROL_QOS, JOINT_NAME,
-                                            VALVE_CMD_TOPIC, valve_command_message)
+from steertune_ros.canbus.supervisor import PERIOD_MIN_FRAMES, TRUST_AFTER
+from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CLAIM, CONTROL_QOS, JOINT_NAME,
+                                            VALVE_CMD_TOPIC, valve_arm_message,
+                                            valve_command_message)
 from steertune_ros.nodes.recorder import CAN_RX_TOPIC, CAN_TX_TOPIC, Recorder
 
 V_MAX_MA = 550.0
@@ -89,6 +91,11 @@ class Rig:
         return self.angles[:n]
 
     # ------------------------------------------------------------------ valve side
+    def claim(self) -> None:
+        """Arm this test node's command writer at the bridge."""
+        self.cmd_pub.publish(valve_arm_message(self.angles[-1].header.stamp, CLAIM,
+                                               self.node.get_fully_qualified_name()))
+
     def command(self, u: float, stamp=None) -> None:
         stamp = stamp if stamp is not None else self.angles[-1].header.stamp
         self.cmd_pub.publish(valve_command_message(stamp, u))
@@ -112,25 +119,36 @@ def test_bridge_angle_frames_commands_faults_and_close(ros, can_channel):
     rig = Rig(ros, can_channel)
     bridge = rig.bridge
     try:
-        # Angle frames become /steering/angle with the frame's value and timestamp.
-        frames = [rig.send_angle(a) for a in (0.10, 0.11, 0.125, -0.2, 0.4)]
-        msgs = rig.wait_angles(len(frames))
+        # Angle frames become /steering/angle with the frame's value and timestamp; the rate is
+        # the change over the counter's sensor periods (the DBC cycle, 10 ms).
+        values = [0.10, 0.11, 0.125, -0.2, 0.4] + [0.4] * PERIOD_MIN_FRAMES
+        frames = []
+        for a in values:                  # one at a time: the control QoS keeps 10
+            frames.append(rig.send_angle(a))
+            msgs = rig.wait_angles(len(frames))
         for i, (frame, msg) in enumerate(zip(frames, msgs)):
             assert list(msg.name) == [JOINT_NAME]
             assert msg.position[0] == _decoded_angle(frame)
-            assert abs(msg.position[0] - [0.10, 0.11, 0.125, -0.2, 0.4][i]) \
-                <= PROTOCOL.angle_resolution
+            assert abs(msg.position[0] - values[i]) <= PROTOCOL.angle_resolution
             assert _ns(msg.header.stamp) == int(round(frame.timestamp * 1e9))
             assert msg.effort[0] == 0.0   # no command sent yet
             if i:
-                rate = (_decoded_angle(frame) - _decoded_angle(frames[i - 1])) / (
-                    frame.timestamp - frames[i - 1].timestamp)
-                assert msg.velocity[0] == pytest.approx(rate, rel=1e-6)
+                rate = (_decoded_angle(frame) - _decoded_angle(frames[i - 1])) / 0.01
+                assert msg.velocity[0] == pytest.approx(rate, rel=1e-6, abs=1e-9)
             else:
                 assert msg.velocity[0] == 0.0
-        assert bridge.counts()["angle_frames"] == 5
+        assert bridge.counts()["angle_frames"] == len(frames)
+        assert bridge.supervisor.trusted          # the period is verified
 
-        # A command becomes a valve frame: current = u * V_max, counter of the latest angle.
+        # A command from a writer that holds no arm reaches no valve frame.
+        rig.command(0.5)
+        rig.command(0.0)
+        rig.ros.wait_for(lambda: bridge.counts().get("rejected_foreign_command", 0) == 2,
+                         "the unarmed commands to be rejected")
+        assert bridge.counts().get("valve_frames", 0) == 0
+
+        # Armed, a command becomes a valve frame: current = u * V_max, counter of its sample.
+        rig.claim()
         last_counter = PROTOCOL.decode_angle(frames[-1]).counter
         for u, current, enable in ((0.5, 275.0, True), (-0.25, -137.5, True),
                                    (1.5, V_MAX_MA, True), (0.0, 0.0, False)):
@@ -143,8 +161,8 @@ def test_bridge_angle_frames_commands_faults_and_close(ros, can_channel):
         rig.command(0.3)
         assert rig.recv_valve()[1].current_ma == pytest.approx(165.0, abs=0.1)
         # The next angle message reports the command last sent.
-        frames.append(rig.send_angle(0.0))
-        assert rig.wait_angles(6)[-1].effort[0] == pytest.approx(0.3)
+        frames.append(rig.send_angle(0.4))
+        assert rig.wait_angles(len(frames))[-1].effort[0] == pytest.approx(0.3)
 
         # A NaN command sends zero current.
         rig.command(math.nan)
@@ -153,8 +171,10 @@ def test_bridge_angle_frames_commands_faults_and_close(ros, can_channel):
         assert valve.counter == PROTOCOL.decode_angle(frames[-1]).counter
         assert bridge.counts()["rejected_command_nan"] == 1
 
-        # Malformed frames are counted and not published.
-        good = rig.angle_frame(0.2)
+        # Malformed frames are counted and not published; a foreign ID never reaches the
+        # bridge (the bus filter passes only the DBC's two identifiers).
+        n = len(rig.angles)
+        good = rig.angle_frame(0.4)
         bad_crc = bytearray(good.data)
         bad_crc[0] ^= 0x01
         malformed = [
@@ -167,38 +187,54 @@ def test_bridge_angle_frames_commands_faults_and_close(ros, can_channel):
         ]
         for frame in malformed:
             rig.send(frame)
-        sentinel = rig.send_angle(0.2)          # same counter as `good`: it was never accepted
-        msgs = rig.wait_angles(7)
-        assert len(rig.angles) == 7, "a malformed frame was published"
+        sentinel = rig.send_angle(0.4)          # same counter as `good`: it was never accepted
+        msgs = rig.wait_angles(n + 1)
+        assert len(rig.angles) == n + 1, "a malformed frame was published"
         assert _ns(msgs[-1].header.stamp) == int(round(sentinel.timestamp * 1e9))
         counts = bridge.counts()
         assert counts["rejected_bad_crc"] == 1
         assert counts["rejected_bad_dlc"] == 1
-        assert counts["unknown_id"] == 1
+        assert counts.get("unknown_id", 0) == 0
 
-        # A repeated counter is dropped; so is a frame from the past (out of order).
-        sentinel_counter = PROTOCOL.decode_angle(sentinel).counter
-        rig.send(rig.angle_frame(0.3, counter=sentinel_counter))
-        rig.send(rig.angle_frame(0.35, counter=(sentinel_counter - 3) % 256))
-        last = rig.send_angle(-0.05)
-        rig.wait_angles(8)
-        assert len(rig.angles) == 8, "a duplicate or out-of-order frame was published"
-        assert rig.angles[-1].position[0] == _decoded_angle(last)
-        counts = bridge.counts()
-        assert counts["duplicate"] == 1
-        assert counts["out_of_order"] == 1
-        assert counts["angle_frames"] == 8
-
+        # The very same frame again is a repeat, dropped.
+        rig.send(sentinel)
+        last = rig.send_angle(0.4)
+        rig.wait_angles(n + 2)
+        assert len(rig.angles) == n + 2, "a repeated frame was published"
+        assert bridge.counts()["duplicate"] == 1
         rig.command(0.1)
         _, valve = rig.recv_valve()
-        assert valve.counter == PROTOCOL.decode_angle(last).counter
+        assert valve.counter == PROTOCOL.decode_angle(last).counter and valve.enable
+
+        # Another payload under the same counter is a second sender: zero at once, the arm
+        # is withdrawn, and no angle is published until TRUST_AFTER good frames.
+        rig.send(rig.angle_frame(0.3, counter=PROTOCOL.decode_angle(last).counter))
+        _, valve = rig.recv_valve()
+        assert (valve.current_ma, valve.enable) == (0.0, False)
+        assert bridge.counts()["counter_conflict"] == 1
+        assert bridge.supervisor.holder is None and not bridge.supervisor.trusted
+        for _ in range(TRUST_AFTER - 1):
+            rig.send_angle(0.4)
+        sentinel = rig.send_angle(0.4)
+        msgs = rig.ros.wait_for(lambda: len(rig.angles) > n + 2 and rig.angles,
+                                "the angle back after TRUST_AFTER good frames")
+        assert len(msgs) == n + 3 and _ns(msgs[-1].header.stamp) == int(round(
+            sentinel.timestamp * 1e9))
+        assert bridge.counts()["trust_restored"] == 1
+        rig.command(0.1)                          # the arm is gone: ignored
+        rig.ros.wait_for(lambda: bridge.counts()["rejected_foreign_command"] == 3,
+                         "the revoked commander to be ignored")
+        rig.claim()
+        rig.command(0.1)
+        _, valve = rig.recv_valve()
+        assert valve.current_ma == pytest.approx(55.0, abs=0.1)
 
         # Closing the bridge sends zero current.
         sent = bridge.counts()["valve_frames"]
         bridge.close()
         _, valve = rig.recv_valve()
         assert (valve.current_ma, valve.enable) == (0.0, False)
-        assert valve.counter == PROTOCOL.decode_angle(last).counter
+        assert valve.counter == PROTOCOL.decode_angle(sentinel).counter
         assert bridge.counts()["valve_frames"] == sent + 1
     finally:
         rig.close()
@@ -297,6 +333,8 @@ def test_recorder_bag_is_read_alike_by_bag_reader_mcap_and_rosbags(ros, can_chan
         for k in range(n):
             sent.append(rig.send_angle(0.3 * math.sin(0.2 * k)))
             msg = rig.wait_angles(k + 1)[-1]
+            if k == 0:
+                rig.claim()
             u = 0.04 * k - 0.4
             commands.append(u)
             rig.command(u, msg.header.stamp)
@@ -319,7 +357,8 @@ def test_recorder_bag_is_read_alike_by_bag_reader_mcap_and_rosbags(ros, can_chan
                       CAN_RX_TOPIC: "can_msgs/msg/Frame", CAN_TX_TOPIC: "can_msgs/msg/Frame"}
     for topic, type_name in expected_types.items():
         assert reader.topics[topic] == type_name
-        assert reader.message_counts[topic] == n, (topic, reader.message_counts)
+        claims = 1 if topic == VALVE_CMD_TOPIC else 0
+        assert reader.message_counts[topic] == n + claims, (topic, reader.message_counts)
 
     ours = _by_topic(ours)
     direct = _by_topic(_read_mcap(bag))
@@ -342,7 +381,7 @@ def test_recorder_bag_is_read_alike_by_bag_reader_mcap_and_rosbags(ros, can_chan
     assert [_ns(_stamp(f.timestamp)) for f in sent] == [
         m["header"]["stamp"]["sec"] * 1_000_000_000 + m["header"]["stamp"]["nanosec"]
         for m in angles]
-    cmds = [m for _, m in ours[VALVE_CMD_TOPIC]]
+    cmds = [m for _, m in ours[VALVE_CMD_TOPIC] if m["header"]["frame_id"] != CLAIM]
     assert [m["effort"][0] for m in cmds] == pytest.approx(commands)
     assert all(math.isnan(m["position"][0]) for m in cmds)
     rx = [m for _, m in ours[CAN_RX_TOPIC]]

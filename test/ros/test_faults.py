@@ -150,7 +150,9 @@ class Rig:
         self.ros.wait_for(lambda: controller._cmd_pub.get_subscription_count() >= 1 and
                           self.bridge._angle_pub.get_subscription_count() >= 1 and
                           self.ref_pub.get_subscription_count() >= 1 and
-                          controller._angle.sample is not None, "controller topics to match")
+                          controller._angle.sample is not None and
+                          self.bridge.supervisor.trusted,
+                          "controller topics to match and the bridge to trust the sensor")
         return controller, spinner
 
     def arm(self, controller, attempts: int = 1) -> int:
@@ -322,14 +324,19 @@ def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkey
     rig.wait_sim(t0 + 0.3, "0.3 s of garbled frames")
     after, dt = _zero_after(rig, start, t0)
     counts = rig.bridge.counts()
+    # A foreign ID never reaches the bridge (the bus filter passes only the DBC's two IDs); a
+    # stuck counter under a changing angle is a counter conflict.
     counter_name = {"bad_crc": "rejected_bad_crc", "wrong_dlc": "rejected_bad_dlc",
-                    "unknown_id": "unknown_id", "frozen_counter": "duplicate",
+                    "unknown_id": None, "frozen_counter": "counter_conflict",
                     "late": "rejected_late", "error_frame": "error_frames"}[kind]
     print(f"\n{kind} from t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
           f"{counter_name} = {counts.get(counter_name, 0)}")
     assert dt <= min(GOAL, SENSOR_TIMEOUT + 2 * TS) + EPS
     assert all(current == 0.0 for *_, current in after)
-    assert counts.get(counter_name, 0) >= 20
+    if counter_name is None:
+        assert counts.get("unknown_id", 0) == 0
+    else:
+        assert counts.get(counter_name, 0) >= 20
     rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
     assert rig.assert_recorded_before(t0) >= 20
 
@@ -595,3 +602,238 @@ def test_bus_failure_zeroes_valve_reports_reconnects_and_waits_for_arming(rig, m
     assert not controller.armed and "stale" in controller._status[1]
     assert not rig.recorder.healthy and "cannot sniff CAN frames" in rig.recorder.last_error
     assert rig.assert_recorded_before(t0) >= 20       # what was written before stays
+
+
+# ------------------------------------------------------------- adversarial inputs at the valve
+# Each case below moved the valve on a stack whose bridge trusted every stamp, frame and
+# participant; the supervisor in the bridge (steertune_ros.canbus.supervisor) must refuse it.
+
+def _diagnostic_errors(rig):
+    """Collect the bridge's /diagnostics statuses from now on."""
+    statuses = []
+    rig.client.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: statuses.extend(s for s in m.status if s.name == "steertune/can_bridge"), 10)
+    return statuses
+
+
+def _wait_diagnostic_error(rig, statuses, counter: str):
+    """An ERROR from the bridge whose values count `counter` (diagnostics run at 1 Hz sim)."""
+    def found():
+        return next((s for s in statuses if s.level == DiagnosticStatus.ERROR and
+                     int(status_values(s).get(counter, "0")) > 0), None)
+    rig.wait_sim(rig.sim.time + 1.1, "a diagnostics period")
+    return rig.ros.wait_for(found, f"an ERROR on /diagnostics counting {counter}")
+
+
+def _attacker(rig):
+    """A second participant with its own writer on /steering/valve_cmd."""
+    from sensor_msgs.msg import JointState
+
+    from steertune_ros.nodes.interfaces import CONTROL_QOS, VALVE_CMD_TOPIC
+
+    node = rig.ros.plain_node("attacker")
+    pub = node.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
+    rig.ros.spin(node)
+    rig.ros.wait_for(lambda: pub.get_subscription_count() >= 1, "the attacker to match")
+    return node, pub
+
+
+def test_future_stamped_and_foreign_commands_never_reach_the_valve(rig):
+    from steertune_ros.nodes.interfaces import (CLAIM, sec_to_stamp, valve_arm_message,
+                                                valve_command_message)
+
+    errors = _diagnostic_errors(rig)
+    node, pub = _attacker(rig)
+    rig.wait_sim(rig.sim.time + 0.2, "the bridge to trust the sensor")
+    mark = len(rig.log.snapshot())
+    # Unarmed: a command stamped 1e6 s ahead, and one stamped now, are both ignored.
+    for stamp in (rig.sim.time + 1e6, rig.sim.time):
+        pub.publish(valve_command_message(sec_to_stamp(stamp), 1.0))
+    rig.ros.wait_for(lambda: rig.bridge.counts().get("rejected_foreign_command", 0) >= 2,
+                     "the unarmed commands to be rejected")
+    # Armed (nobody held the arm: without SROS2 any participant can claim a free valve), a
+    # future stamp is still refused, zeroed, and the arm withdrawn.
+    pub.publish(valve_arm_message(sec_to_stamp(rig.sim.time), CLAIM,
+                                  node.get_fully_qualified_name()))
+    rig.ros.wait_for(lambda: rig.bridge.supervisor.holder is not None, "the claim")
+    pub.publish(valve_command_message(sec_to_stamp(rig.sim.time + 1e6), 1.0))
+    rig.ros.wait_for(lambda: rig.bridge.counts().get("rejected_future_stamp", 0) >= 1,
+                     "the future stamp to be rejected")
+    assert rig.bridge.supervisor.holder is None
+    pub.publish(valve_command_message(sec_to_stamp(rig.sim.time), 1.0))   # revoked: ignored
+    rig.ros.wait_for(lambda: rig.bridge.counts().get("rejected_foreign_command", 0) >= 3,
+                     "the revoked writer to be ignored")
+    rig.wait_sim(rig.sim.time + 0.3, "0.3 s after the attempts")
+    valves = rig.log.valves(mark)
+    print(f"\nforeign and future-stamped commands: {len(valves)} valve frames, max "
+          f"{max((abs(v[3]) for v in valves), default=0.0)} mA; counts "
+          f"{ {k: rig.bridge.counts().get(k, 0) for k in ('rejected_foreign_command', 'rejected_future_stamp', 'arm_revoked')} }")
+    assert all(current == 0.0 for *_, current in valves)
+
+    # While the controller holds the arm, another writer's claim is refused.
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 10, "valve frames of the armed controller")
+    pub.publish(valve_arm_message(sec_to_stamp(rig.sim.time), CLAIM,
+                                  node.get_fully_qualified_name()))
+    pub.publish(valve_command_message(sec_to_stamp(rig.sim.time), -1.0))
+    rig.ros.wait_for(lambda: rig.bridge.counts().get("rejected_claim", 0) >= 1,
+                     "the competing claim to be refused")
+    assert controller.armed
+    assert all(current > -550.0 for *_, current in rig.log.valves(start))
+    assert _wait_diagnostic_error(rig, errors, "rejected_future_stamp")
+
+
+def test_sensor_status_init_is_never_used(rig, monkeypatch):
+    errors = _diagnostic_errors(rig)
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 20, "20 valve frames of the armed controller")
+    real = rig.sim.protocol.encode_angle
+    fault = []
+
+    def encode(angle, counter, status=0, timestamp=None):
+        if not fault:
+            fault.append(timestamp)
+        return real(-0.5, counter, 1, timestamp=timestamp)       # INIT, and a wrong angle
+
+    monkeypatch.setattr(rig.sim.protocol, "encode_angle", encode)
+    rig.ros.wait_for(lambda: fault, "the first INIT frame")
+    t0 = fault[0]
+    rig.wait_sim(t0 + 1.0, "1 s of INIT frames")
+    after, dt = _zero_after(rig, start, t0)
+    counts = rig.bridge.counts()
+    print(f"\nsensor status INIT from t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim "
+          f"time); status_INIT = {counts.get('status_INIT', 0)}")
+    assert dt <= GOAL + EPS
+    assert all(current == 0.0 for *_, current in after)
+    assert counts.get("status_INIT", 0) >= 50
+    assert controller._angle.sample[2] != pytest.approx(-0.5, abs=1e-3)   # never published
+    rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
+    assert _wait_diagnostic_error(rig, errors, "status_INIT")
+
+
+FOREIGN_MA = 123.4     # the third party's valve current, told apart from the bridge's in the log
+
+
+def _counter_attack(kind, protocol, frame):
+    """The attacker's frame for the real `frame` (or None)."""
+    import can
+
+    sample = protocol.decode_angle(frame)
+    if kind == "foreign_valve":        # answers no sample of the vehicle's: it keeps lockstep
+        return protocol.encode_valve(FOREIGN_MA, (sample.counter + 128) % 256,
+                                     timestamp=frame.timestamp)
+    if kind == "second_sender":          # c+1 right after the real c, with its own angle
+        return protocol.encode_angle(0.4, (sample.counter + 1) % 256,
+                                     timestamp=frame.timestamp + 1e-4)
+    offset = {"jump_5": 5, "jump_128": 128}[kind]
+    return can.Message(arbitration_id=frame.arbitration_id, is_extended_id=False,
+                       data=protocol.encode_angle(sample.angle, (sample.counter + offset) % 256,
+                                                  timestamp=frame.timestamp).data,
+                       timestamp=frame.timestamp + 1e-4)
+
+
+@pytest.mark.parametrize("kind,counter", [
+    ("jump_5", "counter_jump"), ("jump_128", "counter_jump"),
+    ("second_sender", "counter_conflict"), ("foreign_valve", "foreign_valve_frame")])
+def test_alive_counter_attacks_and_foreign_valve_frames_are_faults(rig, can_channel, kind,
+                                                                   counter):
+    """A replayed frame whose counter is ahead, a second sender that always sends the next
+    counter right after the real frame, and a third party on the valve ID: each is a fault
+    (zero at once, the arm withdrawn, ERROR), never a resync, and the real angle stays put."""
+    errors = _diagnostic_errors(rig)
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 20, "20 valve frames of the armed controller")
+    attacker = open_bus("virtual", can_channel, preserve_timestamps=True)
+    real_send = rig.sim._bus.send
+    hits = []
+
+    def send(frame, *args, **kwargs):
+        real_send(frame, *args, **kwargs)
+        if frame.arbitration_id != PROTOCOL.angle_frame_id:
+            return
+        if kind in ("jump_5", "jump_128") and hits:
+            return                      # one replayed frame is enough
+        hits.append(frame.timestamp)
+        attacker.send(_counter_attack(kind, PROTOCOL, frame))
+
+    rig.sim._bus.send = send
+    try:
+        rig.ros.wait_for(lambda: hits, "the first attack frame")
+        t0 = hits[0]
+        rig.wait_sim(t0 + 3.0 if kind == "second_sender" else t0 + 0.3, "the attack")
+    finally:
+        rig.sim._bus.send = real_send
+        attacker.shutdown()
+    with rig.log._lock:                 # the third party's frames are not the bridge's
+        rig.log.entries = [e for e in rig.log.entries if e[3] != FOREIGN_MA]
+    after, dt = _zero_after(rig, start, t0)
+    counts = rig.bridge.counts()
+    angles = [e[3] for e in rig.log.snapshot() if e[0] == "angle" and e[1] >= t0 and
+              abs(e[3] - 0.4) > 1e-3]
+    print(f"\n{kind} from t={t0:.3f}: valve zero after {dt * 1e3:.1f} ms (sim time); "
+          f"{counter} = {counts.get(counter, 0)}; real angle {min(angles):.3f}.."
+          f"{max(angles):.3f} rad; controller {controller._status}")
+    assert dt <= GOAL + EPS
+    assert all(current == 0.0 for *_, current in after)
+    assert counts.get(counter, 0) >= 1
+    rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
+    assert max(angles) - min(angles) < 0.05        # the valve stayed shut: no takeover
+    assert _wait_diagnostic_error(rig, errors, counter)
+
+
+@pytest.mark.parametrize("order,value", [(1, 1e300), (2, 1e308), (1, math.nan)])
+def test_implausible_angle_message_disarms_and_crashes_nothing(rig, order, value):
+    from sensor_msgs.msg import JointState
+
+    from steertune_ros.nodes.interfaces import ANGLE_TOPIC, CONTROL_QOS, angle_message
+
+    controller, _ = rig.add_controller({"order": order, "b0": 1.2})
+    start = rig.arm(controller)
+    rig.wait_valves(start, 10, "valve frames of the armed controller")
+    pub = rig.client.create_publisher(JointState, ANGLE_TOPIC, CONTROL_QOS)
+    rig.ros.wait_for(lambda: pub.get_subscription_count() >= 2, "the fake sensor to match")
+    t0 = rig.sim.time
+    pub.publish(angle_message(controller._angle.sample[0], value, 0.0, 0.0))
+    rig.ros.wait_for(lambda: not controller.armed, "controller to disarm")
+    rig.wait_sim(t0 + 0.3, "0.3 s after the implausible angle")
+    after, dt = _zero_after(rig, start, t0)
+    print(f"\nangle {value} (order {order}): {controller._status[1]}; valve zero after "
+          f"{dt * 1e3:.1f} ms")
+    assert dt <= GOAL + EPS
+    assert all(current == 0.0 for *_, current in after)
+    assert "implausible" in controller._status[1] or "non-finite" in controller._status[1]
+    rig.ros.check()                                      # no executor died
+
+
+def test_reference_limits_outside_the_window_are_rejected(rig):
+    controller, _ = rig.add_controller()
+    for name, value in (("reference_max", 3.2), ("reference_min", -3.2),
+                        ("reference_max", 0.65)):
+        result = controller.set_parameters([Parameter(name, value=value)])[0]
+        assert not result.successful and "articulation window" in result.reason, result
+    assert controller.set_parameters([Parameter("reference_max", value=0.5)])[0].successful
+
+
+def test_safety_parameters_cannot_be_loosened_at_run_time(rig):
+    ramp = rig.ros.node(RampExperimentNode, params={"use_sim_time": True})
+    controller, _ = rig.add_controller()
+    set_client = rig.client.create_client(SetParameters, "/can_bridge/set_parameters")
+    for node, name, current in ((rig.bridge, "cmd_timeout", CMD_TIMEOUT),
+                                (rig.bridge, "sensor_timeout", SENSOR_TIMEOUT),
+                                (controller, "angle_timeout", ANGLE_TIMEOUT),
+                                (ramp, "angle_timeout", 0.1)):
+        result = node.set_parameters([Parameter(name, value=5.0)])[0]
+        assert not result.successful and "may only be lowered" in result.reason
+        assert node.get_parameter(name).value == current
+        assert node.set_parameters([Parameter(name, value=current / 2)])[0].successful
+    for node in (rig.bridge, controller, ramp):
+        result = node.set_parameters([Parameter("angle_max", value=3.0)])[0]
+        assert not result.successful                     # read-only
+    # and over the wire, as any participant would try it
+    request = SetParameters.Request(
+        parameters=[Parameter("cmd_timeout", value=5.0).to_parameter_msg()])
+    assert not rig.ros.call(set_client, request).results[0].successful
