@@ -83,6 +83,7 @@ class Tuner(Node):
         self._ramp_records = None
         self.report = None      # the last good TuningReport
         self.summary = {"status": "waiting", "stage": "deadband", "reason": ""}
+        self._computing = False
         self._summary_pub = self.create_publisher(String, TUNER_SUMMARY_TOPIC, LATCHED_QOS,
                                                   event_callbacks=NO_QOS_EVENTS_PUB)
         self.create_subscription(Float64MultiArray, RAMP_DATA_TOPIC, self._on_ramp, LATCHED_QOS,
@@ -111,7 +112,19 @@ class Tuner(Node):
         self._publish({"status": "ok", "stage": "deadband", "reason": "",
                        "deadband": deadband.as_dict()})
 
+    @property
+    def computing(self) -> bool:
+        """True while a step record is being identified and tuned (the search included)."""
+        return self._computing
+
     def _on_step(self, msg: Float64MultiArray) -> None:
+        self._computing = True
+        try:
+            self._tune_step(msg)
+        finally:
+            self._computing = False
+
+    def _tune_step(self, msg: Float64MultiArray) -> None:
         if self._deadband is None:
             self._reject("plant", "step data arrived before a usable ramp")
             return

@@ -190,15 +190,20 @@ class _Session:
         except TimeoutError as exc:
             raise ReplayError(f"the replay's nodes did not connect: {exc}") from None
 
-    def wait(self, what: str, predicate, timeout=None):
-        deadline = time.monotonic() + (self.timeout if timeout is None else timeout)
+    def wait(self, what: str, predicate, timeout=None, busy=None):
+        """Poll `predicate` until truthy; `timeout` s of wall time count only while `busy()`
+        (a node computing, which a slow computer must be allowed to finish) is false."""
+        limit = self.timeout if timeout is None else timeout
+        deadline = time.monotonic() + limit
         while True:
             value = predicate()
             if value:
                 return value
             if self.executors is not None and self.executors.error is not None:
                 raise ReplayError(f"executor failed: {self.executors.error}")
-            if time.monotonic() >= deadline:
+            if busy is not None and busy():
+                deadline = time.monotonic() + limit
+            elif time.monotonic() >= deadline:
                 raise TimeoutError(f"timed out waiting for {what}")
             time.sleep(0.0005)
 
@@ -209,7 +214,7 @@ class _Session:
             if s and (s.get("status") in TUNED_STATUSES or s.get("status") == "rejected"):
                 return s
             return None
-        return self.wait("the tuner's result", done)
+        return self.wait("the tuner's result", done, busy=lambda: self.tuner.computing)
 
     def close(self) -> None:
         if self.bus is not None:
