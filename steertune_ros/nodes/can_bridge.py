@@ -26,7 +26,6 @@ again and the commanders, which saw the angle go stale, must be started or armed
 from __future__ import annotations
 
 import collections
-import math
 import threading
 
 import can
@@ -45,7 +44,7 @@ from .spin import spin_node
 from .interfaces import (ANGLE_TOPIC, CLAIM, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS,
                          NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RELEASE, VALVE_ARM_TOPIC,
                          VALVE_CMD_TOPIC, angle_message, config_message, diagnostics_message,
-                         sec_to_stamp, stamp_to_sec, status_message)
+                         sec_to_stamp, status_message)
 from .vehicle import declare_window, loosened, window_of
 
 __all__ = ["CanBridge", "SAFETY_EVENTS", "main"]

@@ -43,7 +43,8 @@ from ..topics import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROLLER_OUTPUT_TOPIC, RAMP_D
                       VALVE_ARM_TOPIC, VALVE_CMD_TOPIC)
 
 __all__ = [
-    "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "VALVE_ARM_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
+    "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "VALVE_ARM_TOPIC", "REFERENCE_TOPIC",
+    "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
     "JOINT_NAME",
     "CONTROL_QOS", "LATCHED_QOS", "REFERENCE_QOS", "NO_QOS_EVENTS_PUB", "NO_QOS_EVENTS_SUB",
@@ -149,7 +150,7 @@ def valve_command_message(stamp: TimeMsg, command: float) -> JointState:
 
 
 def valve_arm_message(stamp: TimeMsg, kind: str, commander: str) -> JointState:
-    """Build the claim (`CLAIM`) or release (`RELEASE`) of `commander` for ``/steering/valve_cmd``."""
+    """Build `commander`'s claim (`CLAIM`) or release (`RELEASE`) for /steering/valve_cmd."""
     if kind not in (CLAIM, RELEASE):
         raise ValueError(f"valve arm message kind must be {CLAIM!r} or {RELEASE!r}")
     msg = valve_command_message(stamp, 0.0)

@@ -1,11 +1,11 @@
 """The safety parameters every node that moves or guards the valve declares alike.
 
-The articulation window: one source for the three parameters (``angle_min``, ``angle_max``, ``margin``): the bridge's
-hard window, the controller's angle and reference plausibility and the experiments' window all
-read them, and one ``/**`` block of the parameter file sets them for every node. They are
-read-only: a running stack cannot be talked into a wider window. The safety timeouts (the
-bridge's ``cmd_timeout`` and ``sensor_timeout``, the commanders' ``angle_timeout``) may only be
-lowered at run time (`loosened`).
+The articulation window is one source for three parameters (``angle_min``, ``angle_max``,
+``margin``): the bridge's hard window, the controller's angle and reference plausibility and the
+experiments' window all read them, and one ``/**`` block of the parameter file sets them for
+every node. They are read-only: a running stack cannot be talked into a wider window. The
+safety timeouts (the bridge's ``cmd_timeout`` and ``sensor_timeout``, the commanders'
+``angle_timeout``) may only be lowered at run time (`loosened`).
 """
 
 from __future__ import annotations

@@ -131,10 +131,11 @@ def test_installed_autotune_runs_the_simulated_pipeline(workspace, tmp_path):
     ws = workspace
     out = tmp_path / "runs"
     exe = ws.prefix / "lib" / PACKAGE / "autotune"
+    # No wall-clock limit here: autotune bounds each phase itself (--phase-timeout) and a busy
+    # computer may take several times longer than an idle one.
     done = subprocess.run([str(exe), "--rule", "thesis", "--validation-duration", "0",
                            "--output-dir", str(out), "--quiet"],
-                          cwd=tmp_path, env=ws.env(), capture_output=True, text=True,
-                          timeout=300)
+                          cwd=tmp_path, env=ws.env(), capture_output=True, text=True)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     (bag,) = out.iterdir()
     metadata = yaml.safe_load((bag / "metadata.yaml").read_text())
@@ -150,7 +151,6 @@ def test_installed_autotune_runs_the_simulated_pipeline(workspace, tmp_path):
     for exe, args, expect in (("replay", ["--mode", "tuner"], "PASS"),
                               ("inspect", [], "replayable: yes")):
         done = subprocess.run([str(ws.prefix / "lib" / PACKAGE / exe), *args, str(bag)],
-                              cwd=tmp_path, env=ws.env(), capture_output=True, text=True,
-                              timeout=300)
+                              cwd=tmp_path, env=ws.env(), capture_output=True, text=True)
         assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
         assert expect in done.stdout, done.stdout

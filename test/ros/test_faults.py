@@ -103,9 +103,9 @@ class BusLog:
 class Rig:
     """SimVehicle + CanBridge (+ commanding nodes) + bus log on one virtual channel."""
 
-    def __init__(self, ros, channel, bag_dir):
+    def __init__(self, ros, channel, bag_dir, plant=PLANT):
         self.ros = ros
-        self.sim = ros.node(SimVehicle, PLANT, params={
+        self.sim = ros.node(SimVehicle, plant, params={
             "interface": "virtual", "channel": channel, "seed": 3, "clock_every": 1,
             "lockstep_timeout": 0.02})
         self.bridge = ros.node(CanBridge, params={
@@ -666,9 +666,10 @@ def test_future_stamped_and_foreign_commands_never_reach_the_valve(rig):
                      "the revoked writer to be ignored")
     rig.wait_sim(rig.sim.time + 0.3, "0.3 s after the attempts")
     valves = rig.log.valves(mark)
+    counts = {k: rig.bridge.counts().get(k, 0) for k in (
+        "rejected_foreign_command", "rejected_future_stamp", "arm_revoked")}
     print(f"\nforeign and future-stamped commands: {len(valves)} valve frames, max "
-          f"{max((abs(v[3]) for v in valves), default=0.0)} mA; counts "
-          f"{ {k: rig.bridge.counts().get(k, 0) for k in ('rejected_foreign_command', 'rejected_future_stamp', 'arm_revoked')} }")
+          f"{max((abs(v[3]) for v in valves), default=0.0)} mA; counts {counts}")
     assert all(current == 0.0 for *_, current in valves)
 
     # While the controller holds the arm, another writer's claim is refused.
@@ -837,3 +838,79 @@ def test_safety_parameters_cannot_be_loosened_at_run_time(rig):
     request = SetParameters.Request(
         parameters=[Parameter("cmd_timeout", value=5.0).to_parameter_msg()])
     assert not rig.ros.call(set_client, request).results[0].successful
+
+
+def test_autotune_refuses_a_real_bus_without_yes_before_any_node_exists(can_channel, tmp_path):
+    """Without --yes on a bus with no simulated vehicle, nothing is built that could answer a
+    participant calling arm or start: no bridge, no node process, not a frame on the bus."""
+    from steertune_ros.autotune import Autotune, build_parser
+
+    bus = open_bus("virtual", can_channel, preserve_timestamps=True)
+    try:
+        args = build_parser().parse_args(["--interface", "virtual", "--channel", can_channel,
+                                          "--no-sim", "--output-dir", str(tmp_path),
+                                          "--quiet"])
+        run = Autotune(args)
+        result = run.run()
+        assert not result.ok and "without --yes" in result.reason
+        assert run.bridge is None and run.node_process is None and run.recorder is None
+        assert bus.recv(timeout=0.2) is None
+        assert not any(tmp_path.iterdir())          # no bag either
+    finally:
+        bus.shutdown()
+
+
+@pytest.mark.parametrize("period", [0.02, 0.005], ids=["50Hz", "200Hz"])
+def test_a_sensor_off_the_dbc_period_never_moves_the_valve(ros, can_channel, tmp_path, period):
+    """The controller's sample time is the DBC's 10 ms: a sensor at 50 or 200 Hz is a fault."""
+    import dataclasses
+
+    rig = Rig(ros, can_channel, tmp_path, plant=dataclasses.replace(PLANT, Ts=period))
+    try:
+        errors = _diagnostic_errors(rig)
+        controller = rig.ros.node(Controller, params=CONTROLLER_PARAMS)
+        rig.ros.spin(controller)
+        rig.ros.wait_for(lambda: controller._angle.sample is not None, "an angle sample")
+        mark = len(rig.log.snapshot())
+        ok, message = controller.arm()       # on a sample published while the period is checked
+        rig.ros.wait_for(lambda: rig.bridge.counts().get("period_fault", 0) >= 1,
+                         "the period fault", timeout=20.0)
+        rig.wait_sim(rig.sim.time + 1.0, "1 s of the off-period sensor")
+        valves = rig.log.valves(mark)
+        counts = rig.bridge.counts()
+        print(f"\nsensor at {1 / period:.0f} Hz: period_fault = {counts['period_fault']}, "
+              f"armed {ok} ({message}), then {controller._status}; {len(valves)} valve frames, "
+              f"all zero: {all(v[3] == 0.0 for v in valves)}")
+        assert valves and all(current == 0.0 for *_, current in valves)
+        assert not rig.bridge.supervisor.trusted and not controller.armed
+        assert _wait_diagnostic_error(rig, errors, "period_fault")
+    finally:
+        rig.close()
+
+
+def test_frames_in_bursts_publish_the_sensor_rate_not_the_arrival_gap(rig, monkeypatch):
+    """Pairs of frames 0.1 ms apart (a sensor or gateway that buffers): the mean period is
+    still the DBC's, and the published rate is the change over the counter's periods."""
+    from sensor_msgs.msg import JointState
+
+    from steertune_ros.nodes.interfaces import ANGLE_TOPIC, CONTROL_QOS
+
+    rates = []
+    rig.client.create_subscription(JointState, ANGLE_TOPIC,
+                                   lambda m: rates.append(m.velocity[0]), CONTROL_QOS)
+    real = rig.sim.protocol.encode_angle
+
+    def encode(angle, counter, status=0, timestamp=None):
+        late = counter % 2 == 0                 # every other frame waits for the next one
+        return real(angle, counter, status, timestamp=timestamp + (TS - 1e-4 if late else 0.0))
+
+    monkeypatch.setattr(rig.sim.protocol, "encode_angle", encode)
+    controller, _ = rig.add_controller()
+    start = rig.arm(controller)
+    rig.wait_valves(start, 100, "100 valve frames of the armed controller")
+    print(f"\nframes in pairs: published |rate| <= {max(abs(r) for r in rates):.3f} rad/s; "
+          f"period_fault = {rig.bridge.counts().get('period_fault', 0)}")
+    # the plant moves < 0.1 rad/s here; the 2 mrad noise differenced over 10 ms has a standard
+    # deviation of 0.28 rad/s (over the 0.1 ms arrival gap it would be 28 rad/s)
+    assert max(abs(r) for r in rates[-100:]) < 2.0
+    assert rig.bridge.counts().get("period_fault", 0) == 0 and controller.armed
