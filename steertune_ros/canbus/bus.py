@@ -9,14 +9,18 @@ controller themselves (PCAN, Kvaser, Vector, ...).
 
 from __future__ import annotations
 
+import collections
 import logging
+import threading
 import time
 
 import can
 
 __all__ = [
+    "BoundedReceiver",
     "BusConfigError",
     "BusError",
+    "RX_QUEUE_FRAMES",
     "bus_state_name",
     "open_bus",
     "FrameListener",
@@ -133,6 +137,88 @@ def bus_state_name(bus: can.BusABC) -> str:
     if isinstance(state, can.BusState) and state.name in ("ACTIVE", "PASSIVE", "ERROR"):
         return state.name
     return "UNKNOWN"
+
+
+RX_QUEUE_FRAMES = 64   # received frames waiting for their handler; older ones are dropped
+
+
+class BoundedReceiver:
+    """Receive frames on one thread into a bounded queue and handle them on another.
+
+    A bus delivers frames into a queue of its own (the kernel socket buffer on socketcan, an
+    unbounded one on python-can's virtual bus). The reader thread only moves frames from there
+    into a queue of `capacity` frames, which is cheap; the handler thread calls `on_frame` on
+    each. When frames arrive faster than they are handled, the oldest waiting frame is dropped
+    and counted (`dropped`): a flood costs the handler stale frames and latency, never
+    unbounded memory or a backlog of old data handled as if it were new.
+
+    A receive error is handed to `on_error` and the reader pauses `pause` seconds before it
+    tries again, so a dead bus does not spin.
+
+    Parameters
+    ----------
+    bus : can.BusABC
+    on_frame : callable(can.Message)
+    on_error : callable(Exception)
+    capacity : int
+        Largest number of frames waiting for the handler.
+    pause : float
+        Seconds to wait after a receive error [s].
+    """
+
+    def __init__(self, bus, on_frame, on_error, capacity: int = RX_QUEUE_FRAMES,
+                 pause: float = 0.05):
+        if capacity < 1:
+            raise ValueError(f"capacity must be at least 1, got {capacity}")
+        self._bus, self._on_frame, self._on_error = bus, on_frame, on_error
+        self._capacity, self._pause = int(capacity), float(pause)
+        self._queue = collections.deque()
+        self._ready = threading.Condition()
+        self._stopped = threading.Event()
+        self.dropped = 0
+        self._threads = [threading.Thread(target=target, name=name, daemon=True)
+                         for target, name in ((self._read, "can-rx"),
+                                              (self._handle, "can-rx-handler"))]
+        for thread in self._threads:
+            thread.start()
+
+    def _read(self) -> None:
+        while not self._stopped.is_set():
+            try:
+                msg = self._bus.recv(timeout=0.05)
+            except Exception as exc:  # noqa: BLE001 - any receive failure is the bus's
+                if self._stopped.is_set():
+                    return
+                self._on_error(exc)
+                self._stopped.wait(self._pause)
+                continue
+            if msg is None:
+                continue
+            with self._ready:
+                if len(self._queue) >= self._capacity:
+                    self._queue.popleft()
+                    self.dropped += 1
+                self._queue.append(msg)
+                self._ready.notify()
+
+    def _handle(self) -> None:
+        while True:
+            with self._ready:
+                while not self._queue and not self._stopped.is_set():
+                    self._ready.wait(0.05)
+                if self._stopped.is_set():
+                    return
+                msg = self._queue.popleft()
+            self._on_frame(msg)
+
+    def stop(self, timeout: float = 0.2) -> None:
+        """Stop both threads (frames still waiting are not handled)."""
+        self._stopped.set()
+        with self._ready:
+            self._ready.notify_all()
+        for thread in self._threads:
+            if thread is not threading.current_thread():
+                thread.join(timeout)
 
 
 class FrameListener(can.Listener):

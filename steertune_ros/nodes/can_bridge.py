@@ -37,7 +37,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from ..canbus.bus import FrameListener, bus_state_name, open_bus
+from ..canbus.bus import BoundedReceiver, bus_state_name, open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..canbus.supervisor import ValveSupervisor
 from .spin import spin_node
@@ -59,7 +59,7 @@ SAFETY_EVENTS = (
     "counter_conflict", "counter_jump", "counter_backward", "foreign_valve_frame",
     "period_fault", "rejected_late", "rejected_bad_crc", "rejected_bad_dlc",
     "rejected_out_of_range", "rejected_status_fault", "rejected_not_finite",
-    "rejected_decode_error", "sensor_silent_zero", "stale_command_zero",
+    "rejected_decode_error", "sensor_silent_zero", "stale_command_zero", "rx_dropped",
 )
 
 
@@ -154,7 +154,8 @@ class CanBridge(Node):
         channel = p("channel").value
         self._bus_args = (interface, channel, p("bitrate").value or None)
         self._bus = None
-        self._notifier = None
+        self._receiver = None
+        self._rx_dropped_before = 0      # frames the receive queues of released buses dropped
         self._open()
         self.create_timer(p("watchdog_period").value, self._watchdog)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -178,17 +179,17 @@ class CanBridge(Node):
         self._bus = open_bus(interface, channel, bitrate,
                              preserve_timestamps=interface == "virtual",
                              can_filters=self._can_filters())
-        listener = FrameListener(self._on_frame, lambda exc: self._bus_failed(
+        self._receiver = BoundedReceiver(self._bus, self._on_frame, lambda exc: self._bus_failed(
             f"receive failed: {type(exc).__name__}: {exc}"))
-        self._notifier = can.Notifier(self._bus, [listener], timeout=0.05)
 
     def _release(self) -> None:
-        notifier, bus = self._notifier, self._bus
-        self._notifier = None
+        receiver, bus = self._receiver, self._bus
+        self._receiver = None
         with self._lock:
             self._bus = None
-        if notifier is not None:
-            notifier.stop(timeout=0.2)
+        if receiver is not None:
+            receiver.stop(timeout=0.2)
+            self._rx_dropped_before += receiver.dropped
         if bus is not None:
             try:
                 bus.shutdown()
@@ -406,7 +407,11 @@ class CanBridge(Node):
     # -------------------------------------------------------------------------- reporting
     def counts(self) -> dict:
         """Return a copy of the frame and fault counters."""
+        receiver = self._receiver
         with self._lock:
+            dropped = self._rx_dropped_before + (receiver.dropped if receiver else 0)
+            if dropped:
+                self._counts["rx_dropped"] = dropped
             return dict(self._counts)
 
     @property
@@ -419,8 +424,8 @@ class CanBridge(Node):
         self._bus_state = "FAILED" if failure else bus_state_name(self._bus)
         now = self._now()
         age = None if self._last_angle is None else now - self._last_angle[0]
+        counts = self.counts()
         with self._lock:
-            counts = dict(self._counts)
             fault, faulted = self._supervisor.fault, self._supervisor.faulted
             holder = self._supervisor.holder
         previous, self._reported = self._reported, collections.Counter(counts)

@@ -1,6 +1,8 @@
 """Tests for steertune_ros.canbus.bus on python-can's virtual interface."""
 
 import logging
+import threading
+import time
 import uuid
 
 import can
@@ -108,3 +110,66 @@ def test_bus_state_name(channel):
     assert bus_state_name(Fake(can.CanOperationError("x"))) == "UNKNOWN"
     assert bus_state_name(Fake("weird")) == "UNKNOWN"
     assert bus_state_name(object()) == "UNKNOWN"
+
+
+class _ScriptedBus:
+    """recv() returns the scripted frames (or raises the scripted exceptions), then None."""
+
+    def __init__(self, items):
+        self.items = list(items)
+        self.lock = threading.Lock()
+
+    def recv(self, timeout=None):
+        with self.lock:
+            item = self.items.pop(0) if self.items else None
+        if isinstance(item, Exception):
+            raise item
+        if item is None:
+            time.sleep(min(timeout or 0.0, 0.01))
+        return item
+
+
+def test_bounded_receiver_drops_the_oldest_waiting_frames_and_counts_them():
+    from steertune_ros.canbus.bus import BoundedReceiver
+
+    frames = [can.Message(arbitration_id=0x181, data=bytes([k % 256]) * 8) for k in range(50)]
+    release = threading.Event()
+    handled = []
+
+    def on_frame(msg):
+        handled.append(msg.data[0])
+        if len(handled) == 1:
+            release.wait(10.0)           # the handler stalls on the first frame
+
+    bus = _ScriptedBus(frames)
+    receiver = BoundedReceiver(bus, on_frame, lambda exc: None, capacity=8)
+    try:
+        deadline = time.monotonic() + 10.0
+        while bus.items and time.monotonic() < deadline:
+            time.sleep(0.005)
+        assert not bus.items
+        time.sleep(0.05)
+        release.set()
+        while (not handled or handled[-1] != 49) and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        receiver.stop()
+    # The frame the handler stalled on, then the newest 8 in order; all others dropped.
+    assert handled[1:] == list(range(42, 50)) or handled == list(range(42, 50))
+    assert receiver.dropped == 50 - len(handled)
+
+
+def test_bounded_receiver_reports_receive_errors_and_keeps_reading():
+    from steertune_ros.canbus.bus import BoundedReceiver
+
+    errors, handled = [], []
+    bus = _ScriptedBus([can.CanOperationError("bus-off"),
+                        can.Message(arbitration_id=0x181, data=bytes(8))])
+    receiver = BoundedReceiver(bus, handled.append, errors.append, pause=0.01)
+    try:
+        deadline = time.monotonic() + 10.0
+        while not handled and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        receiver.stop()
+    assert [type(e).__name__ for e in errors] == ["CanOperationError"] and len(handled) == 1

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 
 from steertune_ros.bag.msgdefs import message_definition
 from steertune_ros.bag.reader import BagReader
-from steertune_ros.canbus.bus import open_bus
+from steertune_ros.canbus.bus import RX_QUEUE_FRAMES, open_bus
 from steertune_ros.canbus.protocol import SteeringProtocol
 from steertune_ros.nodes.can_bridge import CanBridge
 from steertune_ros.canbus.supervisor import PERIOD_MIN_FRAMES, TRUST_AFTER
@@ -221,6 +221,13 @@ def test_bridge_angle_frames_commands_faults_and_close(ros, can_channel):
         assert len(msgs) == n + 3 and _ns(msgs[-1].header.stamp) == int(round(
             sentinel.timestamp * 1e9))
         assert bridge.counts()["trust_restored"] == 1
+        # every withheld frame was answered with zero current
+        withheld = []
+        while (frame := rig.bus.recv(timeout=0.0)) is not None:
+            if frame.arbitration_id == PROTOCOL.valve_frame_id:
+                withheld.append(PROTOCOL.decode_valve(frame))
+        assert len(withheld) == TRUST_AFTER - 1
+        assert all(v.current_ma == 0.0 and not v.enable for v in withheld)
         rig.command(0.1)                          # the arm is gone: ignored
         rig.ros.wait_for(lambda: bridge.counts()["rejected_foreign_command"] == 3,
                          "the revoked commander to be ignored")
@@ -406,9 +413,15 @@ def test_recorder_keeps_a_burst_deeper_than_the_control_queue(ros, can_channel, 
     try:
         for k in range(n):
             rig.send_angle(0.001 * k)
+        # The bridge's receive queue holds RX_QUEUE_FRAMES: of a 2 s burst it drops the oldest
+        # (counted; the counter gap is then a fault that withholds the rest) and publishes what
+        # came before; the recorder must keep every one it published.
         ros.wait_for(lambda: recorder._writer._topics[CAN_RX_TOPIC].count >= n
-                     and rig.bridge.counts().get("angle_frames", 0) >= n,
+                     and rig.bridge.counts().get("rx_frames", 0)
+                     + rig.bridge.counts().get("rx_dropped", 0) >= n,
                      f"{n} frames through the bridge and on /can/rx")
+        published = rig.bridge.counts()["angle_frames"]
+        assert published > 10                              # deeper than the control queue
         # Done when all are recorded; give up only after the count stopped moving for 3 s.
         progress = {"count": -1, "since": time.monotonic()}
 
@@ -416,8 +429,8 @@ def test_recorder_keeps_a_burst_deeper_than_the_control_queue(ros, can_channel, 
             count = recorder._writer._topics[ANGLE_TOPIC].count
             if count != progress["count"]:
                 progress.update(count=count, since=time.monotonic())
-            return count >= n or time.monotonic() - progress["since"] > 3.0
+            return count >= published or time.monotonic() - progress["since"] > 3.0
         ros.wait_for(settled, "the recorder to take the burst", timeout=30.0)
-        assert recorder._writer._topics[ANGLE_TOPIC].count == n
+        assert recorder._writer._topics[ANGLE_TOPIC].count == published
     finally:
         rig.close()
