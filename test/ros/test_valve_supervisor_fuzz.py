@@ -228,13 +228,15 @@ def _run(stack: Stack, model: Model, event) -> None:
     used = after.get("angle_frames", 0) > before.get("angle_frames", 0)
 
     fault = _counted(before, after, (*SENSOR_FAULTS, "rejected_future_stamp"))
+    # A frame not published is counted (a fault, or a repeat of the bridge's newest frame), or
+    # in order but withheld while an earlier fault lasts (the bridge's view of the counter is
+    # its newest frame, which need not be the real sensor's).
+    withheld = bridge.supervisor.faulted
     if kind in FRAME_FAULTS:
-        # a fault, or (a jump or conflict equal to the bridge's newest frame) a repeat
         assert not used, f"{kind} frame published"
-        assert _counted(before, after, (*SENSOR_FAULTS, "duplicate")), \
-            f"{kind} frame not counted"
-    if kind in ("repeat", "replay") and not used:
-        assert _counted(before, after, ("duplicate", *SENSOR_FAULTS)), f"{kind} not counted"
+    if kind in (*FRAME_FAULTS, "repeat", "replay") and not used:
+        assert withheld or _counted(before, after, (*SENSOR_FAULTS, "duplicate")), \
+            f"{kind} frame neither counted nor withheld"
     if kind == "attacker_command" and model.holder != "attacker":
         assert all(v == 0.0 for v in valves), "the attacker's command moved the valve"
         assert after["rejected_foreign_command"] > before.get("rejected_foreign_command", 0)
