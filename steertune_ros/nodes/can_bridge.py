@@ -248,7 +248,7 @@ class CanBridge(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_frame(self, msg: can.Message) -> None:
-        """Handle one received frame (python-can notifier thread); count it when done."""
+        """Handle one received frame (the bus reader's thread); count it when done."""
         try:
             self._handle_frame(msg)
         finally:

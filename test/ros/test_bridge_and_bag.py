@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 
 from steertune_ros.bag.msgdefs import message_definition
 from steertune_ros.bag.reader import BagReader
-from steertune_ros.canbus.bus import RX_QUEUE_FRAMES, open_bus
+from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import SteeringProtocol
 from steertune_ros.nodes.can_bridge import CanBridge
 from steertune_ros.canbus.supervisor import PERIOD_MIN_FRAMES, TRUST_AFTER
@@ -413,9 +413,9 @@ def test_recorder_keeps_a_burst_deeper_than_the_control_queue(ros, can_channel, 
     try:
         for k in range(n):
             rig.send_angle(0.001 * k)
-        # The bridge's receive queue holds RX_QUEUE_FRAMES: of a 2 s burst it drops the oldest
-        # (counted; the counter gap is then a fault that withholds the rest) and publishes what
-        # came before; the recorder must keep every one it published.
+        # The bridge's receive queue holds RX_QUEUE_FRAMES (canbus.bus): of a 2 s burst it drops
+        # the oldest (counted; the counter gap is then a fault that withholds the rest) and
+        # publishes what came before; the recorder must keep every one it published.
         ros.wait_for(lambda: recorder._writer._topics[CAN_RX_TOPIC].count >= n
                      and rig.bridge.counts().get("rx_frames", 0)
                      + rig.bridge.counts().get("rx_dropped", 0) >= n,
