@@ -17,7 +17,7 @@ import numpy as np
 from ..core.experiments import RECORD_FIELDS
 
 __all__ = ["Tolerance", "Deviation", "TOLERANCES", "compare_summaries", "compare_data",
-           "parse_tolerance"]
+           "parse_tolerance", "summary_value"]
 
 
 @dataclass(frozen=True)
@@ -107,7 +107,9 @@ def _fmt(value) -> str:
     return str(value)
 
 
-def _get(summary: dict, name: str):
+def summary_value(summary: dict, name: str):
+    """The value at dotted `name` (e.g. ``plant.K``), None where a level is missing or not a
+    mapping."""
     value = summary
     for part in name.split("."):
         if not isinstance(value, dict) or part not in value:
@@ -126,10 +128,10 @@ def compare_summaries(recorded: dict, replayed: dict,
     tolerances = TOLERANCES if tolerances is None else tolerances
     out = []
     for name, tol in tolerances.items():
-        old = _get(recorded, name)
+        old = summary_value(recorded, name)
         if old is None:
             continue
-        new = _get(replayed, name)
+        new = summary_value(replayed, name)
         out.append(Deviation(name, old, new, tol, new is not None and tol.allows(old, new)))
     return out
 

@@ -38,7 +38,7 @@ from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import CAN_FRAME_TYPE, BagError
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
 from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC
-from .compare import TOLERANCES
+from .compare import TOLERANCES, summary_value
 
 __all__ = ["ReplayError", "RecordedFrame", "RecordedExperiment", "Recording", "load_recording",
            "check_summary", "check_config", "check_parameters", "EXPERIMENTS",
@@ -221,11 +221,11 @@ def check_summary(value, what: str = TUNER_SUMMARY_TOPIC) -> dict:
             raise ReplayError(f"{what}: controller.{key[:60]} is not a number or a string",
                               invalid=True)
     for name in TOLERANCES:
-        item = _value(summary, name)
+        item = summary_value(summary, name)
         if item is not None and not _is_scalar(item):
             raise ReplayError(f"{what}: {name} is not a number or a string", invalid=True)
     for name in SUMMARY_NUMBERS:
-        item = _value(summary, name)
+        item = summary_value(summary, name)
         if item is not None and not _is_number(item):
             raise ReplayError(f"{what}: {name} is not a number", invalid=True)
     if summary.get("tuner_parameters") is not None:
@@ -261,16 +261,6 @@ def check_config(value, what: str, *, started: bool = True) -> dict:
     if config.get("parameters") is not None:
         check_parameters(config["parameters"], f"{what}: parameters")
     return config
-
-
-def _value(summary: dict, name: str):
-    """The value at dotted `name`, None where a level is missing or not a mapping."""
-    value = summary
-    for part in name.split("."):
-        if not isinstance(value, dict) or part not in value:
-            return None
-        value = value[part]
-    return value
 
 
 def _float_array(msg, topic: str) -> np.ndarray:
