@@ -140,6 +140,20 @@ class Rig:
         self.ros.wait_for(lambda: hit, "the fault to be injected")
         return hit[0]
 
+    def encode_from_now(self, monkeypatch, garble, what: str) -> float:
+        """Send ``garble(encode_angle, angle, counter, status, timestamp)`` in place of each
+        sensor frame from the next one on; return the first such frame's time."""
+        real = self.sim.protocol.encode_angle
+        first = []
+
+        def encode(angle, counter, status=0, timestamp=None):
+            if not first:
+                first.append(timestamp)
+            return garble(real, angle, counter, status, timestamp)
+
+        monkeypatch.setattr(self.sim.protocol, "encode_angle", encode)
+        return self.ros.wait_for(lambda: first, what)[0]
+
     def wait_sim(self, t: float, what: str) -> None:
         self.ros.wait_for(lambda: self.sim.time >= t, what, timeout=20.0)
 
@@ -297,30 +311,25 @@ def _corrupt(msg, kind):
 @pytest.mark.parametrize("kind", ["bad_crc", "wrong_dlc", "unknown_id", "frozen_counter",
                                   "late", "error_frame"])
 def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkeypatch):
-    """The sensor keeps sending, but every frame is unusable (CRC, DLC, ID, a stuck alive
-    counter that makes each frame a duplicate, frames 0.2 s old on arrival, or error frames
-    in their place): the bridge
-    rejects and counts them, the controller sees no fresh angle, and the valve goes to zero
-    within the sensor timeout."""
+    """The sensor keeps sending, but every frame is unusable (CRC, DLC, a foreign ID, a stuck
+    alive counter under a changing angle, frames 0.2 s old on arrival, or error frames in
+    their place): the bridge (or its bus filter) drops them, counts what it sees, and the
+    valve goes to zero within the sensor timeout."""
     controller, _ = rig.add_controller()
     start = rig.arm(controller)
     rig.wait_valves(start, 20, "20 valve frames of the armed controller")
-    real = rig.sim.protocol.encode_angle
-    fault = []
+    stuck = []
 
-    def encode(angle, counter, status=0, timestamp=None):
-        if not fault:
-            fault.append(timestamp)
-            encode.counter = (counter - 1) % 256     # the previous frame's: a duplicate
+    def garble(real, angle, counter, status, timestamp):
+        if not stuck:
+            stuck.append((counter - 1) % 256)        # the previous frame's: a duplicate
         if kind == "frozen_counter":
-            return real(angle, encode.counter, status, timestamp=timestamp)
+            return real(angle, stuck[0], status, timestamp=timestamp)
         if kind == "late":
             return real(angle, counter, status, timestamp=timestamp - 0.2)
         return _corrupt(real(angle, counter, status, timestamp=timestamp), kind)
 
-    monkeypatch.setattr(rig.sim.protocol, "encode_angle", encode)
-    rig.ros.wait_for(lambda: fault, "the first garbled frame")
-    t0 = fault[0]
+    t0 = rig.encode_from_now(monkeypatch, garble, "the first garbled frame")
     rig.wait_sim(t0 + 0.3, "0.3 s of garbled frames")
     after, dt = _zero_after(rig, start, t0)
     counts = rig.bridge.counts()
@@ -691,17 +700,10 @@ def test_sensor_status_init_is_never_used(rig, monkeypatch):
     controller, _ = rig.add_controller()
     start = rig.arm(controller)
     rig.wait_valves(start, 20, "20 valve frames of the armed controller")
-    real = rig.sim.protocol.encode_angle
-    fault = []
-
-    def encode(angle, counter, status=0, timestamp=None):
-        if not fault:
-            fault.append(timestamp)
-        return real(-0.5, counter, 1, timestamp=timestamp)       # INIT, and a wrong angle
-
-    monkeypatch.setattr(rig.sim.protocol, "encode_angle", encode)
-    rig.ros.wait_for(lambda: fault, "the first INIT frame")
-    t0 = fault[0]
+    t0 = rig.encode_from_now(
+        monkeypatch, lambda real, angle, counter, status, timestamp: real(
+            -0.5, counter, 1, timestamp=timestamp),          # INIT, and a wrong angle
+        "the first INIT frame")
     rig.wait_sim(t0 + 1.0, "1 s of INIT frames")
     after, dt = _zero_after(rig, start, t0)
     counts = rig.bridge.counts()
@@ -898,13 +900,11 @@ def test_frames_in_bursts_publish_the_sensor_rate_not_the_arrival_gap(rig, monke
     rates = []
     rig.client.create_subscription(JointState, ANGLE_TOPIC,
                                    lambda m: rates.append(m.velocity[0]), CONTROL_QOS)
-    real = rig.sim.protocol.encode_angle
-
-    def encode(angle, counter, status=0, timestamp=None):
+    def pairs(real, angle, counter, status, timestamp):
         late = counter % 2 == 0                 # every other frame waits for the next one
         return real(angle, counter, status, timestamp=timestamp + (TS - 1e-4 if late else 0.0))
 
-    monkeypatch.setattr(rig.sim.protocol, "encode_angle", encode)
+    rig.encode_from_now(monkeypatch, pairs, "the first frame in a pair")
     controller, _ = rig.add_controller()
     start = rig.arm(controller)
     rig.wait_valves(start, 100, "100 valve frames of the armed controller")
