@@ -143,7 +143,9 @@ class Controller(Node):
             self.declare_parameter(name, default, _fdesc(desc, lo, hi))
         declare_window(self)
         self._window = window_of(self)
-        self._check_reference_limits({})
+        problem = self._reference_limits_problem({})
+        if problem:
+            raise ValueError(problem)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._accepted)
 
@@ -223,7 +225,7 @@ class Controller(Node):
             return SetParametersResult(successful=False,
                                        reason="reference_mode must be 'topic' or 'sweep'")
         problem = loosened(self, params, ("angle_timeout",)) or \
-            self._check_reference_limits(overrides, raise_error=False)
+            self._reference_limits_problem(overrides)
         if problem:
             return SetParametersResult(successful=False, reason=problem)
         for a, b in (("deadband_stop_pos", "deadband_pos"), ("deadband_stop_neg",
@@ -240,18 +242,15 @@ class Controller(Node):
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 
-    def _check_reference_limits(self, overrides, raise_error: bool = True) -> str:
-        """The reference limits must lie in the articulation window (less its margin)."""
+    def _reference_limits_problem(self, overrides) -> str:
+        """Why the reference limits leave the articulation window less its margin ('' if not)."""
         lo, hi = self._window.inner
         r_min = float(self._value("reference_min", overrides))
         r_max = float(self._value("reference_max", overrides))
-        problem = ""
         if r_min < lo - 1e-12 or r_max > hi + 1e-12:
-            problem = (f"reference limits [{r_min}, {r_max}] leave the articulation window "
-                       f"[{lo:.4g}, {hi:.4g}] rad (angle_min/angle_max less margin)")
-        if problem and raise_error:
-            raise ValueError(problem)
-        return problem
+            return (f"reference limits [{r_min}, {r_max}] leave the articulation window "
+                    f"[{lo:.4g}, {hi:.4g}] rad (angle_min/angle_max less margin)")
+        return ""
 
     def _accepted(self, params) -> None:
         """Mark the new values for the next sample boundary (bumpless retune there)."""
