@@ -125,7 +125,7 @@ class _Monitor(Node):
         self.latest = {}
         self.summary = None
         self.validation = None
-        for name in ("ramp_experiment", "step_experiment", "controller"):
+        for name in ("ramp_experiment", "step_experiment", "controller", "tuner"):
             self.create_subscription(DiagnosticStatus, f"/{name}/status",
                                      lambda m, n=name: self._on_status(n, m), LATCHED_QOS,
                                      event_callbacks=NO_QOS_EVENTS_SUB)
@@ -146,7 +146,8 @@ class _Monitor(Node):
     def _on_status(self, name, msg):
         with self.lock:
             self.statuses[name] = {"message": msg.message, **status_values(msg)}
-            self.latest = self.statuses[name]
+            if "angle" in self.statuses[name]:      # the vehicle as a node last saw it
+                self.latest = self.statuses[name]
 
     def _on_summary(self, msg):
         with self.lock:
@@ -273,9 +274,16 @@ class Autotune:
         if phase != last_phase or pct >= last_pct + 10.0 or now - last_t > 2.0:
             self._last_print = (phase, pct, now)
             sim = f" t={self.sim.time:7.2f}s" if self.sim else ""
+            if "time_left" in status:                # a computation, not the vehicle
+                print(f"  [{what:15s}] {phase:9s} {pct:5.1f}%  {status.get('closed_loops')} "
+                      f"closed loops simulated, about {status['time_left']} s left",
+                      flush=True)
+                return
             ang = "   n/a  " if angle is None else f"{float(angle):+.4f}"
+            rms = (f"  tracking error so far {float(status['tracking_rms']):.4f} rad rms"
+                   if "tracking_rms" in status else "")
             print(f"  [{what:15s}] {phase:9s} {pct:5.1f}%  angle {ang} rad  valve "
-                  f"{valve:+.3f}{sim}", flush=True)
+                  f"{valve:+.3f}{sim}{rms}", flush=True)
 
     def _call(self, name: str, request, timeout=10.0):
         client = self.monitor.clients_[name]

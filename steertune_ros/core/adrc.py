@@ -670,14 +670,20 @@ class BatchErrorAdrc:
         if not params:
             raise AdrcError('BatchErrorAdrc needs at least one AdrcParams')
         for i, p in enumerate(params):
-            if not isinstance(p, AdrcParams):
+            if not isinstance(p, AdrcParams):   # (frozen, validated when constructed)
                 raise AdrcError(f'params[{i}] must be an AdrcParams, got {type(p).__name__}')
-            p.validate()
         orders = {p.order for p in params}
         if len(orders) != 1:
             raise AdrcError(f'all parameter sets must have the same order, got {sorted(orders)}')
         n = params[0].order
-        designs = [_design(p) for p in params]
+        # the design does not depend on the limits or the input delay: a tuning sweep over
+        # those (and over compensator settings) designs each observer once
+        keys = [(p.b0, p.omega_cl, p.k_eso, p.Ts, p.half_gain) for p in params]
+        distinct = {}
+        for key, p in zip(keys, params):
+            if key not in distinct:
+                distinct[key] = _design(p)
+        designs = [distinct[key] for key in keys]
         self._params = params
         self._order = n
         self._M = len(params)
@@ -728,11 +734,13 @@ class BatchErrorAdrc:
             raise AdrcError(f'half_gain must be boolean, got dtype {hg.dtype}')
         if not np.issubdtype(dl.dtype, np.integer):
             raise AdrcError(f'input_delay must be integer, got dtype {dl.dtype}')
-        params = [AdrcParams(order=order, b0=float(a[0]), omega_cl=float(a[1]),
-                             k_eso=float(a[2]), Ts=float(a[3]), half_gain=bool(a[4]),
-                             u_min=float(a[5]), u_max=float(a[6]), input_delay=int(a[7]))
-                  for a in zip(*arrays)]
-        return cls(params)
+        keys = [(float(a[0]), float(a[1]), float(a[2]), float(a[3]), bool(a[4]),
+                 float(a[5]), float(a[6]), int(a[7])) for a in zip(*arrays)]
+        distinct = {}               # a sweep repeats settings: each is validated once
+        for key in keys:
+            if key not in distinct:
+                distinct[key] = AdrcParams(order, *key)
+        return cls([distinct[key] for key in keys])
 
     @property
     def params(self) -> tuple:
@@ -763,6 +771,32 @@ class BatchErrorAdrc:
     def l_d(self) -> np.ndarray:
         """Observer gains in use (after half-gain), shape (M, N+1)."""
         return self._l_d.copy()
+
+    def padded_coefficients(self) -> dict:
+        """Coefficients of every controller, zero-padded to order 2, for a compiled loop.
+
+        Returns
+        -------
+        dict
+            ``A`` (M, 3, 3) and ``B`` (M, 3): ``A_ESO`` and ``b_ESO``; ``L`` (M, 3) and ``K``
+            (M, 2): observer and controller gains in use; ``b0``, ``u_min``, ``u_max`` (M,);
+            ``input_delay`` (M,) integer. Order-1 controllers use the leading 2 x 2 block.
+        """
+        n, M = self._order, self._M
+        A = np.zeros((M, 3, 3))
+        B = np.zeros((M, 3))
+        L = np.zeros((M, 3))
+        K = np.zeros((M, 2))
+        for i in range(n + 1):
+            B[:, i] = self._B[i]
+            L[:, i] = self._L[i]
+            for j in range(n + 1):
+                A[:, i, j] = self._A[i][j]
+        for i in range(n):
+            K[:, i] = self._K[i]
+        return {'A': A, 'B': B, 'L': L, 'K': K, 'b0': self._b0.copy(),
+                'u_min': self._u_min.copy(), 'u_max': self._u_max.copy(),
+                'input_delay': self._delay.astype(np.int64)}
 
     def reset(self, x0=None, u0=0.0) -> None:
         """Reset states and input histories.

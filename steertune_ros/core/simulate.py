@@ -22,6 +22,7 @@ from typing import Callable, Mapping, Optional, Sequence
 import numpy as np
 from numpy.random import PCG64, Generator
 
+from . import batch_kernel
 from .adrc import BatchErrorAdrc, ErrorAdrc
 from .deadband import direction_gain
 from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
@@ -34,10 +35,20 @@ __all__ = [
     'saturation_fraction',
     'simulate_closed_loop',
     'batch_closed_loop',
+    'ENGINES',
+    'default_engine',
 ]
 
 SATURATION_TOLERANCE = 0.999
 """A command counts as saturated when ``|u_comp| >= SATURATION_TOLERANCE * |limit|``."""
+
+ENGINES = ('numba', 'numpy')
+"""Engines of :func:`batch_closed_loop`: the compiled per-column loop, the vectorised one."""
+
+
+def default_engine() -> str:
+    """The engine :func:`batch_closed_loop` uses by default: numba where it is installed."""
+    return 'numba' if batch_kernel.AVAILABLE else 'numpy'
 
 
 class SimulationError(ValueError):
@@ -382,7 +393,12 @@ class _BatchPlant:
 
     def __init__(self, configs) -> None:
         M = len(configs)
-        mats = [zoh_delay_matrices(c.K, c.tau, c.Ts, c.delay) for c in configs]
+        distinct = {}                    # a search runs thousands of columns on a few plants
+        for c in configs:
+            key = (c.K, c.tau, c.Ts, c.delay)
+            if key not in distinct:
+                distinct[key] = zoh_delay_matrices(*key)
+        mats = [distinct[(c.K, c.tau, c.Ts, c.delay)] for c in configs]
 
         def col(values):
             return np.array(values, dtype=float)
@@ -439,34 +455,59 @@ class _BatchPlant:
         self.x1, self.x2 = n1, n2
 
 
-def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, noise: np.ndarray,
-               windows, f_c: float, keep_signals: bool):
+def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, draws: np.ndarray,
+               draw_of: np.ndarray, windows, f_c: float, keep_signals: bool, with_hfr: bool,
+               engine: str):
     """Simulate the tunings ``idx`` (one order) and return their metrics (and signals).
 
-    ``configs`` holds each column's plant; ``noise`` is one shared draw per sample, shape (n,),
-    or one per sample and column, shape (n, M_total).
+    ``configs`` holds each column's plant; ``draws`` (S, n) the noise realisations and
+    ``draw_of`` (M_total,) the one each column uses.
     """
-    n = r.size
-    M = idx.size
     cfgs = [configs[i] for i in idx]
     Ts = float(cfgs[0].Ts)
     ctrl = BatchErrorAdrc.from_arrays(
         int(tun['order'][idx[0]]), tun['b0'][idx], tun['omega_cl'][idx], tun['k_eso'][idx],
         Ts, tun['half_gain'][idx], tun['u_min'][idx], tun['u_max'][idx], tun['input_delay'][idx])
     plant = _BatchPlant(cfgs)
+    compensator = _BatchCompensator(tun, idx, plant.v_max) if tun['compensate'] else None
+    sigma = np.array([float(c.noise_sigma) for c in cfgs])
+    run = _run_compiled if engine == 'numba' else _run_vectorised
+    out, U, sig = run(ctrl, plant, compensator, sigma, r, draws, draw_of[idx], windows, Ts,
+                      keep_signals or with_hfr, keep_signals)
+    if with_hfr:
+        out['hfr'] = _batch_hfr(U, Ts, f_c)
+    if keep_signals:
+        sig['u_comp'] = U
+        out.update(sig)
+    return out
+
+
+def _nrmse_windows(windows, r: np.ndarray, dt: float):
+    """Start and end sample, span [s] and peak |r| of each half-period window of (3.10)."""
+    w_start = np.array([w[0] for w in windows])
+    w_end = np.array([w[1] for w in windows])
+    span = (w_end - w_start) * dt
+    peaks = np.array([float(np.max(np.abs(r[a:b + 1]))) for a, b in windows])
+    return w_start, w_end, span, peaks
+
+
+def _run_vectorised(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, dt,
+                    keep_u, keep_signals):
+    """All columns in lockstep, one numpy operation per equation and sample.
+
+    Returns ``({'nrmse', 'saturation'}, u_comp (n, M), signals or None)``.
+    """
+    n = r.size
+    M = ctrl.size
     v_max = plant.v_max
-    compensator = _BatchCompensator(tun, idx, v_max) if tun['compensate'] else None
-    sigmas = {float(c.noise_sigma) for c in cfgs}
-    sigma = sigmas.pop() if len(sigmas) == 1 else np.array([float(c.noise_sigma) for c in cfgs])
+    sigma = sigma[0] if np.all(sigma == sigma[0]) else sigma
+    noise = draws[draw_of[0]] if np.all(draw_of == draw_of[0]) else draws[draw_of].T
     U = np.empty((n, M))
     sig = None
     if keep_signals:
         sig = {name: np.empty((n, M)) for name in ('y', 'angle', 'u_valve')}
     # online NRMSE (3.10): trapezoid integral of e^2 per half-period window
-    dt = Ts
-    w_start = np.array([w[0] for w in windows])
-    w_end = np.array([w[1] for w in windows])
-    peaks = np.array([float(np.max(np.abs(r[a:b + 1]))) for a, b in windows])
+    w_start, w_end, span, peaks = _nrmse_windows(windows, r, dt)
     starts_at = {int(a): j for j, a in enumerate(w_start)}
     ends_at = {int(b): j for j, b in enumerate(w_end)}
     acc = np.zeros(M)
@@ -474,7 +515,7 @@ def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, noise: np.nda
     total = np.zeros(M)
     e2_prev = None
     rl = r.tolist()
-    zl = noise.tolist() if noise.ndim == 1 else np.ascontiguousarray(noise[:, idx])
+    zl = noise.tolist() if noise.ndim == 1 else np.ascontiguousarray(noise)
     for k in range(n):
         angle = plant.x1
         y = angle + sigma * zl[k]
@@ -486,8 +527,7 @@ def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, noise: np.nda
             acc += 0.5 * (e2 + e2_prev) * dt
         j_end = ends_at.get(k)
         if j_end is not None and active:
-            span = (w_end[j_end] - w_start[j_end]) * dt
-            total += np.sqrt(acc / span) / peaks[j_end]
+            total += np.sqrt(acc / span[j_end]) / peaks[j_end]
             active = False
         if k in starts_at:
             acc = np.zeros(M)
@@ -503,15 +543,68 @@ def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, noise: np.nda
             sig['u_valve'][k] = uv
         if k < n - 1:
             plant.advance(uv)
-    out = {
-        'nrmse': total / len(windows),
-        'hfr': _batch_hfr(U, Ts, f_c),
-        'saturation': saturation_fraction(U, tun['u_min'][idx], tun['u_max'][idx]),
-    }
-    if keep_signals:
-        sig['u_comp'] = U
-        out.update(sig)
-    return out
+    limits = ctrl.padded_coefficients()
+    metrics = {'nrmse': total / len(windows),
+               'saturation': saturation_fraction(U, limits['u_min'], limits['u_max'])}
+    return metrics, U, sig
+
+
+def _run_compiled(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, dt,
+                  keep_u, keep_signals):
+    """Each column to the end in the compiled loop (`batch_kernel`), the same equations.
+
+    Returns as `_run_vectorised`; u_comp is None unless `keep_u` (the loop then stores no
+    signal at all, and counts the saturated samples itself).
+    """
+    n = r.size
+    M = ctrl.size
+    c = ctrl.padded_coefficients()
+    w_start, w_end, span, peaks = _nrmse_windows(windows, r, dt)
+    is_start = np.zeros(n, dtype=np.bool_)
+    is_start[w_start] = True
+    end_window = np.full(n, -1, dtype=np.int64)
+    end_window[w_end] = np.arange(w_end.size)
+    tol = 1.0 - SATURATION_TOLERANCE
+    with np.errstate(invalid='ignore'):        # an infinite limit gives inf - inf
+        top = np.where(np.isfinite(c['u_max']), c['u_max'] - tol * np.abs(c['u_max']), np.inf)
+        bottom = np.where(np.isfinite(c['u_min']), c['u_min'] + tol * np.abs(c['u_min']),
+                          -np.inf)
+    if compensator is None:
+        mode, start, stop = batch_kernel.NONE, np.zeros((M, 4)), np.zeros((M, 4))
+        g = scale_pos = scale_neg = np.ones(M)
+        scaled = False
+    else:
+        start = np.column_stack(compensator.start)
+        stop = np.column_stack(compensator.stop) if compensator.stop is not None else start
+        mode = batch_kernel.INVERSE if compensator.stop is None else batch_kernel.HYSTERESIS
+        g = compensator.g
+        scale_pos, scale_neg = (np.broadcast_to(s, (M,)).astype(float)
+                                for s in compensator.scale)
+        scaled = compensator.scaled
+    rows = (M, n) if keep_u else (0, 0)
+    U = np.empty(rows)
+    sig = {name: np.empty((M, n) if keep_signals else (0, 0))
+           for name in ('y', 'angle', 'u_valve')}
+    nrmse_ = np.empty(M)
+    saturated = np.zeros(M, dtype=np.int64)
+    batch_kernel.run_columns(
+        r=np.ascontiguousarray(r), noise=np.ascontiguousarray(draws),
+        noise_row=np.ascontiguousarray(draw_of, dtype=np.int64), sigma=sigma,
+        order=ctrl.order, A=c['A'], B=c['B'], L=c['L'], Kd=c['K'], b0=c['b0'],
+        u_min=c['u_min'], u_max=c['u_max'], c_delay=c['input_delay'],
+        mode=mode, scaled=scaled, scale_pos=scale_pos, scale_neg=scale_neg,
+        g=np.ascontiguousarray(g, dtype=float), start=start, stop=stop,
+        P=np.column_stack(plant.p), G0=np.column_stack(plant.g0),
+        G1=np.column_stack(plant.g1), p_delay=plant.m.astype(np.int64),
+        plant_band=np.column_stack([plant.d_pos, plant.d_neg, plant.s_pos, plant.s_neg,
+                                    plant.gain_pos, plant.gain_neg]),
+        g_min=plant.g_min, g_max=plant.g_max, v_max=plant.v_max,
+        sat_top=top, sat_bottom=bottom, is_start=is_start, end_window=end_window,
+        span=span, peaks=peaks, dt=float(dt), nrmse=nrmse_, saturated=saturated,
+        U=U, Y=sig['y'], ANGLE=sig['angle'], UV=sig['u_valve'])
+    metrics = {'nrmse': nrmse_, 'saturation': saturated / n}
+    signals = {name: a.T for name, a in sig.items()} if keep_signals else None
+    return metrics, (U.T if keep_u else None), signals
 
 
 def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndarray:
@@ -524,10 +617,12 @@ def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndar
     high = np.arange(w.size) > f_c * n * Ts * (1.0 + 1e-9)
     out = np.empty(M)
     for a in range(0, M, cols):
-        P = np.abs(np.fft.rfft(U[:, a:a + cols], axis=0)) ** 2
-        P *= w[:, None]
-        total = P.sum(axis=0)
-        hi = P[high].sum(axis=0)
+        # one contiguous row per column: the layout of the scalar `metrics.hfr`, whatever the
+        # layout of U (the engines store it differently)
+        P = np.abs(np.fft.rfft(np.ascontiguousarray(U[:, a:a + cols].T), axis=1)) ** 2
+        P *= w
+        total = P.sum(axis=1)
+        hi = P[:, high].sum(axis=1)
         with np.errstate(invalid='ignore', divide='ignore'):
             out[a:a + cols] = np.where(total > 0.0, hi / np.where(total > 0.0, total, 1.0), 0.0)
     return out
@@ -554,7 +649,8 @@ def _plant_list(plant_config) -> Optional[list]:
 
 def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
                       seed: Optional[int] = None, f_ref_max: float = 0.3,
-                      chunk: int = 2000, return_signals: bool = False) -> dict:
+                      chunk: int = 2000, return_signals: bool = False, hfr: bool = True,
+                      engine: Optional[str] = None) -> dict:
     """Simulate M candidate tunings on copies of one plant (or on M plants) in lockstep.
 
     Each column m is the loop of :func:`simulate_closed_loop` with
@@ -594,12 +690,20 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         ``8 N chunk`` bytes).
     return_signals : bool
         Also return ``y``, ``angle``, ``u_comp``, ``u_valve`` of shape (N, M) (for small M).
+    hfr : bool
+        Also compute the HFR (3.12). Its spectrum needs the whole command history of every
+        column; without it the compiled engine stores no signal at all (memory O(M)), and runs
+        several times faster.
+    engine : {'numba', 'numpy'}, optional
+        ``numba``: each column to the end in the compiled loop (`batch_kernel`); ``numpy``: all
+        columns in lockstep, vectorised. Both give the same numbers, bit for bit; default
+        ``numba`` where it is installed.
 
     Returns
     -------
     dict
-        ``nrmse``, ``hfr``, ``saturation``: ndarray, shape (M,), in the order of the tunings
-        (plus the signals if requested).
+        ``nrmse``, ``hfr`` (if `hfr`), ``saturation``: ndarray, shape (M,), in the order of the
+        tunings (plus the signals if requested).
 
     Raises
     ------
@@ -634,16 +738,20 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
     Ts = float(configs[0].Ts)
     if not f_c < 0.5 / Ts:
         raise SimulationError(f'HFR cutoff {f_c} Hz is not below Nyquist {0.5 / Ts} Hz')
+    engine = default_engine() if engine is None else engine
+    if engine not in ENGINES:
+        raise SimulationError(f'engine must be one of {ENGINES}, got {engine!r}')
+    if engine == 'numba' and not batch_kernel.AVAILABLE:
+        raise SimulationError("engine 'numba' needs numba, which is not installed")
     n = r.size
     # One draw per measurement; the scalar plant draws them one by one in the same stream order.
-    draws = {int(s): Generator(PCG64(int(s))).standard_normal(n) for s in seeds}
-    if len(draws) == 1:
-        noise = next(iter(draws.values()))
-    else:
-        noise = np.column_stack([draws[int(c.seed)] for c in configs])
+    draws = np.array([Generator(PCG64(int(s))).standard_normal(n) for s in seeds])
+    row_of = {int(s): i for i, s in enumerate(seeds)}
+    draw_of = np.array([0 if seed is not None else row_of[int(c.seed)] for c in configs],
+                       dtype=np.int64)
     t = np.arange(n) * Ts
     windows = _windows_arrays(t, r)
-    result = {'nrmse': np.empty(M), 'hfr': np.empty(M), 'saturation': np.empty(M)}
+    result = {key: np.empty(M) for key in ('nrmse', 'hfr', 'saturation') if hfr or key != 'hfr'}
     if return_signals:
         for name in ('y', 'angle', 'u_comp', 'u_valve'):
             result[name] = np.empty((n, M))
@@ -651,7 +759,8 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         members = np.flatnonzero(tun['order'] == order)
         for a in range(0, members.size, chunk):
             idx = members[a:a + chunk]
-            out = _run_group(configs, tun, idx, r, noise, windows, f_c, return_signals)
+            out = _run_group(configs, tun, idx, r, draws, draw_of, windows, f_c,
+                             return_signals, hfr, engine)
             for key, value in out.items():
                 if value.ndim == 1:
                     result[key][idx] = value

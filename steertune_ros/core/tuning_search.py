@@ -331,9 +331,38 @@ def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples,
     return rows
 
 
+BLOCK = 256
+"""Candidate columns simulated per call (the search reports its progress after each)."""
+
+
+class _Progress:
+    """Columns simulated so far against an estimate of the whole search, for a callback."""
+
+    def __init__(self, callback: Optional[Callable[[int, int], None]], total: int) -> None:
+        self.callback = callback
+        self.done = 0
+        self.total = total
+
+    def add(self, columns: int) -> None:
+        self.done += columns
+        self.total = max(self.total, self.done)
+        if self.callback is not None:
+            self.callback(self.done, self.total)
+
+
 def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
-              half_gain: bool, gain_scales=(1.0, 1.0)) -> dict:
-    """Run candidate ``rows`` on ``plants`` (one plant for all rows, or one per row)."""
+              half_gain: bool, gain_scales=(1.0, 1.0), *, hfr: bool = True,
+              progress: Optional[_Progress] = None) -> dict:
+    """Run candidate ``rows`` on ``plants`` (one plant for all rows, or one per row).
+
+    In blocks of `BLOCK` columns, each counted on `progress`; ``hfr=False`` skips the HFR (and
+    with it the storage of every command history).
+    """
+    if len(rows) > BLOCK:
+        parts = [_simulate(plants if isinstance(plants, PlantConfig) else plants[a:a + BLOCK],
+                           rows[a:a + BLOCK], model, g, reference, half_gain, gain_scales,
+                           hfr=hfr, progress=progress) for a in range(0, len(rows), BLOCK)]
+        return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     a = np.array(rows, dtype=float)
     scale = a[:, 5]
     tun = dict(order=a[:, 0].astype(int), b0=a[:, 1], omega_cl=a[:, 2], k_eso=a[:, 3],
@@ -343,14 +372,18 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
     if model.d_stop_pos is not None or model.d_stop_neg is not None:
         tun['d_stop'] = np.minimum(compensated(model.stop_pos, scale), tun['d_hat'])
         tun['d_stop_neg'] = np.minimum(compensated(model.stop_neg, scale), tun['d_hat_neg'])
-    return batch_closed_loop(plants, tun, reference, chunk=2500)
+    out = batch_closed_loop(plants, tun, reference, chunk=BLOCK, hfr=hfr)
+    if progress is not None:
+        progress.add(len(rows))
+    return out
 
 
 def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 0,
                   g: float = 0.1, uncertainty: Optional[Uncertainty] = None,
                   config: SearchConfig = SearchConfig(),
                   reference: Optional[np.ndarray] = None,
-                  gain_scales: tuple = (1.0, 1.0)) -> SearchResult:
+                  gain_scales: tuple = (1.0, 1.0),
+                  progress: Optional[Callable[[int, int], None]] = None) -> SearchResult:
     """Search the ADRC family around `rule` for the most robust tuning on the identified plant.
 
     Parameters
@@ -378,6 +411,10 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     gain_scales : tuple of float
         The controller's command scaling by direction (`deadband.direction_gain`), for a model
         whose gain differs by direction (``model.K_neg``).
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each block of simulated closed loops: the
+        loops run so far and an estimate of all the search will run (it grows when the HFR
+        check needs more candidates than planned; ``done == total`` at the end).
 
     Raises
     ------
@@ -404,21 +441,37 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     rows = candidate_grid(rule, model.K, model.tau,
                           frac if abs(frac - delay_samples) < 1.0 else delay_samples, config)
     hfr_max, sat_max = config.hfr_max, config.saturation_max
-    # 1. every candidate on the nominal plant
-    nom = _simulate(replace(model, seed=config.seed), rows, model, g, reference, rule.half_gain,
-                    gain_scales)
+    plants = perturbed_plants(model, unc, config.seed + 1)
+    n_local = 26 if config.refine else 0       # `_neighbours`: 3 x 3 x 3 - 1
+    count = _Progress(progress, len(rows) + 2 * config.n_robust
+                      + len(plants) * (1 + config.n_robust + n_local))
+    # 1. every candidate on the nominal plant: NRMSE and saturation first, then the HFR (its
+    # spectrum needs the whole command history) of the best ones, in NRMSE order, until
+    # n_robust qualify; the same candidates as the HFR of all of them would select
+    nominal = replace(model, seed=config.seed)
+    nom = _simulate(nominal, rows, model, g, reference, rule.half_gain, gain_scales,
+                    hfr=False, progress=count)
     margin = config.nominal_margin
-    ok = (nom['hfr'] <= margin * hfr_max) & (nom['saturation'] < margin * sat_max)
+    ok = nom['saturation'] < margin * sat_max
     ok[0] = False                       # the rule is checked regardless, below
     order = np.flatnonzero(ok)[np.argsort(nom['nrmse'][ok], kind='stable')]
-    checked = [0] + [int(j) for j in order[:config.n_robust]]
+    checked = [0]
+    for a in itertools.count(0, 2 * config.n_robust):
+        block = [int(j) for j in order[a:a + 2 * config.n_robust]]
+        if not block or len(checked) > config.n_robust:
+            break
+        if a:
+            count.total += len(block)
+        spectra = _simulate(nominal, [rows[j] for j in block], model, g, reference,
+                            rule.half_gain, gain_scales, progress=count)
+        passed = [j for j, h in zip(block, spectra['hfr']) if h <= margin * hfr_max]
+        checked += passed[:config.n_robust + 1 - len(checked)]
     # 2. the rule and the best nominal candidates on every perturbed plant, in one batch
-    plants = perturbed_plants(model, unc, config.seed + 1)
     rm = config.robust_margin
 
     def robust(cands):
         res = _simulate([p for _ in cands for p in plants], [c for c in cands for _ in plants],
-                        model, g, reference, rule.half_gain, gain_scales)
+                        model, g, reference, rule.half_gain, gain_scales, progress=count)
         per = {key: res[key].reshape(len(cands), len(plants)) for key in res}
         ok = (per['hfr'].max(axis=1) <= rm * hfr_max) & \
             (per['saturation'].max(axis=1) < rm * sat_max)
@@ -451,6 +504,8 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
         tuning = AdrcTuning(order=int(order_), b0=float(b0), omega_cl=float(omega),
                             k_eso=float(k_eso), half_gain=rule.half_gain,
                             rule=f'search around {rule.rule}', input_delay=int(n))
+    count.total = count.done
+    count.add(0)
     worst = {key: float(per[key][i].max()) for key in ('nrmse', 'hfr', 'saturation')}
     return SearchResult(tuning=tuning, deadband_scale=float(scale), nrmse=float(mean[i]),
                         nrmse_worst=worst['nrmse'], hfr=worst['hfr'],
@@ -485,9 +540,12 @@ def _neighbours(row, config: "SearchConfig") -> list:
 
 
 def _search_child(conn, model, rule, kwargs) -> None:
-    """Body of the search process: run the search, send ("ok", result) or ("error", text)."""
+    """Body of the search process: send ("progress", done, total) as it goes, then ("ok",
+    result) or ("error", text)."""
     try:
-        conn.send(('ok', search_tuning(model, rule, **kwargs)))
+        def progress(done, total):
+            conn.send(('progress', done, total))
+        conn.send(('ok', search_tuning(model, rule, progress=progress, **kwargs)))
     except BaseException as exc:  # noqa: BLE001 - everything goes back to the caller
         conn.send(('error', f'{type(exc).__name__}: {exc}'))
     finally:
@@ -496,6 +554,7 @@ def _search_child(conn, model, rule, kwargs) -> None:
 
 def search_tuning_in_subprocess(model: PlantConfig, rule: AdrcTuning, *,
                                 cancelled: Optional[Callable[[], bool]] = None,
+                                progress: Optional[Callable[[int, int], None]] = None,
                                 poll: float = 0.1, **kwargs) -> SearchResult:
     """Run :func:`search_tuning` in a fresh process and return its result.
 
@@ -513,6 +572,8 @@ def search_tuning_in_subprocess(model: PlantConfig, rule: AdrcTuning, *,
     cancelled : callable, optional
         Polled every `poll` seconds; when it returns True the search process is terminated and
         `SearchError` raised (a node shutting down).
+    progress : callable, optional
+        Called in this process as the search reports progress (see :func:`search_tuning`).
     poll : float
         Polling period [s].
 
@@ -531,12 +592,17 @@ def search_tuning_in_subprocess(model: PlantConfig, rule: AdrcTuning, *,
         while True:
             if receiver.poll(poll):
                 try:
-                    status, value = receiver.recv()
+                    status, *value = receiver.recv()
                 except EOFError:
                     raise SearchError('the tuning search process ended without a result') \
                         from None
-                break
-            if not proc.is_alive():
+                if status != 'progress':
+                    value = value[0]
+                    break
+                if progress is not None:
+                    progress(*value)
+                continue
+            if not proc.is_alive() and not receiver.poll(0):   # nothing left to read
                 raise SearchError(f'the tuning search process died (exit code {proc.exitcode})')
             if cancelled is not None and cancelled():
                 raise SearchError('tuning search cancelled')

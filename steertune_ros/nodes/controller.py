@@ -406,6 +406,14 @@ class Controller(Node):
         values = {"state": state, "reason": reason, "order": p.order, "b0": p.b0,
                   "omega_cl": p.omega_cl, "k_eso": p.k_eso, "input_delay": p.input_delay,
                   "mode": self.get_parameter("reference_mode").value}
+        if self._armed and self._sweep is not None and self._sweep_samples:
+            # the sweep so far: how far, where the vehicle is, how well it tracks
+            t, r, angle, _, u_valve = self._sweep_samples[-1]
+            error = np.asarray(self._sweep_samples)[:, 1:3]
+            values.update(
+                progress=f"{min(1.0, (t - self._sweep_t0) / self._sweep.duration):.3f}",
+                angle=f"{angle:.5f}", command=f"{u_valve:.4f}",
+                tracking_rms=f"{float(np.sqrt(np.mean(np.diff(error, axis=1) ** 2))):.5f}")
         level = DiagnosticStatus.ERROR if any(word in reason for word in (
             "stale", "non-finite", "implausible", "failed", "valve arm")) else DiagnosticStatus.OK
         return status_message("steertune/controller", level, reason or state, values)
@@ -415,7 +423,10 @@ class Controller(Node):
         self._status_pub.publish(self._status_message())
 
     def _publish_diagnostics(self) -> None:
-        self._diag_pub.publish(diagnostics_message(self, self._status_message()))
+        status = self._status_message()
+        self._diag_pub.publish(diagnostics_message(self, status))
+        if self._armed and self._sweep is not None:
+            self._status_pub.publish(status)      # the sweep's progress, once a second
 
     def destroy_node(self):
         self.disarm("node shutting down")

@@ -53,6 +53,7 @@ RECORDED_TOPICS = (
     ("/ramp_experiment/status", DiagnosticStatus, LATCHED_QOS),
     ("/step_experiment/status", DiagnosticStatus, LATCHED_QOS),
     ("/controller/status", DiagnosticStatus, LATCHED_QOS),
+    ("/tuner/status", DiagnosticStatus, LATCHED_QOS),
     (BRIDGE_CONFIG_TOPIC, String, LATCHED_QOS),
     ("/ramp_experiment/config", String, LATCHED_QOS),
     ("/step_experiment/config", String, LATCHED_QOS),

@@ -14,9 +14,11 @@ from __future__ import annotations
 
 import os
 import tempfile
+import time
 from pathlib import Path
 
 import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.node import Node
@@ -28,7 +30,7 @@ from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_s
                              tune)
 from ..core.tuning_search import SearchConfig, search_tuning_in_subprocess
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
-                         STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC)
+                         STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC, status_message)
 from .spin import spin_node
 
 __all__ = ["Tuner", "TUNING_PARAMETERS", "write_params_file", "main"]
@@ -69,7 +71,7 @@ class Tuner(Node):
             description="Fit the transport delay in the step model (false: thesis fit 3.16)"))
         self.declare_parameter("search", True, ParameterDescriptor(
             description="Refine the rule's tuning by a robust closed-loop search on the "
-                        "identified plant (core/tuning_search.py; about 14 s of computing); "
+                        "identified plant (core/tuning_search.py; a few seconds of computing); "
                         "false: the rule alone"))
         self.declare_parameter("g", 0.1, ParameterDescriptor(
             description="Window half-width of the practical deadband inverse (3.5)"))
@@ -86,6 +88,9 @@ class Tuner(Node):
         self._computing = False
         self._summary_pub = self.create_publisher(String, TUNER_SUMMARY_TOPIC, LATCHED_QOS,
                                                   event_callbacks=NO_QOS_EVENTS_PUB)
+        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS,
+                                                 event_callbacks=NO_QOS_EVENTS_PUB)
+        self._search_started = None
         self.create_subscription(Float64MultiArray, RAMP_DATA_TOPIC, self._on_ramp, LATCHED_QOS,
                                  event_callbacks=NO_QOS_EVENTS_SUB)
         self.create_subscription(Float64MultiArray, STEP_DATA_TOPIC, self._on_step, LATCHED_QOS,
@@ -119,10 +124,12 @@ class Tuner(Node):
 
     def _on_step(self, msg: Float64MultiArray) -> None:
         self._computing = True
+        self._publish_status("identifying", 0.0)
         try:
             self._tune_step(msg)
         finally:
             self._computing = False
+            self._publish_status(self.summary.get("status", "done"), 1.0)
 
     def _tune_step(self, msg: Float64MultiArray) -> None:
         if self._deadband is None:
@@ -187,12 +194,21 @@ class Tuner(Node):
         future.add_done_callback(done)
 
     def _run_search(self, *args, **kwargs):
-        """The tuning search, in a process of its own: about 14 s of numpy in this process
+        """The tuning search, in a process of its own: seconds of computing in this process
         would hold the GIL and delay the 100 Hz nodes that share it (autotune runs the tuner
-        with the experiment and controller nodes, replay with the bridge). Cancelled when the
-        node's context shuts down."""
+        with the experiment and controller nodes, replay with the bridge). Its progress goes
+        to ``~/status``; it is cancelled when the node's context shuts down."""
+        self._search_started = time.monotonic()
+        self._publish_status("searching", 0.0)
         return search_tuning_in_subprocess(*args, cancelled=lambda: not self.context.ok(),
-                                           **kwargs)
+                                           progress=self._on_search_progress, **kwargs)
+
+    def _on_search_progress(self, done: int, total: int) -> None:
+        # computing time, not node time: the estimate is of how long this computer takes
+        elapsed = time.monotonic() - self._search_started
+        left = elapsed * (total - done) / done if done else float("nan")
+        self._publish_status("searching", done / total, closed_loops=f"{done}/{total}",
+                             time_left=f"{left:.1f}")
 
     # --------------------------------------------------------------------------- reporting
     def _reject(self, stage: str, reason: str) -> None:
@@ -200,6 +216,12 @@ class Tuner(Node):
                                 "tuning")
         self._publish({"status": "rejected", "stage": stage, "reason": reason,
                        "previous": self.report.as_dict() if self.report else None})
+
+    def _publish_status(self, phase: str, progress: float, **values) -> None:
+        """``~/status``: what the tuner is doing, for a run's progress display."""
+        self._status_pub.publish(status_message(
+            f"steertune/{self.get_name()}", DiagnosticStatus.OK, phase,
+            {"phase": phase, "progress": f"{progress:.3f}", **values}))
 
     def _publish(self, summary: dict) -> None:
         self.summary = summary
