@@ -9,7 +9,9 @@ runs against the built-in simulated vehicle on a python-can virtual bus, on simu
 (deterministic: the same seed gives the same tuning). ``--interface socketcan --channel can0
 --yes`` runs it on a vehicle.
 
-On Ctrl-C, SIGTERM or any fault the valve goes to zero and the bag is finalised.
+On Ctrl-C, SIGTERM or any fault the valve goes to zero and the bag is finalised. The exit
+status says what came of the run (`cli`): 0 tuned and validated, 2 tuned but not validated,
+1 no tuning, 64 a usage or configuration error (nothing moved, no bag written).
 """
 
 from __future__ import annotations
@@ -35,11 +37,12 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
+from rclpy.exceptions import ParameterException
+
 from .bag.writer import BagError
 from .canbus.bus import BusError
-from .canbus.protocol import ProtocolError
+from .cli import NO_RESULT, NOT_VALIDATED, OK, USAGE, ArgumentParser, one_line
 from .config_paths import config_file
-from .core.plant import PlantError
 from .nodes.can_bridge import CanBridge
 from .nodes.controller import HFR_MAX, NRMSE_MAX, VALIDATION_TOPIC, Controller
 from .nodes.interfaces import (ANGLE_TOPIC, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
@@ -47,14 +50,15 @@ from .nodes.interfaces import (ANGLE_TOPIC, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS
                                status_values)
 from .nodes.node_process import NodeProcess, NodeProcessError, endpoints_matched
 from .nodes.ramp_experiment import RampExperimentNode
-from .nodes.recorder import Recorder
+from .nodes.recorder import Recorder, default_bag_name
 from .nodes.sim_vehicle import SimVehicle, load_plant_config
 from .nodes.spin import ExecutorThreads, destroy_nodes
 from .nodes.step_experiment import StepExperimentNode
 from .nodes.tuner import Tuner
+from .nodes.vehicle import window_of
 
-__all__ = ["AutotuneError", "AutotuneResult", "Autotune", "build_parser", "main"]
-
+__all__ = ["AutotuneError", "ConfigError", "AutotuneResult", "Autotune", "build_parser",
+           "main"]
 
 
 SATURATION_MAX = 0.02   # largest fraction of validation samples at the valve limit
@@ -63,6 +67,14 @@ SATURATION_MAX = 0.02   # largest fraction of validation samples at the valve li
 class AutotuneError(RuntimeError):
     """The run stopped before producing a tuning; the message says where and why."""
 
+    status = NO_RESULT
+
+
+class ConfigError(AutotuneError):
+    """A flag, params file, parameter value or vehicle config is unusable: nothing was started."""
+
+    status = USAGE
+
 
 @dataclass
 class AutotuneResult:
@@ -70,6 +82,7 @@ class AutotuneResult:
 
     ok: bool = False           # tuned and applied to the controller
     validated: bool = False    # the validation sweep met HFR <= 0.01 and < 2 % at the valve limit
+    status: int = NO_RESULT    # the exit status (`cli`)
     reason: str = ""
     bag: str = ""
     params_file: str = ""
@@ -77,8 +90,8 @@ class AutotuneResult:
     validation: dict = field(default_factory=dict)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(
         prog="autotune", description="Standstill auto-tuning of the steering ADRC.")
     parser.add_argument("--yes", action="store_true",
                         help="confirm that the vehicle may move (required on a real bus)")
@@ -97,15 +110,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--bag-name", default="",
                         help="name of the bag directory (default run_<UTC time>)")
     parser.add_argument("--rule", choices=("delay_aware", "thesis"), default="delay_aware",
-                        help="tuning rule")
-    parser.add_argument("--no-search", dest="search", action="store_false",
-                        help="use the rule's tuning as it is, without the robust closed-loop "
-                             "search on the identified plant")
+                        help="tuning rule (thesis: Table 3.2 as the thesis applies it)")
+    parser.add_argument("--search", action=argparse.BooleanOptionalAction, default=None,
+                        help="refine the rule's tuning by the robust closed-loop search on the "
+                             "identified plant (default: with the delay_aware rule, not with "
+                             "the thesis rule)")
     parser.add_argument("--validation-duration", type=float, default=60.0,
                         help="length of the validation sine sweep in s (0: skip)")
-    parser.add_argument("--v-max-ma", type=float, default=550.0, help="valve current limit")
+    parser.add_argument("--v-max-ma", type=float, default=None,
+                        help="valve current of a full command in mA, overriding can_bridge "
+                             "v_max_ma of the params file (and the simulated valve's)")
     parser.add_argument("--phase-timeout", type=float, default=900.0,
-                        help="wall-clock limit of each phase in s")
+                        help="wall-clock limit of each phase in s (the only one: a phase that "
+                             "reports progress is waited for up to this)")
     parser.add_argument("--params-file", default="",
                         help="ROS parameter YAML for the nodes (default config/steertune.yaml)")
     parser.add_argument("--clock-every", type=int, default=10,
@@ -166,12 +183,20 @@ class Autotune:
         self.simulated = args.interface == "virtual" and not args.no_sim
         self.channel = args.channel or (f"steertune_{uuid.uuid4().hex[:8]}"
                                         if args.interface == "virtual" else "can0")
+        # the thesis pipeline is the rule alone; the delay-aware rule comes with the search
+        self.search = (args.rule == "delay_aware") if args.search is None else bool(args.search)
+        self.bag_name = args.bag_name or default_bag_name()
         self.context = Context()
         params_file = args.params_file or str(config_file("steertune.yaml") or "")
+        if params_file and not Path(params_file).is_file():
+            raise ConfigError(f"no params file {params_file}")
         self.init_args = ["autotune", "--ros-args", *(["--params-file", params_file]
                                                       if params_file else []), *(ros_args or [])]
-        rclpy.init(args=self.init_args, context=self.context,
-                   signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=self.init_args, context=self.context,
+                       signal_handler_options=SignalHandlerOptions.NO)
+        except RuntimeError as exc:        # rcl: a params file it cannot parse, bad --ros-args
+            raise ConfigError(one_line(exc)) from None
         self.nodes = []
         self.executors = None     # ExecutorThreads once started
         self.node_process = None  # NodeProcess of the experiment, controller and tuner nodes
@@ -192,6 +217,11 @@ class Autotune:
         return [Parameter("interface", value=self.args.interface),
                 Parameter("channel", value=self.channel)]
 
+    def _valve_params(self):
+        """``--v-max-ma`` where given: otherwise the params file (or the node default) holds."""
+        a = self.args
+        return [] if a.v_max_ma is None else [Parameter("v_max_ma", value=float(a.v_max_ma))]
+
     def _start(self) -> None:
         a = self.args
         if self.simulated:
@@ -199,15 +229,9 @@ class Autotune:
             plant = load_plant_config(path) if path else None
             self.sim = SimVehicle(plant, context=self.context, parameter_overrides=[
                 *self._bus_params(), Parameter("seed", value=a.seed),
-                Parameter("clock_every", value=a.clock_every),
-                Parameter("v_max_ma", value=a.v_max_ma)])
+                Parameter("clock_every", value=a.clock_every), *self._valve_params()])
             self.nodes.append(self.sim)
-        self.recorder = self._node(Recorder, *self._bus_params(),
-                                   Parameter("output_dir", value=a.output_dir),
-                                   Parameter("bag_name", value=a.bag_name))
-        self.bridge = self._node(CanBridge, *self._bus_params(),
-                                 Parameter("v_max_ma", value=a.v_max_ma))
-        self.params_file = str(self.recorder.path / "controller.yaml")
+        self.bridge = self._node(CanBridge, *self._bus_params(), *self._valve_params())
         self.monitor = self._node(_Monitor)
         # The bus side (vehicle, bridge, recorder) stays in this process: a virtual CAN bus
         # exists only inside one. The nodes that talk ROS only run in a process of their own,
@@ -216,25 +240,46 @@ class Autotune:
         # The bridge keeps an executor of its own: a recorder flush (fsync) must not delay a
         # valve command.
         sim_time = ("use_sim_time", self.simulated)
+        self.params_file = str(Path(a.output_dir) / self.bag_name / "controller.yaml")
         self.node_process = NodeProcess(self.init_args, [
             [(RampExperimentNode, [sim_time]), (StepExperimentNode, [sim_time]),
              (Controller, [sim_time])],
-            [(Tuner, [sim_time, ("rule", a.rule), ("search", bool(a.search)),
+            [(Tuner, [sim_time, ("rule", a.rule), ("search", self.search),
                       ("params_file", self.params_file)])],
         ], expect={("pub", VALVE_CMD_TOPIC): 2, ("pub", CONTROLLER_OUTPUT_TOPIC): 1,
                    ("pub", "/diagnostics"): 1, ("sub", ANGLE_TOPIC): 1})
+        # Building the nodes is computing (imports, a compiled loop loaded): no time limit but
+        # --phase-timeout while the process lives. The bag is created only once every node
+        # took its parameters: a refused configuration leaves no empty bag behind.
+        self._wait("the experiment, controller and tuner nodes",
+                   lambda: self.node_process.reported("built"))
+        self.recorder = self._node(Recorder, *self._bus_params(),
+                                   Parameter("output_dir", value=a.output_dir),
+                                   Parameter("bag_name", value=self.bag_name))
         self.executors = ExecutorThreads(self.context, [[self.bridge], [self.recorder],
                                                         [n for n in self.nodes if n not in
                                                          (self.bridge, self.recorder)]])
         # Everything that must hear the first sample and every command is matched before
         # the vehicle's first frame: in lockstep a lost message would stop simulated time.
-        self._wait("the experiment, controller and tuner nodes",
+        self._wait("discovery of the node process",
                    lambda: self.node_process.reported("ready"), 60.0)
         self._wait("discovery", lambda: endpoints_matched([self.bridge, self.recorder], {
             ("pub", ANGLE_TOPIC): 4, ("sub", VALVE_CMD_TOPIC): 3,
             ("sub", CONTROLLER_OUTPUT_TOPIC): 1}), 30.0)
+        self._say_safety()
         if self.sim is not None:
             self.sim.start_background()
+
+    def _say_safety(self) -> None:
+        """The bridge's safety parameters in effect, before anything can move."""
+        p = self.bridge.get_parameter
+        window = window_of(self.bridge)
+        lo, hi = window.inner
+        self._say(f"safety: valve limit {p('v_max_ma').value:g} mA; articulation window "
+                  f"[{lo:g}, {hi:g}] rad (range [{window.lower:g}, {window.upper:g}] less "
+                  f"{window.margin:g}); zero current after "
+                  f"{p('cmd_timeout').value:g} s without a command or "
+                  f"{p('sensor_timeout').value:g} s without an angle")
 
     # ----------------------------------------------------------------------------- helpers
     def _say(self, text: str) -> None:
@@ -245,16 +290,16 @@ class Autotune:
         """Poll `predicate` (wall clock) until it returns a truthy value, showing progress."""
         deadline = time.monotonic() + (timeout or self.args.phase_timeout)
         while time.monotonic() < deadline:
-            value = predicate()
-            if value:
-                return value
+            try:
+                value = predicate()
+                if value:
+                    return value
+                if self.node_process is not None:
+                    self.node_process.check()
+            except NodeProcessError as exc:
+                raise (ConfigError if exc.config else AutotuneError)(str(exc)) from None
             if self.executors is not None and self.executors.error is not None:
                 raise AutotuneError(f"executor failed: {self.executors.error}")
-            if self.node_process is not None:
-                try:
-                    self.node_process.check()
-                except NodeProcessError as exc:
-                    raise AutotuneError(str(exc)) from None
             self._progress(what)
             time.sleep(0.02)
         raise AutotuneError(f"timed out waiting for {what}")
@@ -331,12 +376,15 @@ class Autotune:
         try:
             if not self.simulated and not self.args.yes:
                 # before any node exists: nothing on the bus may answer a commander
-                raise AutotuneError("refusing to move a real vehicle without --yes")
+                raise ConfigError("refusing to move a real vehicle without --yes")
             try:
                 self._start()
-            except (BagError, BusError, ProtocolError, PlantError, ValueError) as exc:
-                # e.g. an unwritable output directory: nothing may move that cannot be recorded
-                raise AutotuneError(f"cannot start: {exc}") from None
+            except (BagError, ParameterException, ValueError) as exc:
+                # a parameter, vehicle config or DBC the nodes refuse, an unwritable output
+                # directory (nothing may move that cannot be recorded)
+                raise ConfigError(f"cannot start: {one_line(exc)}") from None
+            except BusError as exc:
+                raise AutotuneError(f"cannot start: {one_line(exc)}") from None
             result.bag = str(self.recorder.path)
             self._wait("angle", lambda: self.node_process.reported("angle"), 20.0)
             self._require_recording()
@@ -347,7 +395,8 @@ class Autotune:
             if deadband["status"] != "ok" or deadband.get("stage") != "deadband":
                 raise AutotuneError(f"deadband identification failed: {deadband['reason']}")
             d = deadband["deadband"]
-            self._say(f"deadband: d+ {d['d_pos']:.4f}  d- {d['d_neg']:.4f} of V_max")
+            self._say(f"deadband from the ramp: d+ {d['d_pos']:.4f}  d- {d['d_neg']:.4f} of V_max "
+                      "(the steps' compensation; refined with the steps below)")
             self._set("step_experiment", d_pos=float(d["d_pos"]), d_neg=float(d["d_neg"]))
             self._require_recording()
             self._experiment("step_experiment")
@@ -363,8 +412,11 @@ class Autotune:
                 result.validation = self._validate(self.args.validation_duration)
                 result.validated = result.validation["hfr_ok"] and \
                     result.validation["saturation"] < SATURATION_MAX
+        except ConfigError as exc:
+            result.reason, result.status = str(exc), exc.status
+            print(f"autotune: {exc}", file=sys.stderr)
         except AutotuneError as exc:
-            result.reason = str(exc)
+            result.reason, result.status = str(exc), exc.status
             self._say(f"autotune stopped: {exc}")
         except KeyboardInterrupt:
             result.ok = False            # whatever was tuned, the run did not complete
@@ -372,6 +424,9 @@ class Autotune:
             self._say("autotune interrupted: valve to zero, bag finalised")
         finally:
             self.shutdown()
+        if result.ok:
+            validating = self.args.validation_duration > 0
+            result.status = NOT_VALIDATED if validating and not result.validated else OK
         if result.bag:
             self._write_summary(result)
         return result
@@ -382,13 +437,22 @@ class Autotune:
             raise AutotuneError(f"cannot record: {self.recorder.last_error}")
 
     def _report_tuning(self, summary: dict) -> None:
-        p, c = summary["plant"], summary["controller"]
+        p, c, d = summary["plant"], summary["controller"], summary["deadband"]
+        search = summary.get("search")
         self._say(f"plant: K {p['K']:.4f} (±{p['K_se']:.4f})  tau {p['tau']:.4f} s "
                   f"(±{p['tau_se']:.4f})  theta {p['theta']:.3f} s (±{p['theta_se']:.3f})")
-        self._say(f"controller ({summary['rule']} rule): order {c['order']}  b0 {c['b0']:.4f}  "
+        stops = (f"; stop d+ {d['d_stop_pos']:.4f}  d- {d['d_stop_neg']:.4f}"
+                 if "d_stop_pos" in d else "")
+        self._say(f"deadband identified: d+ {d['d_pos']:.4f}  d- {d['d_neg']:.4f}{stops} of V_max")
+        stops = (f"; stop d+ {c['deadband_stop_pos']:.4f}  d- {c['deadband_stop_neg']:.4f}"
+                 if "deadband_stop_pos" in c else "")
+        self._say(f"compensator applied: d+ {c['deadband_pos']:.4f}  d- "
+                  f"{c['deadband_neg']:.4f}{stops} of V_max, window g {c['g']}")
+        source = (f"tuning search around the {summary['rule']} rule"
+                  if search and not search["from_rule"] else f"{summary['rule']} rule")
+        self._say(f"controller ({source}): order {c['order']}  b0 {c['b0']:.4f}  "
                   f"omega_cl {c['omega_cl']:.3f} rad/s  k_eso {c['k_eso']:.2f}  "
-                  f"input_delay {c['input_delay']}  g {c['g']}")
-        search = summary.get("search")
+                  f"input_delay {c['input_delay']}")
         if search and not search["from_rule"]:
             rule = search["rule_nrmse"]
             rule = (f"rule {rule:.3f}" if math.isfinite(rule)
@@ -464,20 +528,20 @@ def main(argv=None) -> int:
         previous = signal.signal(signal.SIGTERM, on_term)
     try:
         result = Autotune(args, ros_args).run()
+    except ConfigError as exc:                   # refused before anything was built
+        print(f"autotune: {exc}", file=sys.stderr)
+        return USAGE
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-    if not args.quiet:
+    if not args.quiet and result.bag:
         print(f"bag: {result.bag}")
         if result.params_file:
             print(f"controller parameters: {result.params_file}")
-    if not result.ok:
-        return 1
-    if args.validation_duration > 0 and not result.validated:
+    if result.status == NOT_VALIDATED:
         print("autotune: tuned, but the validation sweep missed HFR <= 0.01 or < 2 % at the "
-              "valve limit (exit status 2)")
-        return 2
-    return 0
+              f"valve limit (exit status {NOT_VALIDATED})")
+    return result.status
 
 
 if __name__ == "__main__":

@@ -955,9 +955,8 @@ class BagReader:
                 reason, what = "truncated", f"truncated ({exc})"
             else:
                 reason, what = "corrupt", f"damaged ({exc})"
-            raise BagError(f"{info.display} is {what}; open with recover=True or use "
-                           "steertune_ros.bag.reader.recover() to rescue complete chunks",
-                           reason) from None
+            raise BagError(f"{info.display} is {what}; the complete chunks before the damage "
+                           "can still be read in recovery mode", reason) from None
 
     def _summarise(self) -> None:
         topics: dict[str, str] = {}

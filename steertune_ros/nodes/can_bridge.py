@@ -26,6 +26,7 @@ again and the commanders, which saw the angle go stale, must be started or armed
 from __future__ import annotations
 
 import collections
+import sys
 import threading
 
 import can
@@ -33,10 +34,10 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from .base import SteertuneNode
 from ..canbus.bus import BoundedReceiver, bus_state_name, open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..canbus.supervisor import ValveSupervisor
@@ -74,7 +75,7 @@ def _source(info) -> bytes:
     return bytes(gid.get("data", b""))
 
 
-class CanBridge(Node):
+class CanBridge(SteertuneNode):
     """Bridge between the steering CAN bus and the ``/steering/*`` topics."""
 
     def __init__(self, **kwargs):
@@ -162,6 +163,7 @@ class CanBridge(Node):
         self.get_logger().info(f"bridge on {interface}:{channel}, V_max {self._v_max} mA, "
                                f"angle frame 0x{self._protocol.angle_frame_id:X}, valve frame "
                                f"0x{self._protocol.valve_frame_id:X}")
+        self.built()
 
     # ------------------------------------------------------------------------------- bus
     def _can_filters(self) -> list[dict]:
@@ -463,10 +465,13 @@ class CanBridge(Node):
             pass
         self._release()
 
-    def destroy_node(self):
+    def teardown(self) -> None:
         self.close()
-        return super().destroy_node()
 
 
 def main(args=None):
     return spin_node(CanBridge, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -15,11 +15,11 @@ bumpless retune, so the valve command does not jump.
 from __future__ import annotations
 
 import math
+import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 import numpy as np
@@ -27,6 +27,7 @@ import yaml
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool
 
+from .base import SteertuneNode
 from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
 from ..core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
 from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
@@ -114,7 +115,7 @@ class _ScaledInverse:
         return float(self.inverse(direction_gain(u, *self.scales)))
 
 
-class Controller(Node):
+class Controller(SteertuneNode):
     """Sensor-triggered discrete error-based ADRC with deadband compensation and anti-windup."""
 
     def __init__(self, **kwargs):
@@ -182,6 +183,7 @@ class Controller(Node):
         self.create_timer(0.02, self._watchdog)
         self.create_timer(1.0, self._publish_diagnostics)
         self._publish_status("disarmed")
+        self.built()
 
     # ---------------------------------------------------------------------------- parameters
     def _value(self, name, overrides):
@@ -428,10 +430,13 @@ class Controller(Node):
         if self._armed and self._sweep is not None:
             self._status_pub.publish(status)      # the sweep's progress, once a second
 
-    def destroy_node(self):
+    def teardown(self) -> None:
         self.disarm("node shutting down")
-        return super().destroy_node()
 
 
 def main(args=None):
     return spin_node(Controller, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -15,12 +15,12 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
+from .base import SteertuneNode
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
 from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
@@ -68,7 +68,7 @@ SAFETY_PARAMS = {
 }
 
 
-class ExperimentNode(Node):
+class ExperimentNode(SteertuneNode):
     """Base class of the ramp and step experiment nodes."""
 
     #: name -> (default, description, min, max) of the experiment-specific float parameters
@@ -111,6 +111,7 @@ class ExperimentNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self.create_timer(0.5, lambda: self.running and self._publish_status())
         self._publish_status()
+        self.built()
 
     # -- to override ----------------------------------------------------------------------
     def _declare_extra(self) -> None:
@@ -275,6 +276,5 @@ class ExperimentNode(Node):
     def _publish_diagnostics(self) -> None:
         self._diag_pub.publish(diagnostics_message(self, self._status_message()))
 
-    def destroy_node(self):
+    def teardown(self) -> None:
         self.abort("node shutting down")
-        return super().destroy_node()

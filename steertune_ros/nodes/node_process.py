@@ -9,10 +9,12 @@ process, as they would under ``ros2 launch``. Two processes means two interprete
 recorder's work on every sample no longer waits for the GIL behind the control step
 (``bench/bench_autotune.py``).
 
-The child reports over a pipe: ``ready`` once each of its endpoints named in ``expect`` is
+The child reports over a pipe: ``built`` once every node is built (its parameters taken),
+``ready`` once each of its endpoints named in ``expect`` is
 matched to enough peers (a reliable volatile message sent before the match would be lost, and in
 lockstep simulation a lost valve command stops simulated time), ``angle`` once every node that
-waits for an angle sample has one, ``error`` when building or spinning failed. It stops on
+waits for an angle sample has one, ``config_error`` when a node refused its parameters (one
+line, no traceback), ``error`` when building or spinning failed otherwise. It stops on
 ``stop``, on the end of the pipe (its parent died, even by ``kill -9``, or exited without
 stopping it) and on SIGTERM; it ignores SIGINT, which the parent handles (valve to zero
 first). Stopping destroys its nodes, so a running experiment aborts and commands zero.
@@ -28,16 +30,25 @@ import traceback
 
 import rclpy
 from rclpy.context import Context
+from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
+from ..cli import one_line
 from .spin import ExecutorThreads, destroy_nodes
 
 __all__ = ["NodeProcess", "NodeProcessError", "endpoints_matched"]
 
 
 class NodeProcessError(RuntimeError):
-    """The node process failed to start, died or reported an error."""
+    """The node process failed to start, died or reported an error.
+
+    `config` is True when a node refused its parameters (a configuration error).
+    """
+
+    def __init__(self, message: str, config: bool = False):
+        super().__init__(message)
+        self.config = config
 
 
 def endpoints_matched(nodes, expect: dict) -> bool:
@@ -61,6 +72,7 @@ def _serve(conn, init_args, groups, expect, timeout) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     context = Context()
     nodes, executors = [], None
+    building = ""                         # the node being built, for an error message
 
     def on_term(signum, frame):
         raise KeyboardInterrupt
@@ -72,10 +84,13 @@ def _serve(conn, init_args, groups, expect, timeout) -> None:
         for group in groups:
             built.append([])
             for cls, overrides in group:
+                building = cls.__name__
                 node = cls(context=context, parameter_overrides=[
                     Parameter(name, value=value) for name, value in overrides])
                 nodes.append(node)
                 built[-1].append(node)
+        building = ""
+        conn.send(("built", ""))
         executors = ExecutorThreads(context, built, name="node_process")
         deadline = time.monotonic() + timeout
         state = "matching"
@@ -95,6 +110,11 @@ def _serve(conn, init_args, groups, expect, timeout) -> None:
                 break
     except (EOFError, OSError, KeyboardInterrupt):
         pass
+    except (ParameterException, ValueError) as exc:     # a parameter or configuration
+        try:
+            conn.send(("config_error", f"{building + ': ' if building else ''}{one_line(exc)}"))
+        except (OSError, ValueError):
+            pass
     except Exception as exc:  # noqa: BLE001 - everything goes back to the parent
         traceback.print_exc()             # the whole story on stderr, the gist to the parent
         try:
@@ -140,6 +160,7 @@ class NodeProcess:
         self._seen = set()        # the kinds of report received
         self._stopping = False    # stop() called: the process ending is no failure
         self.error = None
+        self.config = False       # the error is a configuration error
         # At exit multiprocessing joins the child, which ends when the pipe does: close the
         # pipe first (atexit runs this before multiprocessing's hook, registered earlier),
         # so an owner that never called stop() cannot hang its own exit.
@@ -149,8 +170,9 @@ class NodeProcess:
         try:
             while self._conn.poll():
                 kind, text = self._conn.recv()
-                if kind == "error":
+                if kind in ("error", "config_error"):
                     self.error = text
+                    self.config = kind == "config_error"
                 self._seen.add(kind)
         except (EOFError, OSError):
             pass
@@ -161,7 +183,7 @@ class NodeProcess:
         """Raise NodeProcessError if the process failed or died."""
         self._poll()
         if self.error is not None:
-            raise NodeProcessError(self.error)
+            raise NodeProcessError(self.error, self.config)
 
     def reported(self, kind: str) -> bool:
         """True once the process reported `kind` ("ready", "angle"); raises on a failure."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from rcl_interfaces.msg import ParameterDescriptor
 
 from ..core.experiments import RampConfig, RampExperiment
@@ -55,3 +57,7 @@ class RampExperimentNode(ExperimentNode):
 
 def main(args=None):
     return spin_node(RampExperimentNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -14,6 +14,7 @@ finalises the bag.
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from pathlib import Path
@@ -21,11 +22,11 @@ from pathlib import Path
 import can
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
+from .base import SteertuneNode
 from ..bag.writer import BagError, BagWriter
 from ..canbus.bus import BusError, FrameListener, open_bus
 from ..canbus.protocol import SteeringProtocol
@@ -36,7 +37,7 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
 from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, CAN_TX_TOPIC
 from .spin import spin_node
 
-__all__ = ["Recorder", "RECORDED_TOPICS", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
+__all__ = ["Recorder", "RECORDED_TOPICS", "default_bag_name", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
 
 RECORD_DEPTH = 5000  # samples queued per topic while the recorder is busy (50 s at 100 Hz)
 
@@ -91,7 +92,12 @@ def _recording_qos(qos):
                       reliability=qos.reliability, durability=qos.durability)
 
 
-class Recorder(Node):
+def default_bag_name() -> str:
+    """``run_<UTC time>``: the bag directory of a run that names none."""
+    return time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
+
+
+class Recorder(SteertuneNode):
     """Write the run to ``<output_dir>/<bag_name>/`` (metadata.yaml + MCAP)."""
 
     def __init__(self, **kwargs):
@@ -109,7 +115,7 @@ class Recorder(Node):
         self.declare_parameter("dbc_file", "", ParameterDescriptor(
             description="DBC for the frame IDs ('' = the package's steering.dbc)", **ro))
         p = self.get_parameter
-        name = p("bag_name").value or time.strftime("run_%Y%m%d_%H%M%S", time.gmtime())
+        name = p("bag_name").value or default_bag_name()
         self.path = Path(p("output_dir").value) / name
         self.errors = 0
         self.dropped = 0          # messages and frames the bag cannot encode
@@ -141,6 +147,7 @@ class Recorder(Node):
                 self._notifier = can.Notifier(self._bus, [listener], timeout=0.05)
         self.create_timer(1.0, self._tick)
         self.get_logger().info(f"recording to {self.path}")
+        self.built()
 
     # ------------------------------------------------------------------------------ writing
     def _writer_callback(self, topic):
@@ -231,10 +238,13 @@ class Recorder(Node):
                 except BagError as exc:
                     self._fail(str(exc))
 
-    def destroy_node(self):
+    def teardown(self) -> None:
         self.close()
-        return super().destroy_node()
 
 
 def main(args=None):
     return spin_node(Recorder, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

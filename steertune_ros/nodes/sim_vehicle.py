@@ -12,6 +12,7 @@ the last current like a real valve amplifier would; fault-injection tests use it
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from pathlib import Path
@@ -19,30 +20,57 @@ from pathlib import Path
 import can
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
+from .base import SteertuneNode
 from ..canbus.bus import open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
-from ..core.plant import PlantConfig, SteeringPlant
+from ..core.plant import PlantConfig, PlantError, SteeringPlant
 from .spin import spin_node
 from .interfaces import NO_QOS_EVENTS_PUB, sec_to_stamp
 
-__all__ = ["SimVehicle", "load_plant_config", "main"]
+__all__ = ["SimVehicle", "REQUIRED_VEHICLE_KEYS", "load_plant_config", "main"]
+
+
+REQUIRED_VEHICLE_KEYS = ("K", "tau", "delay", "d_pos", "d_neg")
+"""What a vehicle config must state: a default gain, lag, delay or deadband would simulate a
+vehicle nobody described. The rest (stops, hysteresis, noise, Ts, ...) has defaults."""
 
 
 def load_plant_config(path: str, overrides: dict | None = None) -> PlantConfig:
-    """Read a simulated-vehicle YAML (key ``plant:``) into a PlantConfig."""
+    """Read a simulated-vehicle YAML (``plant:`` with `REQUIRED_VEHICLE_KEYS` and any other
+    `PlantConfig` field) into a PlantConfig.
+
+    Raises
+    ------
+    ValueError
+        One line naming the file and what is wrong: unreadable, not YAML, not a mapping with
+        only ``plant``, a required key missing, an unknown key, a bad value.
+    """
     try:
-        data = yaml.safe_load(Path(path).read_text()) or {}
-    except (OSError, yaml.YAMLError) as exc:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"cannot read vehicle config {path}: {exc}") from None
-    plant = dict(data.get("plant", data))
-    plant.update(overrides or {})
-    return PlantConfig.from_dict(plant)
+    except yaml.YAMLError as exc:
+        where = getattr(exc, "problem_mark", None)
+        raise ValueError(f"vehicle config {path} is not YAML"
+                         f"{f' (line {where.line + 1})' if where else ''}") from None
+    if not isinstance(data, dict) or set(data) != {"plant"} or not isinstance(data["plant"],
+                                                                                dict):
+        raise ValueError(f"vehicle config {path} must be a mapping with one key, plant: a "
+                         "mapping of the plant parameters")
+    plant = {**data["plant"], **(overrides or {})}
+    missing = [key for key in REQUIRED_VEHICLE_KEYS if key not in plant]
+    if missing:
+        raise ValueError(f"vehicle config {path}: plant lacks {', '.join(missing)} (required: "
+                         f"{', '.join(REQUIRED_VEHICLE_KEYS)})")
+    try:
+        return PlantConfig.from_dict(plant)
+    except PlantError as exc:
+        raise ValueError(f"vehicle config {path}: {exc}") from None
 
 
-class SimVehicle(Node):
+class SimVehicle(SteertuneNode):
     """Lockstep simulated steering plant on a CAN bus."""
 
     def __init__(self, plant_config: PlantConfig | None = None, **kwargs):
@@ -97,6 +125,7 @@ class SimVehicle(Node):
         self._bus = open_bus(p("interface").value, p("channel").value,
                              preserve_timestamps=p("interface").value == "virtual")
         self._thread = None
+        self.built()
 
     @property
     def time(self) -> float:
@@ -166,10 +195,13 @@ class SimVehicle(Node):
         except can.CanError:
             pass
 
-    def destroy_node(self):
+    def teardown(self) -> None:
         self.stop()
-        return super().destroy_node()
 
 
 def main(args=None):
     return spin_node(SimVehicle, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -3,10 +3,14 @@ threads of the in-process runs (autotune, replay)."""
 
 from __future__ import annotations
 
+import sys
 import threading
 
 import rclpy
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from ..cli import NO_RESULT, OK, USAGE, one_line
 
 __all__ = ["spin_node", "ExecutorThreads", "destroy_nodes"]
 
@@ -65,9 +69,20 @@ def destroy_nodes(nodes) -> list:
 
 
 def spin_node(factory, args=None) -> int:
-    """Init rclpy, build the node with `factory`, spin until Ctrl-C or shutdown, clean up."""
-    rclpy.init(args=args)
+    """Init rclpy, build the node with `factory`, spin until Ctrl-C or shutdown, clean up.
+
+    Returns an exit status of `cli`: a params file rcl cannot parse, a parameter value of the
+    wrong type or out of range, or a configuration the node refuses is `cli.USAGE`; a bus or
+    device failure `cli.NO_RESULT`. Each is one line on stderr.
+    """
+    name = getattr(factory, "__name__", "node")
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as exc:      # rcl: an unreadable params file, malformed --ros-args
+        print(f"{name}: {one_line(exc)}", file=sys.stderr)
+        return USAGE
     node = None
+    status = OK
     try:
         node = factory()
         start = getattr(node, "start_background", None)
@@ -76,11 +91,14 @@ def spin_node(factory, args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, RuntimeError) as exc:  # configuration and bus errors: say why, exit 1
-        print(f"{getattr(factory, '__name__', 'node')}: {exc}")
-        return 1
+    except (ParameterException, ValueError) as exc:    # a parameter or configuration
+        print(f"{name}: {one_line(exc)}", file=sys.stderr)
+        status = USAGE
+    except RuntimeError as exc:                         # the bus or a device
+        print(f"{name}: {one_line(exc)}", file=sys.stderr)
+        status = NO_RESULT
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return status

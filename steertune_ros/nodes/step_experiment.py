@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 
 from ..core.experiments import MAX_STEP_REPEATS, StepConfig, StepExperiment
@@ -50,3 +52,7 @@ class StepExperimentNode(ExperimentNode):
 
 def main(args=None):
     return spin_node(StepExperimentNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

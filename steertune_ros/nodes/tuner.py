@@ -13,6 +13,7 @@ says why.
 from __future__ import annotations
 
 import os
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,10 +22,10 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.srv import SetParametersAtomically
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 
+from .base import SteertuneNode
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
 from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_standstill,
                              tune)
@@ -46,6 +47,7 @@ def write_params_file(path: str, node_name: str, params: dict) -> None:
     text = yaml.safe_dump({node_name: {"ros__parameters": params}}, sort_keys=True)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o644)     # a run file like the bag's (mkstemp makes it 0600)
         with os.fdopen(fd, "w") as f:
             f.write(text)
             f.flush()
@@ -59,7 +61,7 @@ def write_params_file(path: str, node_name: str, params: dict) -> None:
         raise
 
 
-class Tuner(Node):
+class Tuner(SteertuneNode):
     """Turn experiment data into controller settings (thesis pipeline with delay handling)."""
 
     def __init__(self, **kwargs):
@@ -101,6 +103,7 @@ class Tuner(Node):
             self._client = self.create_client(
                 SetParametersAtomically, f"{target.rstrip('/')}/set_parameters_atomically")
         self._publish(self.summary)
+        self.built()
 
     # ------------------------------------------------------------------------------ stages
     def _on_ramp(self, msg: Float64MultiArray) -> None:
@@ -230,3 +233,7 @@ class Tuner(Node):
 
 def main(args=None):
     return spin_node(Tuner, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -10,12 +10,12 @@ says why).
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 
 from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import BagError
+from ..cli import DATA, OK, ArgumentParser
 from ..topics import TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
 from .recording import EXPERIMENTS, ReplayError, check_summary, load_recording
 
@@ -142,7 +142,8 @@ def inspect_bag(path, *, recover: bool = False) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="inspect", description="Summarise a steertune bag.")
+    """``inspect BAG [--recover]``: exit status 0, `cli.USAGE` or `cli.DATA` (unreadable bag)."""
+    parser = ArgumentParser(prog="inspect", description="Summarise a steertune bag.")
     parser.add_argument("bag", help="bag directory or .mcap file")
     parser.add_argument("--recover", action="store_true",
                         help="read a damaged or truncated bag up to its last complete chunk")
@@ -150,9 +151,10 @@ def main(argv=None) -> int:
     try:
         print(inspect_bag(args.bag, recover=args.recover))
     except BagError as exc:
-        print(f"inspect: {exc}", file=sys.stderr)
-        return 2
-    return 0
+        damaged = getattr(exc, "reason", "") in ("truncated", "corrupt") and not args.recover
+        print(f"inspect: {exc}{'; try --recover' if damaged else ''}", file=sys.stderr)
+        return DATA
+    return OK
 
 
 if __name__ == "__main__":

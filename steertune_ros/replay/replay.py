@@ -27,7 +27,6 @@ cannot be replayed (the message says why).
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -47,6 +46,7 @@ from std_srvs.srv import Trigger
 
 from ..canbus.bus import open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
+from ..cli import DATA, NO_RESULT, OK, USAGE, ArgumentParser
 from ..nodes.can_bridge import CanBridge
 from ..nodes.experiment_base import records_message
 from ..nodes.interfaces import (ANGLE_TOPIC, LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB,
@@ -371,8 +371,8 @@ def replay_bag(path, **kwargs) -> ReplayResult:
     return replay_recording(load_recording(path, recover=recover), **kwargs)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser(
         prog="replay", description="Replay a recorded standstill run over a virtual CAN bus "
         "and check that the tuner still derives what it derived then.")
     parser.add_argument("bag", help="bag directory or .mcap file")
@@ -395,26 +395,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    """``replay BAG ...``: exit status 0 pass, 1 values moved, `cli.USAGE`, `cli.DATA`."""
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     if args.rate < 0:
         print("replay: --rate must be >= 0", file=sys.stderr)
-        return 2
+        return USAGE
     try:
         tolerances = dict(TOLERANCES)
         tolerances.update(parse_tolerance(t) for t in args.tolerance)
     except ValueError as exc:
         print(f"replay: {exc}", file=sys.stderr)
-        return 2
+        return USAGE
     dbc = args.dbc_file or ""
     if dbc and not os.path.isfile(dbc):
         print(f"replay: no DBC file {dbc!r}", file=sys.stderr)
-        return 2
+        return USAGE
     try:
         recording = load_recording(args.bag, recover=args.recover)
     except ReplayError as exc:
         hint = "; try --recover" if exc.damaged and not args.recover else ""
         print(f"replay: {args.bag}: {exc}{hint}", file=sys.stderr)
-        return 2
+        return DATA
     if recording.recovered and not args.quiet:
         print(f"replay: {args.bag} was damaged; replaying what could be recovered")
     try:
@@ -422,7 +423,7 @@ def main(argv=None) -> int:
                                   tolerances=tolerances, dbc_file=dbc, timeout=args.timeout)
     except ReplayError as exc:
         print(f"replay: {args.bag}: {exc}", file=sys.stderr)
-        return 2
+        return DATA
     if not args.quiet:
         for dev in result.deviations:
             print(dev.describe())
@@ -434,10 +435,10 @@ def main(argv=None) -> int:
     moved = result.moved
     if result.ok:
         print(f"PASS {args.bag}: {len(result.deviations)} values within tolerance")
-        return 0
+        return OK
     why = result.reason or f"{len(moved)} value(s) moved: " + ", ".join(d.name for d in moved)
     print(f"FAIL {args.bag}: {why}")
-    return 1
+    return NO_RESULT
 
 
 if __name__ == "__main__":

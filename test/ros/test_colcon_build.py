@@ -1,7 +1,7 @@
 """The package builds with colcon as ament_python and its executables run from the install tree.
 
-The package sources are copied into ``<tmp>/src/steertune_ros`` and built with
-``colcon build``; then every console script is resolved the way ``ros2 run`` resolves it
+The package sources are copied into ``<tmp>/src/steertune_ros`` next to a second package and
+built with ``colcon build --packages-select steertune_ros`` (as the README says); then every console script is resolved the way ``ros2 run`` resolves it
 (``get_package_prefix`` + ``<prefix>/lib/<package>/<exe>``, executable), and ``autotune`` is
 run from the install tree in a subprocess whose ``PYTHONPATH`` holds only the installed
 site-packages (``install/setup.bash`` is not sourced: it fails under ``set -u``).
@@ -24,7 +24,8 @@ pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGE = "steertune_ros"
-PACKAGE_PATHS = ("package.xml", "setup.py", "setup.cfg", "resource", "steertune_ros", "config")
+PACKAGE_PATHS = ("package.xml", "setup.py", "setup.cfg", "resource", "steertune_ros", "config",
+                 "launch")
 EXECUTABLES = {"can_bridge", "ramp_experiment", "step_experiment", "tuner", "controller",
                "recorder", "sim_vehicle", "autotune", "replay", "inspect"}
 PY = f"python{sys.version_info.major}.{sys.version_info.minor}"
@@ -69,9 +70,17 @@ def workspace(tmp_path_factory) -> Workspace:
             shutil.copytree(path, src / name, ignore=ignore)
         else:
             shutil.copy2(path, src / name)
+    other = base / "src" / "unrelated_pkg"           # --packages-select must leave it alone
+    other.mkdir()
+    (other / "package.xml").write_text(
+        '<?xml version="1.0"?><package format="3"><name>unrelated_pkg</name>'
+        '<version>0.0.0</version><description>x</description><maintainer email="a@b.c">a'
+        '</maintainer><license>MIT</license><export><build_type>ament_cmake</build_type>'
+        '</export></package>')                       # (no CMake here: building it fails)
     build = subprocess.run(
         _colcon() + ["--log-base", str(base / "log"), "build", "--base-paths", "src",
-                     "--build-base", "build", "--install-base", "install"],
+                     "--build-base", "build", "--install-base", "install",
+                     "--packages-select", PACKAGE],
         cwd=base, env=_clean_env(COLCON_HOME=str(base / "colcon_home")),
         capture_output=True, text=True, timeout=300)
     return Workspace(base, build)
@@ -88,6 +97,8 @@ def test_colcon_builds_the_package_as_ament_python(workspace):
     assert (share / PACKAGE / "package.xml").is_file()
     for config in ("steering.dbc", "steertune.yaml", "sim_vehicle.yaml"):
         assert (share / PACKAGE / "config" / config).is_file(), config
+    assert (share / PACKAGE / "launch" / "steertune.launch.py").is_file()
+    assert not (ws.base / "install" / "unrelated_pkg").exists()
     assert (ws.site_packages / PACKAGE / "nodes" / "controller.py").is_file()
 
 

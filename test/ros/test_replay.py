@@ -19,6 +19,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from steertune_ros.bag.reader import BagReader
+from steertune_ros import cli
 from steertune_ros.bag.writer import BagWriter
 from steertune_ros.nodes import tuner as tuner_module
 from steertune_ros.nodes.experiment_base import records_message
@@ -151,11 +152,11 @@ def _summary_start(path: Path) -> int:
     return struct.unpack("<BQQQI", footer)[2]
 
 
-def _replay_fails_cleanly(capsys, *args) -> str:
+def _replay_fails_cleanly(capsys, *args, status=cli.DATA) -> str:
     rc = replay.main([*map(str, args)])
     out = capsys.readouterr()
     text = out.out + out.err
-    assert rc == 2, text
+    assert rc == status, text
     assert "Traceback" not in text
     return text
 
@@ -222,10 +223,15 @@ def test_not_a_bag(tmp_path, capsys):
 
 def test_bad_command_line_values(capsys):
     bag = GOLDEN["golden_fast"]
+    usage = dict(status=cli.USAGE)
     assert "tolerance must be NAME=VALUE" in _replay_fails_cleanly(
-        capsys, bag, "--tolerance", "plant.X=1")
-    assert "not a number" in _replay_fails_cleanly(capsys, bag, "--tolerance", "plant.K=abc")
-    assert "--rate must be >= 0" in _replay_fails_cleanly(capsys, bag, "--rate", "-1")
+        capsys, bag, "--tolerance", "plant.X=1", **usage)
+    assert "not a number" in _replay_fails_cleanly(capsys, bag, "--tolerance", "plant.K=abc",
+                                                   **usage)
+    assert "--rate must be >= 0" in _replay_fails_cleanly(capsys, bag, "--rate", "-1", **usage)
+    with pytest.raises(SystemExit) as exited:       # argparse, with the same status
+        replay.main([str(bag), "--mode", "sideways"])
+    assert exited.value.code == cli.USAGE
 
 
 # ---------------------------------------------------------------------------------- inspect
@@ -244,8 +250,9 @@ def test_inspect_on_damaged_and_incomplete_bags(tmp_path, capsys):
     shutil.copytree(GOLDEN["golden_fast"], bag)
     path = _mcap(bag)
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
-    assert inspect_bag.main([str(bag)]) == 2
-    assert "truncated" in capsys.readouterr().err
+    assert inspect_bag.main([str(bag)]) == cli.DATA
+    err = capsys.readouterr().err
+    assert "truncated" in err and "try --recover" in err and "recover=" not in err
     assert inspect_bag.main([str(bag), "--recover"]) == 0
     out = capsys.readouterr().out
     assert "damaged: recovered part only" in out and "replayable: no:" in out

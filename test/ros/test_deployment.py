@@ -1,0 +1,162 @@
+"""The deployment shape: the launch file, ``python -m`` for every node, parameters as users
+write them, and one-line errors with documented exit statuses for every user error."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import os
+import subprocess
+import sys
+import types
+from pathlib import Path
+
+import pytest
+import rclpy
+import yaml
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+
+from steertune_ros import cli
+from steertune_ros.nodes.base import SteertuneNode
+
+ROOT = Path(__file__).resolve().parents[2]
+LAUNCH = ROOT / "launch" / "steertune.launch.py"
+PARAMS = ROOT / "config" / "steertune.yaml"
+NODE_MODULES = ("can_bridge", "controller", "ramp_experiment", "step_experiment", "tuner",
+                "recorder", "sim_vehicle")
+
+
+def console_scripts() -> dict:
+    """setup.py's console scripts: executable -> module."""
+    tree = ast.parse((ROOT / "setup.py").read_text())
+    scripts = next(node for node in ast.walk(tree) if isinstance(node, ast.Dict) and any(
+        isinstance(k, ast.Constant) and k.value == "console_scripts" for k in node.keys))
+    entries = ast.literal_eval(scripts.values[0])
+    return {name.strip(): target.split(":")[0].strip()
+            for name, target in (entry.split("=") for entry in entries)}
+
+
+def launch_description():
+    """Run the launch file's generate_launch_description against stand-ins of launch and
+    launch_ros (not installable from PyPI): what it would start, with which parameters."""
+    class Recorded:
+        def __init__(self, *args, **kwargs):
+            self.args, self.kwargs = args, kwargs
+
+    class Config(Recorded):
+        pass
+
+    stubs = {"launch": dict(LaunchDescription=Recorded), "launch.actions": dict(
+        DeclareLaunchArgument=Recorded), "launch.substitutions": dict(
+        LaunchConfiguration=Config), "launch_ros": {}, "launch_ros.actions": dict(Node=Recorded),
+        "ament_index_python.packages": dict(get_package_share_directory=lambda p: str(ROOT))}
+    saved = {name: sys.modules.get(name) for name in stubs}
+    try:
+        for name, attrs in stubs.items():
+            module = types.ModuleType(name)
+            module.__dict__.update(attrs)
+            sys.modules[name] = module
+        namespace = {}
+        exec(compile(LAUNCH.read_text(), str(LAUNCH), "exec"), namespace)
+        return namespace["generate_launch_description"](), Config
+    finally:
+        for name, module in saved.items():
+            if module is None:
+                sys.modules.pop(name, None)
+            else:
+                sys.modules[name] = module
+
+
+@pytest.fixture
+def context():
+    ctx = Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(PARAMS)], context=ctx,
+               signal_handler_options=SignalHandlerOptions.NO)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_launch_file_starts_every_node_of_the_stack_with_the_params_file(context, tmp_path):
+    description, Config = launch_description()
+    (items,) = description.args
+    arguments = {a.args[0]: a.kwargs["default_value"] for a in items
+                 if not hasattr(a, "kwargs") or "package" not in a.kwargs}
+    nodes = [a.kwargs for a in items if "package" in a.kwargs]
+    assert arguments["params_file"] == os.path.join(str(ROOT), "config", "steertune.yaml")
+    scripts = console_scripts()
+    names = {n["name"] for n in nodes}
+    assert names == {"can_bridge", "recorder", "ramp_experiment", "step_experiment", "tuner",
+                     "controller"}
+    blocks = yaml.safe_load(PARAMS.read_text())
+    for spec in nodes:
+        assert spec["package"] == "steertune_ros"
+        module = importlib.import_module(scripts[spec["executable"]])
+        params, *extra = spec["parameters"]
+        assert isinstance(params, Config) and params.args == ("params_file",)
+        # the node the executable builds carries the launch name, and declares every
+        # parameter the launch file and the params file give it
+        cls = next(v for v in vars(module).values() if isinstance(v, type)
+                   and issubclass(v, SteertuneNode) and v.__module__ == module.__name__)
+        node = cls(context=context, parameter_overrides=[
+            Parameter("interface", value="virtual"), Parameter("channel", value="launch"),
+            Parameter("output_dir", value=str(tmp_path))] if spec["name"] in (
+            "can_bridge", "recorder") else [])
+        try:
+            assert node.get_name() == spec["name"]
+            given = set((blocks.get(spec["name"]) or {}).get("ros__parameters", {}))
+            given |= set(blocks["/**"]["ros__parameters"]) & set(
+                node.list_parameters([], 0).names)
+            for extra_params in extra:
+                given |= set(extra_params)
+            assert all(node.has_parameter(p) for p in given), \
+                (spec["name"], sorted(p for p in given if not node.has_parameter(p)))
+        finally:
+            node.destroy_node()
+
+
+@pytest.mark.parametrize("module", NODE_MODULES)
+def test_every_node_module_runs_with_python_m(module, tmp_path):
+    """``python -m steertune_ros.nodes.<node>`` is the executable: here a bad parameter file
+    makes each one exit at once, with the documented status and one line."""
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    angle_min: \"left\"\n"
+                   "tuner:\n  ros__parameters:\n    g: \"left\"\n"        # (no window there)
+                   "recorder:\n  ros__parameters:\n    output_dir: [\"left\"]\n"
+                   "sim_vehicle:\n  ros__parameters:\n    v_max_ma: \"left\"\n")
+    done = subprocess.run([sys.executable, "-m", f"steertune_ros.nodes.{module}",
+                           "--ros-args", "--params-file", str(bad)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == cli.USAGE, done.stdout + done.stderr
+    lines = [line for line in done.stderr.splitlines() if not line.startswith("[")]
+    assert len(lines) == 1 and "left" in lines[0] and "parameter" in lines[0], done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_double_parameters_take_integers(context, tmp_path):
+    from steertune_ros.nodes.controller import Controller
+
+    node = Controller(context=context, parameter_overrides=[Parameter("omega_cl", value=2)])
+    try:
+        value = node.get_parameter("omega_cl").value
+        assert value == 2.0 and isinstance(value, float)
+        result = node.set_parameters([Parameter("omega_cl", value=3)])[0]
+        assert result.successful, result.reason
+        assert node.get_parameter("omega_cl").value == 3.0
+        # other type errors are still refused
+        assert not node.set_parameters([Parameter("omega_cl", value="fast")])[0].successful
+        assert not node.set_parameters([Parameter("order", value=1.5)])[0].successful
+    finally:
+        node.destroy_node()
+
+
+def test_a_node_refusing_its_parameters_tears_down_nothing_half_built(tmp_path):
+    """rclpy destroys a half-built node when its context shuts down: no AttributeError."""
+    from steertune_ros.nodes.controller import Controller
+    from steertune_ros.nodes.spin import spin_node
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("controller:\n  ros__parameters:\n    omega_cl: fast\n")
+    assert spin_node(Controller, ["x", "--ros-args", "--params-file", str(bad)]) == cli.USAGE
