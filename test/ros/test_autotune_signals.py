@@ -13,6 +13,7 @@ from pathlib import Path
 import can
 import pytest
 
+from steertune_ros import cli
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import SteeringProtocol
@@ -89,10 +90,11 @@ def test_unwritable_output_refuses_to_start(tmp_path, capsys):
     from steertune_ros.autotune import main
     blocker = tmp_path / "not_a_directory"
     blocker.write_text("")
-    assert main(["--output-dir", str(blocker / "runs"), "--validation-duration", "0"]) == 1
-    out = capsys.readouterr().out
-    assert "cannot start" in out and "bag directory" in out
-    assert "ramp_experiment: started" not in out
+    assert main(["--output-dir", str(blocker / "runs"), "--validation-duration", "0"]) == \
+        cli.USAGE
+    out = capsys.readouterr()
+    assert "cannot start" in out.err and "bag directory" in out.err
+    assert "ramp_experiment: started" not in out.out
 
 
 def test_disk_full_mid_run_keeps_the_loop_safe_reports_and_refuses_the_next_experiment(
@@ -202,8 +204,8 @@ def test_a_bus_that_cannot_be_opened_is_a_clear_error(tmp_path, capsys):
                            "can_bridge import main; sys.exit(main(sys.argv))", "--ros-args",
                            "-p", "interface:=socketcan", "-p", f"channel:={channel}"],
                           capture_output=True, text=True, env=env, cwd=ROOT, timeout=60)
-    assert done.returncode == 1
-    assert f"CanBridge: {opening}" in done.stdout
+    assert done.returncode == cli.NO_RESULT
+    assert f"CanBridge: {opening}" in done.stderr
     assert "Traceback" not in done.stdout + done.stderr
 
 

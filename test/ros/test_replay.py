@@ -1,5 +1,5 @@
 """Replay of recorded runs: every bag in test/data reproduces, a tuner change is caught, bad bags
-get a clear error and exit status 2, and ``inspect`` summarises a bag.
+get a clear error and exit status 65 (`cli.DATA`), and ``inspect`` summarises a bag.
 
 The golden bags are replayed through the whole path (frames on a virtual CAN bus -> bridge ->
 experiment nodes -> tuner); a real vehicle's bag dropped into test/data is picked up with no
