@@ -22,9 +22,11 @@ $(STAMP): requirements.txt requirements-dev.txt
 demo: $(STAMP)
 	$(RUN) $(BIN)/python -m steertune_ros.autotune $(DEMO_ARGS)
 
-# The whole suite: unit tests, node tests and end-to-end runs of the node stack.
+# The whole suite: unit tests, node tests and end-to-end runs of the node stack, in parallel
+# workers (TEST_JOBS=1 for one process).
+TEST_JOBS ?= auto
 test: $(STAMP)
-	$(RUN) $(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(RUN) $(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadfile $(PYTEST_ARGS)
 
 # Unit tests only (no rclpy, a few seconds).
 test-fast: $(STAMP)

@@ -4,9 +4,10 @@
         [interface:=socketcan] [output_dir:=runs]
 
 starts the CAN bridge, the recorder, the ramp and step experiments, the tuner and the 100 Hz
-controller. Nothing moves until a commander is started (``ros2 service call
-/ramp_experiment/start std_srvs/srv/Trigger``, or ``autotune --no-sim --yes`` from another
-shell drives the same services). Check the vehicle-specific values of the params file first
+controller. Nothing moves until a commander is started through its services (``ros2 service
+call /ramp_experiment/start std_srvs/srv/Trigger``; the README lists a run's sequence).
+``autotune`` builds these nodes itself: use one or the other on a bus, never both. Check the
+vehicle-specific values of the params file first
 (articulation range, valve limit ``can_bridge.v_max_ma``): the default is the package's
 ``config/steertune.yaml``. No node is respawned: when one dies the valve goes to zero (the
 bridge's command timeout, or the bridge itself gone), and a run is restarted deliberately.

@@ -1232,12 +1232,16 @@ def recover(src, dst, *, limits: BagLimits = LIMITS) -> int:
 
 
 def main(argv=None) -> int:
-    """``python -m steertune_ros.bag.reader recover SRC DST`` | ``info BAG``."""
-    import argparse
+    """``python -m steertune_ros.bag.reader recover SRC DST`` | ``info BAG``.
+
+    Exit status 0, `cli.USAGE`, or `cli.DATA` for a bag that cannot be read or rescued.
+    """
     import sys
 
-    parser = argparse.ArgumentParser(prog="python -m steertune_ros.bag.reader",
-                                     description="Inspect or rescue steertune bags.")
+    from ..cli import DATA, OK, ArgumentParser
+
+    parser = ArgumentParser(prog="python -m steertune_ros.bag.reader",
+                            description="Inspect or rescue steertune bags.")
     sub = parser.add_subparsers(dest="command", required=True)
     rec = sub.add_parser("recover", help="copy the readable messages of a damaged bag")
     rec.add_argument("src", help="damaged .mcap file or bag directory")
@@ -1257,8 +1261,8 @@ def main(argv=None) -> int:
                 print(f"  {topic:32s} {type_name:36s} {counts.get(topic, 0):8d}")
     except BagError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 1
-    return 0
+        return DATA
+    return OK
 
 
 if __name__ == "__main__":

@@ -30,6 +30,7 @@ import zstandard
 from mcap.opcode import Opcode
 from mcap_ros2._dynamic import serialize_dynamic
 
+from steertune_ros import cli
 from steertune_ros.bag.msgdefs import message_definition
 from steertune_ros.bag.reader import LIMITS, BagLimits, BagReader, load_yaml
 from steertune_ros.bag.writer import BagError, BagWriter
@@ -483,7 +484,7 @@ json.dump(results, sys.stdout)
 
 
 TOOLS = ("info", "inspect", "replay")
-EXIT_STATUS = {"info": 1, "inspect": 2, "replay": 2}
+EXIT_STATUS = {"info": cli.DATA, "inspect": cli.DATA, "replay": cli.DATA}
 """What each tool exits with for a bag it refuses."""
 
 

@@ -181,7 +181,7 @@ INVALID = [
     pytest.param("omega_cl", 100.0, "out of range", id="above-range"),
     pytest.param("k_eso", 0.5, "out of range", id="below-range"),
     pytest.param("omega_cl", "fast", "Wrong parameter type", id="string-for-double"),
-    pytest.param("omega_cl", 3, "Wrong parameter type", id="integer-for-double"),
+    pytest.param("reference_mode", 3, "Wrong parameter type", id="integer-for-string"),
     pytest.param("order", 3, "order", id="order-3"),
     pytest.param("deadband_stop_pos", 0.1, "deadband_stop_pos must not exceed deadband_pos",
                  id="stop-above-start"),
