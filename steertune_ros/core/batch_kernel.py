@@ -53,9 +53,12 @@ def _columns(r, noise, noise_row, sigma,
              order, A, B, L, Kd, b0, u_min, u_max, c_delay,
              mode, scaled, scale_pos, scale_neg, g, start, stop,
              P, G0, G1, p_delay, plant_band, g_min, g_max, v_max,
-             sat_top, sat_bottom, is_start, end_window, span, peaks, dt,
+             sat_top, sat_bottom, is_start, end_window, span, peaks, dt, stop_count,
              nrmse, saturated, U, Y, ANGLE, UV):
     """Run every column m to the end; write its NRMSE and saturated-sample count.
+
+    A column whose saturated-sample count reaches `stop_count` stops there: its NRMSE is then
+    inf and its count `stop_count` (a search that rejects such tunings needs no more of them).
 
     ``U`` (M, n) receives u_comp when it has n columns, ``Y``, ``ANGLE`` and ``UV`` the other
     signals when they do (else they are (0, 0) placeholders). Columns run in parallel. Each
@@ -110,6 +113,7 @@ def _columns(r, noise, noise_row, sigma,
         acc = total = e2_prev = 0.0
         active = False
         count = 0
+        stopped = False
         for k in range(n):
             angle = y1
             y = angle + sig * z[k]
@@ -132,6 +136,9 @@ def _columns(r, noise, noise_row, sigma,
             c_slot += 1
             c_slot = 0 if c_slot == c_len else c_slot
             count += (u >= top) | (u <= bottom)
+            if count >= stop_count:
+                stopped = True
+                break
             if keep_u:
                 U[m, k] = u
             err = rk - angle
@@ -192,7 +199,7 @@ def _columns(r, noise, noise_row, sigma,
                     m1 = gmin
                     m2 = 0.0
                 y1, y2 = m1, m2
-        nrmse[m] = total / n_windows
+        nrmse[m] = math.inf if stopped else total / n_windows
         saturated[m] = count
 
 

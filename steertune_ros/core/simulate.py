@@ -457,11 +457,12 @@ class _BatchPlant:
 
 def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, draws: np.ndarray,
                draw_of: np.ndarray, windows, f_c: float, keep_signals: bool, with_hfr: bool,
-               engine: str):
+               engine: str, stop_count: int):
     """Simulate the tunings ``idx`` (one order) and return their metrics (and signals).
 
     ``configs`` holds each column's plant; ``draws`` (S, n) the noise realisations and
-    ``draw_of`` (M_total,) the one each column uses.
+    ``draw_of`` (M_total,) the one each column uses; a column stops once `stop_count` of its
+    samples are at the command limit (NRMSE inf, saturation ``stop_count / n``).
     """
     cfgs = [configs[i] for i in idx]
     Ts = float(cfgs[0].Ts)
@@ -473,7 +474,7 @@ def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, draws: np.nda
     sigma = np.array([float(c.noise_sigma) for c in cfgs])
     run = _run_compiled if engine == 'numba' else _run_vectorised
     out, U, sig = run(ctrl, plant, compensator, sigma, r, draws, draw_of[idx], windows, Ts,
-                      keep_signals or with_hfr, keep_signals)
+                      keep_signals or with_hfr, keep_signals, stop_count)
     if with_hfr:
         out['hfr'] = _batch_hfr(U, Ts, f_c)
     if keep_signals:
@@ -492,10 +493,12 @@ def _nrmse_windows(windows, r: np.ndarray, dt: float):
 
 
 def _run_vectorised(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, dt,
-                    keep_u, keep_signals):
+                    keep_u, keep_signals, stop_count):
     """All columns in lockstep, one numpy operation per equation and sample.
 
-    Returns ``({'nrmse', 'saturation'}, u_comp (n, M), signals or None)``.
+    Returns ``({'nrmse', 'saturation'}, u_comp (n, M), signals or None)``. Every column runs
+    to the end; one that reached `stop_count` saturated samples is then reported as the
+    compiled loop reports it.
     """
     n = r.size
     M = ctrl.size
@@ -546,11 +549,14 @@ def _run_vectorised(ctrl, plant, compensator, sigma, r, draws, draw_of, windows,
     limits = ctrl.padded_coefficients()
     metrics = {'nrmse': total / len(windows),
                'saturation': saturation_fraction(U, limits['u_min'], limits['u_max'])}
+    stopped = np.rint(metrics['saturation'] * n) >= stop_count
+    metrics['nrmse'][stopped] = np.inf
+    metrics['saturation'][stopped] = stop_count / n
     return metrics, U, sig
 
 
 def _run_compiled(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, dt,
-                  keep_u, keep_signals):
+                  keep_u, keep_signals, stop_count):
     """Each column to the end in the compiled loop (`batch_kernel`), the same equations.
 
     Returns as `_run_vectorised`; u_comp is None unless `keep_u` (the loop then stores no
@@ -600,7 +606,8 @@ def _run_compiled(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, d
                                     plant.gain_pos, plant.gain_neg]),
         g_min=plant.g_min, g_max=plant.g_max, v_max=plant.v_max,
         sat_top=top, sat_bottom=bottom, is_start=is_start, end_window=end_window,
-        span=span, peaks=peaks, dt=float(dt), nrmse=nrmse_, saturated=saturated,
+        span=span, peaks=peaks, dt=float(dt), stop_count=int(stop_count), nrmse=nrmse_,
+        saturated=saturated,
         U=U, Y=sig['y'], ANGLE=sig['angle'], UV=sig['u_valve'])
     metrics = {'nrmse': nrmse_, 'saturation': saturated / n}
     signals = {name: a.T for name, a in sig.items()} if keep_signals else None
@@ -628,6 +635,16 @@ def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndar
     return out
 
 
+def _least_count(fraction: float, n: int) -> int:
+    """The least sample count c with ``c / n >= fraction`` (in floating point)."""
+    c = max(1, math.ceil(fraction * n))
+    while c > 1 and (c - 1) / n >= fraction:
+        c -= 1
+    while c / n < fraction:
+        c += 1
+    return c
+
+
 def _plant_list(plant_config) -> Optional[list]:
     """Return the plants of a per-column batch, or None for one `PlantConfig` shared by all."""
     if isinstance(plant_config, PlantConfig):
@@ -650,7 +667,8 @@ def _plant_list(plant_config) -> Optional[list]:
 def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
                       seed: Optional[int] = None, f_ref_max: float = 0.3,
                       chunk: int = 2000, return_signals: bool = False, hfr: bool = True,
-                      engine: Optional[str] = None) -> dict:
+                      engine: Optional[str] = None,
+                      stop_saturated: Optional[float] = None) -> dict:
     """Simulate M candidate tunings on copies of one plant (or on M plants) in lockstep.
 
     Each column m is the loop of :func:`simulate_closed_loop` with
@@ -698,6 +716,10 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         ``numba``: each column to the end in the compiled loop (`batch_kernel`); ``numpy``: all
         columns in lockstep, vectorised. Both give the same numbers, bit for bit; default
         ``numba`` where it is installed.
+    stop_saturated : float, optional
+        Stop a column once this fraction of its samples is at the command limit (a search
+        that rejects such tunings needs no more of them): its ``nrmse`` is then inf and its
+        ``saturation`` the least fraction >= this value. Not with `hfr` or `return_signals`.
 
     Returns
     -------
@@ -738,6 +760,12 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
     Ts = float(configs[0].Ts)
     if not f_c < 0.5 / Ts:
         raise SimulationError(f'HFR cutoff {f_c} Hz is not below Nyquist {0.5 / Ts} Hz')
+    if stop_saturated is not None and (hfr or return_signals):
+        raise SimulationError('stop_saturated leaves the signals unfinished: not with hfr or '
+                              'return_signals')
+    if stop_saturated is not None and not (isinstance(stop_saturated, (int, float))
+                                           and 0.0 < stop_saturated <= 1.0):
+        raise SimulationError(f'stop_saturated must lie in (0, 1], got {stop_saturated!r}')
     engine = default_engine() if engine is None else engine
     if engine not in ENGINES:
         raise SimulationError(f'engine must be one of {ENGINES}, got {engine!r}')
@@ -749,6 +777,7 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
     row_of = {int(s): i for i, s in enumerate(seeds)}
     draw_of = np.array([0 if seed is not None else row_of[int(c.seed)] for c in configs],
                        dtype=np.int64)
+    stop_count = n + 1 if stop_saturated is None else _least_count(stop_saturated, n)
     t = np.arange(n) * Ts
     windows = _windows_arrays(t, r)
     result = {key: np.empty(M) for key in ('nrmse', 'hfr', 'saturation') if hfr or key != 'hfr'}
@@ -760,7 +789,7 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         for a in range(0, members.size, chunk):
             idx = members[a:a + chunk]
             out = _run_group(configs, tun, idx, r, draws, draw_of, windows, f_c,
-                             return_signals, hfr, engine)
+                             return_signals, hfr, engine, stop_count)
             for key, value in out.items():
                 if value.ndim == 1:
                     result[key][idx] = value

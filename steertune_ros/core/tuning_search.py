@@ -352,16 +352,19 @@ class _Progress:
 
 def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
               half_gain: bool, gain_scales=(1.0, 1.0), *, hfr: bool = True,
+              stop_saturated: Optional[float] = None,
               progress: Optional[_Progress] = None) -> dict:
     """Run candidate ``rows`` on ``plants`` (one plant for all rows, or one per row).
 
     In blocks of `BLOCK` columns, each counted on `progress`; ``hfr=False`` skips the HFR (and
-    with it the storage of every command history).
+    with it the storage of every command history), `stop_saturated` stops a column at that
+    fraction of saturated samples (`batch_closed_loop`).
     """
     if len(rows) > BLOCK:
         parts = [_simulate(plants if isinstance(plants, PlantConfig) else plants[a:a + BLOCK],
                            rows[a:a + BLOCK], model, g, reference, half_gain, gain_scales,
-                           hfr=hfr, progress=progress) for a in range(0, len(rows), BLOCK)]
+                           hfr=hfr, stop_saturated=stop_saturated, progress=progress)
+                 for a in range(0, len(rows), BLOCK)]
         return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     a = np.array(rows, dtype=float)
     scale = a[:, 5]
@@ -372,7 +375,8 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
     if model.d_stop_pos is not None or model.d_stop_neg is not None:
         tun['d_stop'] = np.minimum(compensated(model.stop_pos, scale), tun['d_hat'])
         tun['d_stop_neg'] = np.minimum(compensated(model.stop_neg, scale), tun['d_hat_neg'])
-    out = batch_closed_loop(plants, tun, reference, chunk=BLOCK, hfr=hfr)
+    out = batch_closed_loop(plants, tun, reference, chunk=BLOCK, hfr=hfr,
+                            stop_saturated=stop_saturated)
     if progress is not None:
         progress.add(len(rows))
     return out
@@ -445,13 +449,14 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     n_local = 26 if config.refine else 0       # `_neighbours`: 3 x 3 x 3 - 1
     count = _Progress(progress, len(rows) + 2 * config.n_robust
                       + len(plants) * (1 + config.n_robust + n_local))
-    # 1. every candidate on the nominal plant: NRMSE and saturation first, then the HFR (its
-    # spectrum needs the whole command history) of the best ones, in NRMSE order, until
-    # n_robust qualify; the same candidates as the HFR of all of them would select
+    # 1. every candidate on the nominal plant: NRMSE and saturation first (a candidate stops
+    # where its saturation disqualifies it), then the HFR (its spectrum needs the whole
+    # command history) of the best ones, in NRMSE order, until n_robust qualify; the same
+    # candidates as the HFR of all of them would select
     nominal = replace(model, seed=config.seed)
-    nom = _simulate(nominal, rows, model, g, reference, rule.half_gain, gain_scales,
-                    hfr=False, progress=count)
     margin = config.nominal_margin
+    nom = _simulate(nominal, rows, model, g, reference, rule.half_gain, gain_scales,
+                    hfr=False, stop_saturated=margin * sat_max, progress=count)
     ok = nom['saturation'] < margin * sat_max
     ok[0] = False                       # the rule is checked regardless, below
     order = np.flatnonzero(ok)[np.argsort(nom['nrmse'][ok], kind='stable')]

@@ -135,3 +135,22 @@ def test_search_reports_progress_up_to_done():
     assert all(0 < d <= t for d, t in calls)
     assert calls[-1][0] == calls[-1][1]
     assert calls[-1][0] >= res.n_candidates
+
+
+def test_a_column_stops_where_its_saturation_disqualifies_it(sweep):
+    tun = rich_tunings(1, M=16, seed=4)
+    full = batch_closed_loop(plant(), tun, sweep, hfr=False)
+    limit = float(np.median(full["saturation"][full["saturation"] > 0]))
+    runs = {engine: batch_closed_loop(plant(), tun, sweep, hfr=False, stop_saturated=limit,
+                                      engine=engine) for engine in simulate.ENGINES}
+    for key in ("nrmse", "saturation"):
+        np.testing.assert_array_equal(runs["numba"][key], runs["numpy"][key], err_msg=key)
+    out = runs["numba"]
+    stopped = full["saturation"] >= limit
+    assert 0 < stopped.sum() < stopped.size
+    assert np.all(np.isinf(out["nrmse"][stopped])) and np.all(out["saturation"][stopped] >= limit)
+    assert np.all(out["saturation"][stopped] < limit + 2.0 / sweep.size)
+    for key in ("nrmse", "saturation"):          # the others ran to the end, unchanged
+        np.testing.assert_array_equal(out[key][~stopped], full[key][~stopped], err_msg=key)
+    with pytest.raises(SimulationError, match="stop_saturated"):
+        batch_closed_loop(plant(), tun, sweep, stop_saturated=limit)     # with the HFR
