@@ -16,6 +16,7 @@ numba the vectorised numpy loop runs instead (``simulate.ENGINES``).
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -25,6 +26,11 @@ try:
 except ImportError:          # pragma: no cover - numba is a requirement; this is the fallback
     numba = None
     prange = range
+
+if numba is not None and "NUMBA_THREADING_LAYER" not in os.environ:
+    # threads that sleep between parallel loops: OpenMP's spin-wait would keep taking a core
+    # from the FFT that follows, and from the 100 Hz nodes on the same computer
+    numba.config.THREADING_LAYER = "workqueue"
 
 __all__ = ['AVAILABLE', 'run_columns']
 
