@@ -30,14 +30,13 @@ import rclpy
 import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.context import Context
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
-
-from rclpy.exceptions import ParameterException
 
 from .bag.writer import BagError
 from .canbus.bus import BusError
