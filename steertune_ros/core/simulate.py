@@ -95,15 +95,21 @@ def saturation_fraction(u, u_min: float = -1.0, u_max: float = 1.0) -> np.ndarra
     u = np.asarray(u, dtype=float)
     if u.ndim not in (1, 2) or u.shape[0] == 0:
         raise SimulationError(f'u must be a non-empty 1-D or 2-D array, got shape {u.shape}')
+    bottom, top = _saturation_bounds(u_min, u_max)
+    at = (u >= top) | (u <= bottom)
+    frac = np.mean(at, axis=0)
+    return float(frac) if u.ndim == 1 else frac
+
+
+def _saturation_bounds(u_min, u_max):
+    """(bottom, top): a command at or beyond either counts as at the limit."""
     lo = np.asarray(u_min, dtype=float)
     hi = np.asarray(u_max, dtype=float)
     tol = 1.0 - SATURATION_TOLERANCE
     with np.errstate(invalid='ignore'):        # an infinite limit gives inf - inf
         top = np.where(np.isfinite(hi), hi - tol * np.abs(hi), np.inf)
         bottom = np.where(np.isfinite(lo), lo + tol * np.abs(lo), -np.inf)
-    at = (u >= top) | (u <= bottom)
-    frac = np.mean(at, axis=0)
-    return float(frac) if u.ndim == 1 else frac
+    return bottom, top
 
 
 @dataclass(frozen=True, eq=False)
@@ -570,11 +576,7 @@ def _run_compiled(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, d
     is_start[w_start] = True
     end_window = np.full(n, -1, dtype=np.int64)
     end_window[w_end] = np.arange(w_end.size)
-    tol = 1.0 - SATURATION_TOLERANCE
-    with np.errstate(invalid='ignore'):        # an infinite limit gives inf - inf
-        top = np.where(np.isfinite(c['u_max']), c['u_max'] - tol * np.abs(c['u_max']), np.inf)
-        bottom = np.where(np.isfinite(c['u_min']), c['u_min'] + tol * np.abs(c['u_min']),
-                          -np.inf)
+    bottom, top = _saturation_bounds(c['u_min'], c['u_max'])
     if compensator is None:
         mode, start, stop = batch_kernel.NONE, np.zeros((M, 4)), np.zeros((M, 4))
         g = scale_pos = scale_neg = np.ones(M)
