@@ -6,7 +6,9 @@ provided, those compared in thesis Table 3.1:
 
 * :func:`identify_apos` (A-pos, the thesis choice): segmented fit (3.6) of the raw angle, a
   constant tied to the intercept of a quadratic in the input past the breakpoint, minimising
-  (B.2) over every admissible breakpoint (B.3).
+  (B.2) over every admissible breakpoint (B.3). Given the plant's lag it fits the hinge
+  through that lag (`lagged_apos_sse`), which removes the bias a slow plant gives the bare
+  hinge.
 * :func:`identify_avel` (A-vel, B.3): the same grid search on a low-pass filtered velocity, with
   a line instead of the quadratic.
 * :func:`identify_threshold` (B.4): the first input at which the angle leaves the noise band of
@@ -47,6 +49,7 @@ __all__ = [
     "FlowLineFit",
     "identify_flow_line",
     "profile_se",
+    "lagged_apos_sse",
 ]
 
 # Family-wise false-alarm probability of the "did the angle move" F-test over all breakpoints.
@@ -76,7 +79,8 @@ class DeadbandFit:
         (angle units per second); NaN for the threshold detector.
     coeffs : tuple
         ``(a0, a1, a2)`` of the active segment ``a0 + a1 s + a2 s^2``, ``s = u - d_hat`` in
-        valve units and the mirrored angle (A-pos); ``(a0, a1)`` of the velocity line (A-vel);
+        valve units and the mirrored angle (A-pos; with a lag, of the lag-free angle, ``a0``
+        the angle at the first sample); ``(a0, a1)`` of the velocity line (A-vel);
         ``()`` for the threshold detector.
     method : str
         ``"apos"``, ``"avel"`` or ``"threshold"``.
@@ -505,7 +509,8 @@ def apos_objective(u_valve: Any, angle: Any, *, min_segment: int = 10):
     return search.k, np.sqrt(search.curve() / u.size)
 
 
-def identify_apos(u_valve: Any, angle: Any, *, min_segment: int = 10) -> DeadbandFit:
+def identify_apos(u_valve: Any, angle: Any, *, min_segment: int = 10,
+                  lag: float = 0.0) -> DeadbandFit:
     """Identify the deadband half-width by the A-pos segmented fit (3.6), (B.2), (B.3).
 
     .. math::
@@ -514,12 +519,23 @@ def identify_apos(u_valve: Any, angle: Any, *, min_segment: int = 10) -> Deadban
 
     with ``RMSE(k)`` as in :func:`apos_objective` (ties in ``RMSE`` go to the lowest index).
 
+    With a `lag`, the hinge columns ``s H_k`` and ``s^2 H_k`` are the angle of a lag-free
+    integrator; the plant's first-order lag ``1 / (tau s + 1)`` between valve flow and angle
+    bends the start of the response into a cubic and trails it by up to ``tau``, so fitting the
+    bare hinge, even to a command shifted by the lag, puts the breakpoint where the response's
+    asymptote starts, biased by a fraction of ``alpha tau``. Here both columns go through the
+    same lag before the fit (`lagged_apos_sse`), which is exact for the lag and reduces to the
+    thesis's A-pos as ``tau -> 0``.
+
     Parameters
     ----------
     u_valve, angle : array_like
         Recorded slow ramp: valve current (any units) and angle [rad], 1-D, same length.
     min_segment : int
         Minimum number of samples on each side of a candidate breakpoint, >= 3.
+    lag : float
+        The plant's lag ``tau`` in samples (``tau / Ts``); 0 is the thesis's A-pos. With a lag
+        of a sample or more the samples must be in recording order.
 
     Returns
     -------
@@ -533,6 +549,9 @@ def identify_apos(u_valve: Any, angle: Any, *, min_segment: int = 10) -> Deadban
         against a constant angle, Bonferroni-corrected over all candidates), or a breakpoint at
         the first admissible sample (the ramp started past the deadband).
     """
+    lag = _check_lag(lag)
+    if lag >= 1.0:
+        return _identify_apos_lagged(u_valve, angle, lag, min_segment)
     u, y, direction = _prepare(u_valve, angle, 8)
     search = _search(u, y, 2, min_segment)
     sse = search.curve()
@@ -545,6 +564,136 @@ def identify_apos(u_valve: Any, angle: Any, *, min_segment: int = 10) -> Deadban
     rmse = math.sqrt(float(sse[best]) / u.size)
     return DeadbandFit(d_hat, index, rmse, coeffs, "apos", int(u.size), direction,
                        profile_se(u, search.k, sse))
+
+
+def _check_lag(lag: Any) -> float:
+    try:
+        value = float(lag)
+    except (TypeError, ValueError):
+        raise DeadbandIdentificationError(f"lag must be a number of samples, got {lag!r}") from None
+    if not (math.isfinite(value) and value >= 0.0):
+        raise DeadbandIdentificationError(f"lag must be finite and >= 0 samples, got {lag!r}")
+    return value
+
+
+# Candidate breakpoints evaluated together by `lagged_apos_sse` (rows of one filter call).
+_LAG_BLOCK = 64
+# Largest number of candidates of the lagged A-pos's first grid (`identify_apos`).
+_LAG_GRID = 1024
+
+
+def _lag_pole(lag: float) -> float:
+    """Pole of the first-order lag of `lag` samples, mapped bilinearly (so a smooth input is
+    not shifted by half a sample)."""
+    return (2.0 * lag - 1.0) / (2.0 * lag + 1.0)
+
+
+def _lag_filter(x: np.ndarray, lag: float) -> np.ndarray:
+    """First-order lag of time constant `lag` samples along the last axis (`_lag_pole`),
+    starting at rest on each row's first value."""
+    b = 1.0 / (2.0 * lag + 1.0)
+    num, den = np.array([b, b]), np.array([1.0, -_lag_pole(lag)])
+    zi = signal.lfilter_zi(num, den)[None, :] * x[:, :1]
+    return signal.lfilter(num, den, x, axis=-1, zi=zi)[0]
+
+
+def _lagged_columns(u: np.ndarray, d: np.ndarray, lag: float):
+    """``L[s]`` and ``L[s^2]`` (rows per breakpoint in `d`) with ``s = max(u - d, 0) / (max(u)
+    - d)``, the lag started at rest on the first sample."""
+    span = np.maximum(float(u.max()) - d, 1e-300)
+    s = np.maximum(u[None, :] - d[:, None], 0.0) / span[:, None]
+    return _lag_filter(s, lag), _lag_filter(s * s, lag)
+
+
+def _nuisance_basis(n: int, lag: float) -> np.ndarray:
+    """Orthonormal columns of what the lagged hinge leaves free besides the breakpoint: the
+    angle at rest and the lag's state at the first sample, whatever came before the ramp (a
+    settle that ended while the lag still decayed, the ramp up before a ramp back down), an
+    angle ``1 - p^k`` with the lag's pole ``p ~ e^{-1 / lag}``."""
+    decay = _lag_pole(lag) ** np.arange(n)
+    q, _ = np.linalg.qr(np.column_stack([np.ones(n), 1.0 - decay]))
+    return q
+
+
+def lagged_apos_sse(u: np.ndarray, y: np.ndarray, breakpoints: np.ndarray,
+                    lag: float) -> np.ndarray:
+    """SSE of the lagged tied hinge at each of `breakpoints`, for a ramp in recording order.
+
+    For a breakpoint ``d`` the model is ``a0 + a1 L[s] + a2 L[s^2] + c (1 - e^{-k/lag})``,
+    ``s = max(u - d, 0)``, where ``L`` is the lag of `lag` samples: the A-pos hinge (3.6) as
+    the angle of a plant whose flow reaches the angle through ``1 / (tau s + 1)``. The
+    constant is the angle at rest, which the lag passes unchanged; the last term is the lag's
+    free state at the first sample (`_nuisance_basis`), which also absorbs `L`'s start from
+    rest. Columns are scaled to ``s / (max(u) - d)``; a candidate whose columns are collinear
+    gets its SSE by `lstsq`.
+    """
+    q = _nuisance_basis(u.size, lag)
+    yc = y - q @ (q.T @ y)
+    syy = float(yc @ yc)
+    out = np.empty(breakpoints.size)
+    for start in range(0, breakpoints.size, _LAG_BLOCK):
+        d = breakpoints[start:start + _LAG_BLOCK]
+        c1, c2 = _lagged_columns(u, d, lag)
+        c1 -= (c1 @ q) @ q.T
+        c2 -= (c2 @ q) @ q.T
+        g11 = np.einsum("ij,ij->i", c1, c1)
+        g22 = np.einsum("ij,ij->i", c2, c2)
+        g12 = np.einsum("ij,ij->i", c1, c2)
+        b1, b2 = c1 @ yc, c2 @ yc
+        det = g11 * g22 - g12 * g12
+        ok = det > _PIVOT_RTOL * g11 * g22
+        with np.errstate(divide="ignore", invalid="ignore"):
+            explained = (g22 * b1 * b1 - 2.0 * g12 * b1 * b2 + g11 * b2 * b2) / det
+        sse = np.maximum(syy - explained, 0.0)
+        for i in np.flatnonzero(~ok):
+            X = np.column_stack([c1[i], c2[i]])
+            beta, *_ = np.linalg.lstsq(X, yc, rcond=None)
+            r = yc - X @ beta
+            sse[i] = float(r @ r)
+        out[start:start + d.size] = sse
+    return out
+
+
+def _identify_apos_lagged(u_valve: Any, angle: Any, lag: float,
+                          min_segment: int) -> DeadbandFit:
+    """`identify_apos` with the lag: the same candidates, motion test and checks."""
+    u_t, y_t, direction = _prepare(u_valve, angle, 8, sort=False)
+    order = np.argsort(u_t, kind="stable")
+    u = u_t[order]
+    search = _search(u, y_t[order], 2, min_segment)
+    # Each candidate costs a pass over the ramp. On a long ramp a grid of at most
+    # _LAG_GRID candidates comes first, then every candidate around its best: the objective
+    # of a lagged response changes over many samples, and the grid step stays far below the
+    # breakpoint's standard error (a 0.002/s ramp of 15000 samples: 3e-4 of V_max).
+    stride = max(1, search.k.size // _LAG_GRID)
+    picked = np.arange(0, search.k.size, stride)
+    coarse = lagged_apos_sse(u_t, y_t, u[search.k[picked]], lag)
+    if stride > 1:
+        around = int(picked[np.argmin(coarse)])
+        fine = np.arange(max(0, around - 3 * stride), min(search.k.size, around + 3 * stride + 1))
+        fine = np.setdiff1d(fine, picked)
+        picked = np.concatenate([picked, fine])
+        coarse = np.concatenate([coarse, lagged_apos_sse(u_t, y_t, u[search.k[fine]], lag)])
+        keep = np.argsort(picked)
+        picked, coarse = picked[keep], coarse[keep]
+    k, sse = search.k[picked], coarse
+    best = int(np.argmin(sse))
+    index = int(k[best])
+    # motion against the model without the hinge: rest and the lag's state at the start
+    q = _nuisance_basis(u.size, lag)
+    rest = y_t - q @ (q.T @ y_t)
+    _motion_check(float(rest @ rest), float(sse[best]), u.size, search.k.size)
+    d_hat = float(u[index])
+    _check_start(index, search.lo, d_hat)
+    rmse = math.sqrt(float(sse[best]) / u.size)
+    c1, c2 = _lagged_columns(u_t, np.array([d_hat]), lag)
+    X = np.column_stack([c1[0], c2[0], q])
+    beta, *_ = np.linalg.lstsq(X, y_t, rcond=None)
+    span = float(u.max()) - d_hat
+    rest_angle = float(q[0] @ beta[2:])  # the angle at the first sample, before any flow
+    coeffs = (rest_angle, float(beta[0] / span), float(beta[1] / span**2))
+    return DeadbandFit(d_hat, index, rmse, coeffs, "apos", int(u.size), direction,
+                       profile_se(u, k, sse))
 
 
 def identify_avel(

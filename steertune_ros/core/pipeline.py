@@ -47,7 +47,7 @@ __all__ = [
     "identify_standstill",
     "tune",
     "search_model",
-    "response_lag_samples",
+    "ramp_response_model",
     "significant_delay",
     "run_experiment",
     "identify_offline",
@@ -108,6 +108,9 @@ class DeadbandResult:
         ``"stop_neg"``.
     delay_shift : int
         Samples by which the command was shifted against the angle (the identified delay).
+    lag_samples : float
+        The lag ``tau / Ts`` the A-pos hinge was fitted through (`identify_apos`); 0 where the
+        shift also took the lag out (`ramp_response_model`).
     flow_lines : dict
         `FlowLineFit` of the steps per side (``"pos"``/``"neg"``) fused into the half-widths
         (`refine_deadband`); empty when the ramp's values stand alone.
@@ -122,6 +125,7 @@ class DeadbandResult:
     delay_shift: int = 0
     flow_lines: dict = field(default_factory=dict)
     se: dict = field(default_factory=dict)
+    lag_samples: float = 0.0
 
     def standard_error(self, key: str) -> float:
         """Standard error of the half-width `key` (``"start_pos"``, ``"stop_neg"``, ...)."""
@@ -155,7 +159,7 @@ class DeadbandResult:
 
     def as_dict(self) -> dict:
         out = {"d_pos": self.start.d_pos, "d_neg": self.start.d_neg,
-               "delay_shift_samples": self.delay_shift}
+               "delay_shift_samples": self.delay_shift, "lag_samples": self.lag_samples}
         if self.stop is not None:
             out.update(d_stop_pos=self.stop.d_pos, d_stop_neg=self.stop.d_neg)
         out["fits"] = {k: {"d_hat": f.d_hat, "d_se": f.d_se, "rmse": f.rmse,
@@ -189,7 +193,8 @@ def _shift(u: np.ndarray, y: np.ndarray, m: int):
     return u[:-m], y[m:]
 
 
-def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10) -> DeadbandResult:
+def identify_deadband(records, *, delay_samples: int = 0, lag_samples: float = 0.0,
+                      min_segment: int = 10) -> DeadbandResult:
     """Identify start (and stop) half-widths from ramp records (thesis 3.4.2, Appendix B).
 
     Parameters
@@ -202,6 +207,9 @@ def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10)
         Transport delay in samples; the command is shifted by it before the fit, so the
         identified current is the one that caused the motion, not the one applied when the motion
         became visible.
+    lag_samples : float
+        The plant's lag ``tau / Ts``: A-pos fits its hinge through the lag (`identify_apos`).
+        0 fits the bare hinge.
     min_segment : int
         Smallest number of samples on each side of a breakpoint.
 
@@ -226,7 +234,7 @@ def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10)
                 raise
             continue
         try:
-            fits[key] = identify_apos(u, y, min_segment=min_segment)
+            fits[key] = identify_apos(u, y, min_segment=min_segment, lag=lag_samples)
         except DeadbandIdentificationError as exc:
             if kind == "start":
                 raise PipelineError("deadband", f"ramp in direction "
@@ -252,7 +260,8 @@ def identify_deadband(records, *, delay_samples: int = 0, min_segment: int = 10)
             s_neg = d_neg * (s_pos / d_pos if d_pos > 0 else 1.0)
         stop = Deadband(s_pos, s_neg, 1.0)
     return DeadbandResult(start, stop, fits, int(delay_samples),
-                          se={k: f.d_se for k, f in fits.items()})
+                          se={k: f.d_se for k, f in fits.items()},
+                          lag_samples=float(lag_samples))
 
 
 # --------------------------------------------------------------------------------------- plant
@@ -628,9 +637,9 @@ def identify_standstill(ramp_records, step_records, *, fit_delay: bool = True,
     `PipelineError`.
     """
     plant = identify_plant(step_records, fit_delay=fit_delay, Ts=Ts)
-    shift = response_lag_samples(plant, Ts)
-    if shift > 0:
-        deadband = identify_deadband(ramp_records, delay_samples=shift)
+    shift, lag = ramp_response_model(plant, Ts)
+    if shift > 0 or lag > 0:
+        deadband = identify_deadband(ramp_records, delay_samples=shift, lag_samples=lag)
     elif deadband is None:
         deadband = identify_deadband(ramp_records)
     if not fit_delay:
@@ -799,14 +808,22 @@ def significant_delay(plant: PlantResult, Ts: float) -> float:
     return plant.theta if plant.theta >= max(Ts, 2.0 * se) else 0.0
 
 
-def response_lag_samples(plant: PlantResult, Ts: float) -> int:
-    """Samples by which the angle trails a slow ramp command: delay plus lag, ``theta + tau``.
+def ramp_response_model(plant: PlantResult, Ts: float) -> tuple:
+    """How the ramp's angle answers its command: ``(delay_samples, lag_samples)`` for A-pos.
 
     The response of ``K e^{-theta s}/(s (tau s + 1))`` to a ramp trails the ramp of the delay-
-    free integrator by ``theta + tau`` once the lag transient has decayed (Appendix B.1), so
-    shifting the command by that much removes the bias ``alpha (theta + tau)`` of A-pos.
+    free integrator by ``theta + tau`` once the lag transient has decayed (Appendix B.1), but
+    a breakpoint lies where that transient starts. Where the split of ``theta + tau`` is
+    known and the lag is a sample or more, the command is shifted by the delay and the hinge
+    fitted through the lag (`identify_apos`); otherwise (a lag below a sample, a split the
+    steps cannot tell, or no delay fitted, the thesis's pipeline whose ``tau`` holds the
+    delay) the command is shifted by ``theta + tau``, which removes the bias
+    ``alpha (theta + tau)`` of A-pos up to a fraction of ``alpha tau``.
     """
-    return int(round((plant.theta + plant.tau) / Ts))
+    lag = plant.tau / Ts
+    if plant.split_resolved and math.isfinite(plant.theta_se) and lag >= 1.0:
+        return int(round(plant.theta / Ts)), float(lag)
+    return int(round((plant.theta + plant.tau) / Ts)), 0.0
 
 
 # ----------------------------------------------------------------------------- offline running

@@ -47,6 +47,7 @@ TOLERANCES = {
     "deadband.d_stop_pos": Tolerance(abs=0.002),
     "deadband.d_stop_neg": Tolerance(abs=0.002),
     "deadband.delay_shift_samples": Tolerance(),
+    "deadband.lag_samples": Tolerance(rel=0.02),
     "plant.K": Tolerance(rel=0.01),
     "plant.tau": Tolerance(rel=0.02),
     "plant.theta": Tolerance(abs=0.005),

@@ -1,5 +1,7 @@
 """Tests of the ramp identification of the deadband half-width (thesis 3.4.2, Appendix B)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,7 @@ from steertune_ros.core.deadband_id import (
     identify_avel,
     identify_deadband,
     identify_threshold,
+    lagged_apos_sse,
 )
 
 ALPHA = 0.002  # ramp slope [1/s] of thesis Section 3.4.2.1
@@ -443,3 +446,112 @@ def test_profile_standard_error_matches_the_spread_over_noise_seeds():
     spread = float(np.std(estimates, ddof=1))
     assert 0.5 * spread <= float(np.median(ses)) <= 2.0 * spread
     assert all(np.isfinite(ses)) and min(ses) > 0
+
+
+# ------------------------------------------------------------------------------ A-pos with lag
+LAG_SLOPE = 0.015  # the default ramp slope [1/s]
+
+
+def lagged_ramp(tau, d=0.3, u0=0.1, u1=0.45, sigma=0.0, seed=0):
+    """A ramp u = u0 + LAG_SLOPE t sampled at TS and its exact lagged response (B.1)."""
+    u = np.arange(u0, u1, LAG_SLOPE * TS)
+    y = ramp_response(u, d, tau=tau, alpha=LAG_SLOPE)
+    return u, y + sigma * np.random.default_rng(seed).standard_normal(u.size)
+
+
+def closed_form_lagged_sse(u, y, d, tau):
+    """SSE of [1, L[s], L[s^2], free start] with L of the continuous lag in closed form, for
+    a linear ramp: s = alpha x, x = (t - t_d)_+, L[x] = x - tau (1 - e^{-x/tau}),
+    L[x^2] = x^2 - 2 tau x + 2 tau^2 (1 - e^{-x/tau}); the lag's free initial state adds the
+    angle 1 - e^{-t/tau} from the first sample."""
+    x = np.clip((u - d) / LAG_SLOPE, 0.0, None)
+    e = 1.0 - np.exp(-x / tau)
+    t = np.arange(u.size) * TS
+    X = np.column_stack((np.ones(u.size), x - tau * e, x * x - 2 * tau * x + 2 * tau**2 * e,
+                         1.0 - np.exp(-t / tau)))
+    r = y - X @ np.linalg.lstsq(X, y, rcond=None)[0]
+    return float(r @ r)
+
+
+@pytest.mark.parametrize("tau", [0.05, 0.4, 1.4])
+def test_lagged_objective_equals_closed_form_continuous_lag(tau):
+    u, y = lagged_ramp(tau, sigma=0.002, seed=3)
+    d = u[np.linspace(50, u.size - 200, 25).astype(int)]
+    fast = lagged_apos_sse(u, y, d, tau / TS)
+    ref = np.array([closed_form_lagged_sse(u, y, di, tau) for di in d])
+    # the sampled lag is the bilinear map of the continuous one: equal to O((Ts / tau)^2)
+    np.testing.assert_allclose(fast, ref, rtol=2e-3 * (0.05 / tau) ** 2 + 1e-4)
+
+
+@pytest.mark.parametrize("tau", [0.4, 0.9, 1.4])
+def test_lagged_apos_removes_the_lag_bias(tau):
+    # the ramp turns down a few seconds past the onset, as the experiment's does
+    u, y = lagged_ramp(tau, u1=0.3 + LAG_SLOPE * (3.0 + tau))
+    shift = int(round(tau / TS))
+    # the bare hinge, even on the command shifted by the lag, sits a fraction of
+    # slope * tau below the breakpoint
+    bare = identify_apos(u[:-shift], y[shift:]).d_hat - 0.3
+    assert bare < -0.15 * LAG_SLOPE * tau
+    fit = identify_apos(u, y, lag=tau / TS)
+    assert abs(fit.d_hat - 0.3) <= 2 * LAG_SLOPE * TS
+    assert fit.method == "apos" and fit.coeffs[2] > 0
+
+
+def test_lagged_apos_is_unbiased_over_noise_seeds_and_its_se_covers_the_spread():
+    tau = 1.2
+    d_hat, se = [], []
+    for seed in range(12):
+        u, y = lagged_ramp(tau, sigma=0.003, seed=seed)
+        fit = identify_apos(u, y, lag=tau / TS)
+        d_hat.append(fit.d_hat)
+        se.append(fit.d_se)
+    d_hat = np.array(d_hat)
+    assert abs(d_hat.mean() - 0.3) <= 3 * d_hat.std(ddof=1) / np.sqrt(d_hat.size) + 1e-3
+    assert np.median(se) >= 0.5 * d_hat.std(ddof=1)
+
+
+def test_lagged_apos_negative_direction():
+    tau = 0.8
+    u, y = lagged_ramp(tau)
+    neg = identify_apos(-u, -y, lag=tau / TS)
+    assert neg.direction == -1 and neg.d_hat == identify_apos(u, y, lag=tau / TS).d_hat
+
+
+def test_lagged_apos_below_a_sample_is_the_thesis_apos():
+    u, y = lagged_ramp(0.05, sigma=0.001)
+    assert identify_apos(u, y, lag=0.5) == identify_apos(u, y)
+
+
+@pytest.mark.parametrize("lag, match", [(-1.0, "lag"), (math.nan, "lag"), ("x", "lag")])
+def test_lagged_apos_rejects_bad_lag(lag, match):
+    u, y = lagged_ramp(0.4)
+    with pytest.raises(DeadbandIdentificationError, match=match):
+        identify_apos(u, y, lag=lag)
+
+
+def test_lagged_apos_takes_motion_left_from_before_the_ramp():
+    # the settle before the ramp ended while the lag still decayed: the angle creeps on
+    tau = 1.2
+    u, y = lagged_ramp(tau, u1=0.3 + LAG_SLOPE * (3.0 + tau))
+    creep = 0.02 * (1.0 - np.exp(-np.arange(u.size) * TS / tau))
+    fit = identify_apos(u, y + creep, lag=tau / TS)
+    assert abs(fit.d_hat - 0.3) <= 2 * LAG_SLOPE * TS
+
+
+def test_lagged_apos_motion_left_from_before_is_not_motion_of_the_ramp():
+    tau = 1.2
+    u = np.arange(0.0, 0.2, LAG_SLOPE * TS)
+    creep = 0.05 * (1.0 - np.exp(-np.arange(u.size) * TS / tau))
+    y = creep + 0.002 * np.random.default_rng(1).standard_normal(u.size)
+    with pytest.raises(DeadbandIdentificationError, match="no motion"):
+        identify_apos(u, y, lag=tau / TS)
+
+
+def test_lagged_apos_on_a_long_ramp_finds_the_minimum_over_every_candidate():
+    # more candidates than the first grid holds: grid, then every candidate around its best
+    tau = 0.6
+    u, y = lagged_ramp(tau, u1=0.8, sigma=0.003, seed=5)
+    assert u.size - 19 > 2 * 1024
+    fit = identify_apos(u, y, lag=tau / TS)
+    every = lagged_apos_sse(u, y, u[9:u.size - 10], tau / TS)
+    assert fit.index == 9 + int(np.argmin(every))

@@ -152,8 +152,10 @@ def test_thesis_delay_plant_identified():
     assert_within_se(p.tau, p.tau_se, cfg.tau, max_rel_se=0.15)
     # theta and tau trade off against each other; their sum (the thesis's folded lag) is tighter.
     assert abs(p.theta + p.tau - (cfg.delay + cfg.tau)) <= 0.02
-    # The ramp was re-fitted with the command shifted by the identified delay.
-    assert rep.deadband.delay_shift == int(round((p.theta + p.tau) / TS)) > 10
+    # The ramp was re-fitted with the command shifted by the identified delay, through the lag.
+    assert p.split_resolved
+    assert rep.deadband.delay_shift == int(round(p.theta / TS)) > 10
+    assert rep.deadband.lag_samples == pytest.approx(p.tau / TS)
     # Low gain: the angle curves away from the flat part 6.5x more slowly than on the fast
     # plant (a2 = K / (2 slope (1 - d))), which widens the A-pos spread by ~sqrt(6.5).
     assert abs(rep.deadband.start.d_pos - 0.54) <= 2 * D_TOL
