@@ -8,37 +8,38 @@ tuning:
   reason: ''
   rule: delay_aware
   deadband:
-    d_pos: 0.44977359576011094
-    d_neg: 0.3493904195364169
-    delay_shift_samples: 10
-    d_stop_pos: 0.44977359576011094
-    d_stop_neg: 0.3493904195364169
+    d_pos: 0.44977662109360217
+    d_neg: 0.3493977190476652
+    delay_shift_samples: 0
+    lag_samples: 9.924135417763644
+    d_stop_pos: 0.44977662109360217
+    d_stop_neg: 0.3493977190476652
     fits:
       start_pos:
-        d_hat: 0.45415000000000005
-        d_se: 0.0035587388620494658
-        rmse: 0.0020077410485163823
-        n_samples: 1874
+        d_hat: 0.45445
+        d_se: 0.0036352708805881557
+        rmse: 0.0020047714637557983
+        n_samples: 1884
       stop_pos:
-        d_hat: 0.4482999999999999
+        d_hat: 0.44845
         d_se: 0.003597004871318811
-        rmse: 0.002001950180744119
-        n_samples: 582
+        rmse: 0.002007507833066314
+        n_samples: 592
       start_neg:
         d_hat: 0.3452499999999999
-        d_se: 0.003864866936204239
-        rmse: 0.0020129683928752145
-        n_samples: 1849
+        d_se: 0.0039796649640122875
+        rmse: 0.002016317281822094
+        n_samples: 1859
       stop_neg:
-        d_hat: 0.35064999999999985
-        d_se: 0.0031378127600865877
-        rmse: 0.0019426485811019892
-        n_samples: 642
+        d_hat: 0.3504999999999998
+        d_se: 0.0032526107878946505
+        rmse: 0.0019433192296273718
+        n_samples: 652
     se:
-      start_pos: 0.000603217331742459
-      start_neg: 0.0006799430720300596
-      stop_pos: 0.000603217331742459
-      stop_neg: 0.0006799430720300596
+      start_pos: 0.0006035786833026886
+      start_neg: 0.000680542173938234
+      stop_pos: 0.0006035786833026886
+      stop_neg: 0.000680542173938234
     flow_lines:
       neg:
         d_hat: 0.34952266313775854
@@ -165,10 +166,10 @@ tuning:
     k_eso: 3.0
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.5284839750181303
-    deadband_neg: 0.4105337429552898
-    deadband_stop_pos: 0.5284839750181303
-    deadband_stop_neg: 0.4105337429552898
+    deadband_pos: 0.5284875297849825
+    deadband_neg: 0.41054231988100653
+    deadband_stop_pos: 0.5284875297849825
+    deadband_stop_neg: 0.41054231988100653
     g: 0.1
     gain_scale_pos: 1.0
     gain_scale_neg: 1.0
@@ -177,11 +178,11 @@ tuning:
     0
   search:
     deadband_scale: 1.1749999999999998
-    nrmse: 0.1369164336266175
-    nrmse_worst: 0.1495098744666506
-    hfr: 0.008610734264660564
+    nrmse: 0.13691486807327033
+    nrmse_worst: 0.14950800522892893
+    hfr: 0.008611008608299546
     saturation: 0.0
-    nrmse_nominal: 0.13838761895490073
+    nrmse_nominal: 0.13838689710541396
     rule_nrmse: .nan
     n_candidates: 1277
     n_checked: 51

@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 177250000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 71796
+  message_count: 71820
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17626
+    message_count: 17625
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17624
+    message_count: 17628
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -250,6 +250,28 @@ rosbag2_bagfile_information:
       type_description_hash: ''
     message_count: 1
   - topic_metadata:
+      name: /tuner/status
+      type: diagnostic_msgs/msg/DiagnosticStatus
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: keep_last
+        depth: 1
+        reliability: reliable
+        durability: transient_local
+        deadline:
+          sec: 0
+          nsec: 0
+        lifespan:
+          sec: 0
+          nsec: 0
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 0
+          nsec: 0
+        avoid_ros_namespace_conventions: false
+      type_description_hash: ''
+    message_count: 21
+  - topic_metadata:
       name: /can_bridge/config
       type: std_msgs/msg/String
       serialization_format: cdr
@@ -346,6 +368,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 177250000000
-    message_count: 71796
+    message_count: 71820
   custom_data: {}
   ros_distro: ''

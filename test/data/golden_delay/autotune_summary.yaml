@@ -8,37 +8,38 @@ tuning:
   reason: ''
   rule: delay_aware
   deadband:
-    d_pos: 0.5398499999999999
-    d_neg: 0.5398499999999999
-    delay_shift_samples: 29
-    d_stop_pos: 0.4998808529006872
-    d_stop_neg: 0.4991752909097207
+    d_pos: 0.5401499999999999
+    d_neg: 0.5401499999999999
+    delay_shift_samples: 17
+    lag_samples: 12.01049237688888
+    d_stop_pos: 0.4998957097518366
+    d_stop_neg: 0.49917799918377803
     fits:
       start_pos:
-        d_hat: 0.5398499999999999
-        d_se: 0.00038266009269347665
-        rmse: 0.00201648508700125
-        n_samples: 1929
+        d_hat: 0.5401499999999999
+        d_se: 0.0004209261019628498
+        rmse: 0.002016195808353357
+        n_samples: 1941
       stop_pos:
-        d_hat: 0.4950000000000001
-        d_se: 0.004247527028897744
-        rmse: 0.0019588251005552243
-        n_samples: 694
+        d_hat: 0.49425
+        d_se: 0.004898049186476648
+        rmse: 0.0019635126160164325
+        n_samples: 706
       start_neg:
-        d_hat: 0.5398499999999999
-        d_se: 0.00038266009269347665
-        rmse: 0.0019990509445899167
-        n_samples: 1932
+        d_hat: 0.5401499999999999
+        d_se: 0.0004209261019628498
+        rmse: 0.0019975042617408024
+        n_samples: 1944
       stop_neg:
-        d_hat: 0.5077499999999999
-        d_se: 0.005165911251362104
-        rmse: 0.0018471727619311397
-        n_samples: 710
+        d_hat: 0.5080499999999999
+        d_se: 0.005204177260631478
+        rmse: 0.0018438436260326283
+        n_samples: 722
     se:
-      start_pos: 0.00038266009269347665
-      start_neg: 0.00038266009269347665
-      stop_pos: 0.0006421317246275943
-      stop_neg: 0.0006520144166186272
+      start_pos: 0.0004209261019628498
+      start_neg: 0.0004209261019628498
+      stop_pos: 0.0006439591845000852
+      stop_neg: 0.0006520905219752734
     flow_lines:
       neg:
         d_hat: 0.4990364830702405
@@ -165,22 +166,22 @@ tuning:
     k_eso: 2.5
     half_gain: true
     input_delay: 16
-    deadband_pos: 0.593835
-    deadband_neg: 0.593835
-    deadband_stop_pos: 0.5498689381907559
-    deadband_stop_neg: 0.5490928200006928
+    deadband_pos: 0.5941649999999999
+    deadband_neg: 0.5941649999999999
+    deadband_stop_pos: 0.5498852807270204
+    deadband_stop_neg: 0.5490957991021559
     g: 0.1
     gain_scale_pos: 1.0
     gain_scale_neg: 1.0
   warnings: []
   search:
     deadband_scale: 1.1
-    nrmse: 0.16536102011963458
-    nrmse_worst: 0.18358478452784674
-    hfr: 0.00887936231461553
+    nrmse: 0.16539908588136468
+    nrmse_worst: 0.18342763949413085
+    hfr: 0.008929258005137978
     saturation: 0.0
-    nrmse_nominal: 0.16647174466833092
-    rule_nrmse: 0.3013080688888113
+    nrmse_nominal: 0.1662191459052575
+    rule_nrmse: 0.3010412253663018
     n_candidates: 3777
     n_checked: 51
     from_rule: false

@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
     b0: 0.2895522900161233
-    deadband_neg: 0.593835
-    deadband_pos: 0.593835
-    deadband_stop_neg: 0.5490928200006928
-    deadband_stop_pos: 0.5498689381907559
+    deadband_neg: 0.5941649999999999
+    deadband_pos: 0.5941649999999999
+    deadband_stop_neg: 0.5490957991021559
+    deadband_stop_pos: 0.5498852807270204
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

@@ -8,32 +8,33 @@ tuning:
   reason: ''
   rule: delay_aware
   deadband:
-    d_pos: 0.3868130405781026
-    d_neg: 0.38756070087779987
-    delay_shift_samples: 7
-    d_stop_pos: 0.3868130405781026
-    d_stop_neg: 0.38756070087779987
+    d_pos: 0.38681646392986907
+    d_neg: 0.3875597634979759
+    delay_shift_samples: 0
+    lag_samples: 7.208288472792407
+    d_stop_pos: 0.38681646392986907
+    d_stop_neg: 0.3875597634979759
     fits:
       start_pos:
-        d_hat: 0.38695
-        d_se: 0.003711802899126845
-        rmse: 0.0020135113282465744
-        n_samples: 1876
+        d_hat: 0.3871
+        d_se: 0.0037883349176655633
+        rmse: 0.0020155088268786164
+        n_samples: 1883
       start_neg:
-        d_hat: 0.3925500000000004
-        d_se: 0.003979664964012301
-        rmse: 0.0020243918967306454
-        n_samples: 1848
+        d_hat: 0.3927000000000004
+        d_se: 0.004056196982550991
+        rmse: 0.0020229905628925742
+        n_samples: 1855
       stop_neg:
-        d_hat: 0.3862500000000005
-        d_se: 0.004591921112321889
-        rmse: 0.0019337738382525214
-        n_samples: 670
+        d_hat: 0.38640000000000035
+        d_se: 0.004898049186476634
+        rmse: 0.0019323673558327692
+        n_samples: 677
     se:
-      start_pos: 0.0005832241780032888
-      start_neg: 0.0005935406841300994
-      stop_pos: 0.0005832241780032888
-      stop_neg: 0.0005935406841300994
+      start_pos: 0.000583512344978576
+      start_neg: 0.0005937875931465102
+      stop_pos: 0.000583512344978576
+      stop_neg: 0.0005937875931465102
     flow_lines:
       neg:
         d_hat: 0.3874471953786923
@@ -160,10 +161,10 @@ tuning:
     k_eso: 2.5
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.47384597470817563
-    deadband_neg: 0.4747618585753048
-    deadband_stop_pos: 0.47384597470817563
-    deadband_stop_neg: 0.4747618585753048
+    deadband_pos: 0.47385016831408955
+    deadband_neg: 0.4747607102850204
+    deadband_stop_pos: 0.47385016831408955
+    deadband_stop_neg: 0.4747607102850204
     g: 0.1
     gain_scale_pos: 1.0
     gain_scale_neg: 1.0
@@ -172,12 +173,12 @@ tuning:
     0
   search:
     deadband_scale: 1.2249999999999999
-    nrmse: 0.09448289505687464
-    nrmse_worst: 0.10429668976803182
-    hfr: 0.008853090149981478
+    nrmse: 0.0944826054352019
+    nrmse_worst: 0.10429647272643827
+    hfr: 0.008853106249208624
     saturation: 0.0
-    nrmse_nominal: 0.09500188519111495
-    rule_nrmse: 0.1690135029859295
+    nrmse_nominal: 0.09500151096827521
+    rule_nrmse: 0.16901349920658088
     n_candidates: 1277
     n_checked: 51
     from_rule: false

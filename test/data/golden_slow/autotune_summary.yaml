@@ -8,37 +8,38 @@ tuning:
   reason: ''
   rule: delay_aware
   deadband:
-    d_pos: 0.39706696765699234
-    d_neg: 0.39794511238900776
-    delay_shift_samples: 79
-    d_stop_pos: 0.39706696765699234
-    d_stop_neg: 0.39794511238900776
+    d_pos: 0.39831678693127376
+    d_neg: 0.3993825517021279
+    delay_shift_samples: 0
+    lag_samples: 78.86766462186358
+    d_stop_pos: 0.39831678693127376
+    d_stop_neg: 0.3993825517021279
     fits:
       start_pos:
-        d_hat: 0.3964000000000001
-        d_se: 0.0018367684449287502
-        rmse: 0.002029292054887804
-        n_samples: 1595
+        d_hat: 0.40015
+        d_se: 0.003558738862049452
+        rmse: 0.0020176383373724555
+        n_samples: 1674
       stop_pos:
-        d_hat: 0.39535000000000003
-        d_se: 0.0017602364263900605
-        rmse: 0.0020467255705409796
-        n_samples: 615
+        d_hat: 0.39835000000000004
+        d_se: 0.0031378127600866163
+        rmse: 0.0020043395292914656
+        n_samples: 694
       start_neg:
-        d_hat: 0.3967499999999997
-        d_se: 0.0019515664727367988
-        rmse: 0.002015820123855195
-        n_samples: 1625
+        d_hat: 0.40049999999999975
+        d_se: 0.0036735368898575147
+        rmse: 0.0020093521543293673
+        n_samples: 1704
       stop_neg:
-        d_hat: 0.3964499999999996
-        d_se: 0.0018750344541980809
-        rmse: 0.0019530097336305351
-        n_samples: 601
+        d_hat: 0.3997499999999998
+        d_se: 0.004056196982551006
+        rmse: 0.0019286580989352957
+        n_samples: 680
     se:
-      start_pos: 0.001324061887299913
-      start_neg: 0.0013627615480145876
-      stop_pos: 0.001324061887299913
-      stop_neg: 0.0013627615480145876
+      start_pos: 0.0016832145385345203
+      start_neg: 0.0016902896877260495
+      stop_pos: 0.0016832145385345203
+      stop_neg: 0.0016902896877260495
     flow_lines:
       neg:
         d_hat: 0.3990824294864807
@@ -165,10 +166,10 @@ tuning:
     k_eso: 3.0
     half_gain: true
     input_delay: 0
-    deadband_pos: 0.48640703537981556
-    deadband_neg: 0.48748276267653445
-    deadband_stop_pos: 0.48640703537981556
-    deadband_stop_neg: 0.48748276267653445
+    deadband_pos: 0.4879380639908103
+    deadband_neg: 0.4892436258351066
+    deadband_stop_pos: 0.4879380639908103
+    deadband_stop_neg: 0.4892436258351066
     g: 0.1
     gain_scale_pos: 1.0
     gain_scale_neg: 1.0
@@ -177,11 +178,11 @@ tuning:
     0
   search:
     deadband_scale: 1.2249999999999999
-    nrmse: 0.38411310548029964
-    nrmse_worst: 0.40473760204777404
-    hfr: 0.008343091144619695
+    nrmse: 0.38329692407137966
+    nrmse_worst: 0.4035853943654298
+    hfr: 0.008476140279104517
     saturation: 0.0
-    nrmse_nominal: 0.38510063758177737
+    nrmse_nominal: 0.38415966133080404
     rule_nrmse: .nan
     n_candidates: 1277
     n_checked: 51

@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
     b0: 0.3179116435708547
-    deadband_neg: 0.48748276267653445
-    deadband_pos: 0.48640703537981556
-    deadband_stop_neg: 0.48748276267653445
-    deadband_stop_pos: 0.48640703537981556
+    deadband_neg: 0.4892436258351066
+    deadband_pos: 0.4879380639908103
+    deadband_stop_neg: 0.4892436258351066
+    deadband_stop_pos: 0.4879380639908103
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
