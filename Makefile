@@ -8,7 +8,7 @@ RUN    := PYTHONPATH=$(CURDIR) tools/netns-exec
 PYTEST_ARGS ?=
 DEMO_ARGS   ?=
 
-.PHONY: demo test test-fast bench venv clean
+.PHONY: demo test test-fast lint bench venv clean
 
 venv: $(STAMP)
 
@@ -28,9 +28,13 @@ TEST_JOBS ?= auto
 test: $(STAMP)
 	$(RUN) $(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadfile $(PYTEST_ARGS)
 
-# Unit tests only (no rclpy, a few seconds).
+# Unit tests only (no rclpy; about 2 minutes).
 test-fast: $(STAMP)
 	$(RUN) $(BIN)/python -m pytest -m "not ros and not slow" $(PYTEST_ARGS)
+
+# pyflakes and pycodestyle over the tree (rules in ruff.toml).
+lint: $(STAMP)
+	$(BIN)/ruff check .
 
 # Benchmarks and thesis reproductions (print tables; well over an hour in all: the identification
 # robustness bench alone runs 1000 identifications).

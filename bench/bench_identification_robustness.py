@@ -6,7 +6,8 @@ Run: ``python bench/bench_identification_robustness.py [--plants 200] [--seeds 5
 Every (plant, seed) runs the standstill pipeline exactly as the tuner does
 (`pipeline.identify_standstill_offline` and `tune` with the default experiments and rule):
 ramp, steps, identification, tuning (with the search where the NRMSE is measured or the plant's
-delay/lag split is unresolved, which only the search tunes). The plant family is drawn from a fixed seed:
+delay/lag split is unresolved, which only the search tunes). The plant family is drawn from a
+fixed seed:
 
 ========================  ====================================================
 K                         0.05-0.5 rad/s, log-uniform

@@ -139,7 +139,8 @@ def main(argv=None):
     # No p99 ratio: the matched ROS tail is cut at about one sensor period (see the docstring).
     print(f"ROS / echo: median x{r['p50'] / e['p50']:.1f}, p90 x{r['p90'] / e['p90']:.1f}")
     print(f"controller re-armed {info['rearms']} times; valve frames repeating an answered "
-          f"counter: ROS {ros.repeated_labels}, echo {echo1.repeated_labels + echo2.repeated_labels}"
+          f"counter: ROS {ros.repeated_labels}, "
+          f"echo {echo1.repeated_labels + echo2.repeated_labels}"
           f"; bad valve frames {ros.bad_frames + echo1.bad_frames + echo2.bad_frames}")
     print(f"bridge counts: {info.get('bridge_counts', {})}")
     return 0

@@ -318,7 +318,8 @@ class AdrcParams:
     omega_cl : float
         Closed-loop bandwidth in rad/s, > 0.
     k_eso : float
-        Observer-to-controller bandwidth ratio, > 0 (:math:`\\omega_O = k_{ESO}\\omega_{CL}`, (2.18)).
+        Observer-to-controller bandwidth ratio, > 0
+        (:math:`\\omega_O = k_{ESO}\\omega_{CL}`, (2.18)).
     Ts : float
         Sample time in s, > 0.
     half_gain : bool

@@ -94,7 +94,8 @@ class SineSweep:
         for name in ('f0', 'f1', 'duration', 'rate0_deg', 'rate1_deg', 'amp_max'):
             object.__setattr__(self, name, _finite(name, getattr(self, name), positive=True))
         if not self.f1 > self.f0:
-            raise ReferenceSignalError(f'f1 must be > f0 (up-sweep), got f0={self.f0}, f1={self.f1}')
+            raise ReferenceSignalError(
+                f'f1 must be > f0 (up-sweep), got f0={self.f0}, f1={self.f1}')
 
     @property
     def f_ref_max(self) -> float:

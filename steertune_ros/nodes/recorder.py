@@ -37,7 +37,8 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
 from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, CAN_TX_TOPIC
 from .spin import spin_node
 
-__all__ = ["Recorder", "RECORDED_TOPICS", "default_bag_name", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "main"]
+__all__ = ["Recorder", "RECORDED_TOPICS", "default_bag_name", "CAN_RX_TOPIC", "CAN_TX_TOPIC",
+           "main"]
 
 RECORD_DEPTH = 5000  # samples queued per topic while the recorder is busy (50 s at 100 Hz)
 

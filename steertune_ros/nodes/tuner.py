@@ -1,4 +1,4 @@
-"""Tuner: fits deadband, K, tau and the delay from the experiment data and configures the controller.
+"""Tuner: fits deadband, K, tau and the delay from the experiment data, configures the controller.
 
 It listens to the latched ``/ramp_experiment/data`` and ``/step_experiment/data``. Ramp data gives
 the deadband; step data gives the plant, after which the deadband is re-fitted with the

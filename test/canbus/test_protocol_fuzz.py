@@ -1,4 +1,4 @@
-"""Fuzzed CAN input: decoding never fails with anything but ProtocolError, never lets a bad frame through."""
+"""Fuzzed CAN input: decoding fails with nothing but ProtocolError, lets no bad frame through."""
 
 from __future__ import annotations
 

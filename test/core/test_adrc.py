@@ -397,7 +397,8 @@ def test_batch_from_arrays_and_errors():
 @pytest.mark.parametrize('field, value, reason', [
     ('order', 3, 'order'), ('order', 0, 'order'), ('order', 2.0, 'order'), ('order', True, 'order'),
     ('b0', 0.0, 'b0'), ('b0', -1.0, 'b0'), ('b0', math.nan, 'b0'), ('b0', math.inf, 'b0'),
-    ('omega_cl', 0.0, 'omega_cl'), ('omega_cl', -2.0, 'omega_cl'), ('omega_cl', math.nan, 'omega_cl'),
+    ('omega_cl', 0.0, 'omega_cl'), ('omega_cl', -2.0, 'omega_cl'),
+    ('omega_cl', math.nan, 'omega_cl'),
     ('k_eso', 0.0, 'k_eso'), ('k_eso', math.inf, 'k_eso'),
     ('Ts', 0.0, 'Ts'), ('Ts', -0.01, 'Ts'), ('Ts', math.nan, 'Ts'),
     ('u_min', 1.0, 'u_min'), ('u_max', -1.0, 'u_min'), ('u_min', math.nan, 'u_min'),

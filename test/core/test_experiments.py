@@ -421,7 +421,8 @@ def test_slow_drift_below_standstill_rate_starts_the_ramp():
     exp = RampExperiment(RampConfig(probe=False))
     for k in range(int(1.5 / TS)):
         u = exp.update(k * TS, 0.0005 * k * TS)  # 0.0005 rad/s < standstill_rate 0.002
-    assert exp.phase is Phase.RAMP_UP and u == pytest.approx(0.3 + RampConfig().slope * (1.5 - TS - 1.0))
+    assert exp.phase is Phase.RAMP_UP
+    assert u == pytest.approx(0.3 + RampConfig().slope * (1.5 - TS - 1.0))
 
 
 @pytest.mark.parametrize("plant_kw, ramp_kw, text", [

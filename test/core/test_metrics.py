@@ -98,7 +98,8 @@ N = 1000   # 10 s at 10 ms: bin spacing 0.1 Hz, so these frequencies are bin-cen
 T = np.arange(N) * TS
 
 
-@pytest.mark.parametrize('f, expected', [(0.3, 0.0), (0.5, 0.0), (0.7, 1.0), (2.0, 1.0), (31.4, 1.0)])
+@pytest.mark.parametrize('f, expected',
+                         [(0.3, 0.0), (0.5, 0.0), (0.7, 1.0), (2.0, 1.0), (31.4, 1.0)])
 def test_hfr_pure_sine(f, expected):
     u = 0.8 * np.sin(2 * math.pi * f * T + 0.3)
     assert hfr(u, TS, 0.6) == pytest.approx(expected, abs=1e-12)

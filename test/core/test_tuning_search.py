@@ -121,7 +121,8 @@ def test_perturbed_plants_move_split_against_sum():
     assert dataclasses.replace(nominal, seed=0) == dataclasses.replace(model, seed=0)
     assert dataclasses.replace(again, seed=0) == dataclasses.replace(model, seed=0)
     lag = model.tau + model.delay
-    assert slow.delay == pytest.approx(model.delay + 0.03) and slow.K == pytest.approx(0.95 * model.K)
+    assert slow.delay == pytest.approx(model.delay + 0.03)
+    assert slow.K == pytest.approx(0.95 * model.K)
     assert slow.tau + slow.delay == pytest.approx(lag + 0.01)
     assert fast.tau + fast.delay == pytest.approx(lag - 0.01) and fast.K > model.K
     assert small_db.d_pos == pytest.approx(0.99 * model.d_pos)

@@ -1,7 +1,8 @@
 """The package builds with colcon as ament_python and its executables run from the install tree.
 
 The package sources are copied into ``<tmp>/src/steertune_ros`` next to a second package and
-built with ``colcon build --packages-select steertune_ros`` (as the README says); then every console script is resolved the way ``ros2 run`` resolves it
+built with ``colcon build --packages-select steertune_ros`` (as the README says); then every
+console script is resolved the way ``ros2 run`` resolves it
 (``get_package_prefix`` + ``<prefix>/lib/<package>/<exe>``, executable), and ``autotune`` is
 run from the install tree in a subprocess whose ``PYTHONPATH`` holds only the installed
 site-packages (``install/setup.bash`` is not sourced: it fails under ``set -u``).

@@ -1,4 +1,4 @@
-"""Step experiment parameters through the ROS parameter services, as ``ros2 param set`` uses them."""
+"""Step experiment parameters through the ROS parameter services, as ``ros2 param set`` does."""
 
 from __future__ import annotations
 
