@@ -849,3 +849,33 @@ def test_creep_threshold_waits_only_as_long_as_the_noise_allows():
     cfg = PlantConfig(K=0.06, tau=0.3, delay=0.1, d_pos=0.3, d_neg=0.3, noise_sigma=0.009)
     plant = identify_offline(cfg, seed=0).plant
     assert plant.K == pytest.approx(cfg.K, rel=0.05)
+
+
+def _slow_family(n, seed):
+    """Slow plants (lag 0.6-1.5 s) drawn at random, with or without start/stop hysteresis."""
+    rng = np.random.default_rng(seed)
+    plants = []
+    for i in range(n):
+        d_pos, d_neg = rng.uniform(0.12, 0.6, size=2)
+        stop = ({"d_stop_pos": 0.75 * d_pos, "d_stop_neg": 0.75 * d_neg} if i % 2 else {})
+        plants.append(PlantConfig(K=float(rng.uniform(0.1, 0.4)), tau=float(rng.uniform(0.6, 1.5)),
+                                  delay=float(rng.uniform(0.0, 0.2)), d_pos=float(d_pos),
+                                  d_neg=float(d_neg), noise_sigma=float(rng.uniform(0.001, 0.003)),
+                                  **stop))
+    return plants
+
+
+def test_slow_plants_start_half_widths_are_not_biased_by_the_lag():
+    """The bare A-pos hinge on a command shifted by delay plus lag reads a slow plant's start
+    half-width low by a fraction of slope x tau (about -0.006 on this family); fitted through
+    the lag it is unbiased and within its own standard errors."""
+    errors = []
+    for i, cfg in enumerate(_slow_family(6, seed=2026)):
+        db, _ = pipeline.identify_standstill_offline(cfg, seed=i)
+        assert db.lag_samples == pytest.approx(cfg.tau / TS, rel=0.1)
+        for side, truth in (("pos", cfg.d_pos), ("neg", cfg.d_neg)):
+            d = getattr(db.start, f"d_{side}")
+            se = db.standard_error(f"start_{side}")
+            assert abs(d - truth) <= 4 * se + 0.002, (i, side, d, truth, se)
+            errors.append(d - truth)
+    assert abs(np.mean(errors)) <= 0.002, errors
