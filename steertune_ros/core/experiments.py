@@ -676,9 +676,10 @@ class _Experiment:
                                  f"{s.return_timeout} s (angle {angle:.3f} rad)")
             return self._next_direction(t)
         toward = math.copysign(1.0, error) * self._rate()
-        if toward * s.brake_time >= abs(error):
+        brake_time = self._coast_time_after_close(-math.copysign(1.0, error))
+        if toward * brake_time >= abs(error):
             return 0.0
-        if toward < s.return_tol / max(s.brake_time, 1e-6):
+        if toward < s.return_tol / max(brake_time, 1e-6):
             if self._return_base >= RETURN_BASE_MAX:
                 return self.abort(f"return: the angle does not move toward {self._home:.3f} rad "
                                   f"at {RETURN_BASE_MAX} of V_max (valve or sensor fault)")
@@ -686,6 +687,11 @@ class _Experiment:
             self._return_base = min(RETURN_BASE_MAX, self._return_base + s.return_slope * dt)
         push = float(np.clip(s.return_gain * abs(error), 0.05, 0.5))
         return math.copysign(self._return_base + push * (1.0 - self._return_base), error)
+
+    def _coast_time_after_close(self, direction: int) -> float:
+        """How long the angle goes on moving in `direction` after the valve closes [s]: the
+        prior `SafetyConfig.brake_time` (an experiment that measures coasts replaces it)."""
+        return self._safety.brake_time
 
     def _rate(self, samples=None) -> float:
         """Least-squares angle rate over `samples` [rad/s], default the recent samples (0 until
@@ -1011,7 +1017,7 @@ class StepExperiment(_Experiment):
             low, high = self._safety.window
             elapsed = t - self._onset
             rate, lag = self._tangent(elapsed, sign)
-            coast = max(rate, 0.0) * max(self._coast_time.get(sign, self._safety.brake_time),
+            coast = max(rate, 0.0) * max(self._coast_time_after_close(sign),
                                          COAST_LAG_FACTOR * lag)
             edge = (high - angle) if sign > 0 else (angle - low)
             # (1e-9: sample times are sums of periods; a later step must not gain a sample)
@@ -1081,6 +1087,17 @@ class StepExperiment(_Experiment):
         if not rate > 0:
             return 0.0, 0.0
         return rate, min(max(tm - ym / rate, 0.0), elapsed)
+
+    def _coast_time_after_close(self, direction: int) -> float:
+        """The coast time the steps in `direction` showed; before the first of them, the
+        longest any direction showed where that exceeds the prior `SafetyConfig.brake_time`
+        (the lag and delay are the vehicle's, whichever way it steers). Also what a return
+        allows: a slow vehicle closes the valve earlier instead of overshooting the start
+        angle by its coast."""
+        own = self._coast_time.get(direction)
+        if own is not None:
+            return own
+        return max([self._safety.brake_time, *self._coast_time.values()])
 
     def _learn(self, sign) -> None:
         """Keep the longest coast time seen in this direction (travel after the valve closed

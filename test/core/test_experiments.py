@@ -709,3 +709,21 @@ def test_same_seed_same_records(kind):
     a, b, c = run(11), run(11), run(12)
     np.testing.assert_array_equal(a, b)
     assert a.shape != c.shape or not np.array_equal(a, c)
+
+
+def test_a_slow_vehicle_coasts_no_step_or_return_past_the_window():
+    """A 1.4 s lag, a hysteresis that keeps the valve open past the deadband, and more gain
+    to the left: the first step to the left, judged by the prior brake time, coasted into the
+    mechanical range, and each return overshot the start angle by its coast. The coast the
+    steps to the right showed now bounds the first step to the left and every return."""
+    cfg = dict(K=0.35, K_neg=0.45, tau=1.4, delay=0.2, d_pos=0.5, d_neg=0.55, d_stop_pos=0.35,
+               d_stop_neg=0.4, noise_sigma=0.001)
+    exp = StepExperiment(StepConfig(d_pos=0.5, d_neg=0.55))
+    log = drive(exp, make_plant(**cfg))
+    assert exp.done, exp.reason
+    low, high = exp.config.safety.window
+    assert low - 0.05 <= log["true"].min() and log["true"].max() <= high + 0.05
+    # every step starts near the start angle: no return overshot it by a coast
+    onsets = [i for i, old, new in transitions(log) if new is Phase.STEP]
+    assert len(onsets) == 8
+    assert np.all(np.abs(log["true"][onsets]) <= 0.05), log["true"][onsets]
