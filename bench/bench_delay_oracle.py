@@ -42,10 +42,10 @@ from steertune_ros.core.tuning_rule import (  # noqa: E402
     PM_DESIGN_COMPENSATED, PM_DESIGN_UNCOMPENSATED, TuningError, delay_aware_rule, loop_margins,
     thesis_rule)
 from steertune_ros.core.tuning_search import SearchConfig  # noqa: E402
+from steertune_ros.core.metrics import HFR_MAX  # noqa: E402
 
 TS = 0.01
 SIGMA = 0.002
-HFR_MAX = 0.01
 SAT_MAX = 0.02
 G = 0.1
 K_452, TAU_452, THETA_452, D_452 = 0.145, 0.118, 0.17, 0.54

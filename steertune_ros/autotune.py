@@ -43,7 +43,8 @@ from .canbus.bus import BusError
 from .cli import NO_RESULT, NOT_VALIDATED, OK, USAGE, ArgumentParser, one_line
 from .config_paths import config_file
 from .nodes.can_bridge import CanBridge
-from .nodes.controller import HFR_MAX, NRMSE_MAX, VALIDATION_TOPIC, Controller
+from .core.metrics import HFR_MAX, NRMSE_MAX
+from .nodes.controller import VALIDATION_TOPIC, Controller
 from .nodes.interfaces import (ANGLE_TOPIC, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                                NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC,
                                status_values)

@@ -13,7 +13,18 @@ __all__ = [
     'nrmse',
     'hfr',
     'hfr_cutoff',
+    'NRMSE_MAX',
+    'HFR_MAX',
+    'SATURATED',
+    'validation_metrics',
 ]
+
+NRMSE_MAX = 0.5
+"""Largest NRMSE (3.11) of a validation sweep that counts as tracking (thesis 3.5.2.3)."""
+HFR_MAX = 0.01
+"""Largest HFR (3.12) of a validation sweep's controller output (thesis 3.5.2.3)."""
+SATURATED = 0.999
+"""A valve command at or beyond this fraction of V_max counts as at the valve limit."""
 
 
 class MetricsError(ValueError):
@@ -238,3 +249,23 @@ def hfr(u, Ts: float, f_c: float) -> float:
     # bin k sits at k/(n Ts); compare indices so a bin on f_c is not split by rounding
     high = np.arange(P.size) > f_c * n * Ts * (1.0 + 1e-9)
     return float(np.sum(P[high]) / total)
+
+
+def validation_metrics(samples, f_ref_max: float) -> dict:
+    """NRMSE (3.11), HFR (3.12) and valve-limit fraction of a sweep's samples.
+
+    `samples` are rows ``(t, reference, angle, u_comp, u_valve)`` (the controller's output
+    fields); the HFR is of the controller output ``u_comp`` above `hfr_cutoff` (`f_ref_max`),
+    the valve-limit fraction of ``|u_valve| >= SATURATED``. Returns the values and whether
+    they meet `NRMSE_MAX` and `HFR_MAX`; raises `MetricsError` for fewer than 10 samples.
+    """
+    data = np.asarray(samples, dtype=float)
+    if data.ndim != 2 or data.shape[0] < 10 or data.shape[1] < 5:
+        raise MetricsError('the sweep produced too few samples')
+    t, r, y, u = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
+    Ts = float(np.median(np.diff(t)))
+    e = nrmse(t, r, y)
+    h = hfr(u, Ts, hfr_cutoff(f_ref_max))
+    sat = float(np.mean(np.abs(data[:, 4]) >= SATURATED))
+    return {'nrmse': float(e), 'hfr': float(h), 'saturation': sat, 'samples': int(len(t)),
+            'nrmse_ok': bool(e <= NRMSE_MAX), 'hfr_ok': bool(h <= HFR_MAX)}

@@ -30,7 +30,7 @@ from std_srvs.srv import SetBool
 from .base import SteertuneNode
 from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
 from ..core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
-from ..core.metrics import MetricsError, hfr, hfr_cutoff, nrmse
+from ..core.metrics import MetricsError, validation_metrics
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, REFERENCE_QOS, REFERENCE_TOPIC,
@@ -39,31 +39,13 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
 from .spin import spin_node
 from .vehicle import declare_window, loosened, window_of
 
-__all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "validation_metrics", "main"]
+__all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "main"]
 
 OUTPUT_FIELDS = ("t", "reference", "angle", "u_comp", "u_valve")
 """Columns of each /controller/output sample."""
 
 G_MIN = 1e-3     # narrowest practical-inverse window (for a deadband of about zero)
 SWEEP_BLEND = 2.0  # s: the sweep starts from the angle at arming and blends to zero this fast
-NRMSE_MAX = 0.5   # thesis 3.5.2.3 acceptance anchors
-HFR_MAX = 0.01
-
-
-def validation_metrics(samples, f_ref_max: float) -> dict:
-    """NRMSE (3.11), HFR (3.12) and valve-limit fraction of a sweep's (t, r, y, u, u_valve)."""
-    data = np.asarray(samples, dtype=float)
-    if data.ndim != 2 or data.shape[0] < 10:
-        raise MetricsError("the sweep produced too few samples")
-    t, r, y, u = data[:, 0], data[:, 1], data[:, 2], data[:, 3]
-    Ts = float(np.median(np.diff(t)))
-    e = nrmse(t, r, y)
-    h = hfr(u, Ts, hfr_cutoff(f_ref_max))
-    sat = float(np.mean(np.abs(data[:, 4]) >= 0.999))
-    return {"nrmse": float(e), "hfr": float(h), "saturation": sat, "samples": int(len(t)),
-            "nrmse_ok": bool(e <= NRMSE_MAX), "hfr_ok": bool(h <= HFR_MAX)}
-
-
 def _fdesc(description, lo, hi):
     return ParameterDescriptor(description=description, floating_point_range=[
         FloatingPointRange(from_value=lo, to_value=hi)])

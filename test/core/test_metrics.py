@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from steertune_ros.core.metrics import (
-    MetricsError, half_period_windows, hfr, hfr_cutoff, nrmse, nrmse_per_half_period)
+    NRMSE_MAX, SATURATED, MetricsError, half_period_windows, hfr, hfr_cutoff, nrmse,
+    nrmse_per_half_period, validation_metrics)
 
 TS = 0.01
 
@@ -148,3 +149,23 @@ def test_hfr_zero_signal_and_errors():
     for bad in (0.0, -0.3, math.inf, 'x'):
         with pytest.raises(MetricsError, match='f_ref_max'):
             hfr_cutoff(bad)
+
+
+def test_validation_metrics_of_a_sweep():
+    t = np.arange(0.0, 20.0, 0.01)
+    r = 0.3 * np.sin(2 * np.pi * 0.2 * t)
+    y = np.roll(r, 10)  # 0.1 s late
+    u = np.sin(2 * np.pi * 0.2 * t)  # no content above the cut
+    u_valve = np.clip(1.2 * u, -1.0, 1.0)
+    out = validation_metrics(np.column_stack([t, r, y, u, u_valve]), f_ref_max=0.3)
+    assert out['nrmse'] == pytest.approx(nrmse(t, r, y))
+    assert out['hfr'] == pytest.approx(hfr(u, 0.01, hfr_cutoff(0.3)))
+    assert out['saturation'] == pytest.approx(np.mean(np.abs(u_valve) >= SATURATED))
+    assert 0.1 < out['saturation'] < 0.5
+    assert out['nrmse_ok'] == (out['nrmse'] <= NRMSE_MAX) and out['hfr_ok']
+    assert out['samples'] == t.size
+
+
+def test_validation_metrics_needs_a_sweep():
+    with pytest.raises(MetricsError, match='too few'):
+        validation_metrics(np.zeros((5, 5)), f_ref_max=0.3)
