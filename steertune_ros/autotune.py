@@ -1,13 +1,13 @@
 """``ros2 run steertune_ros autotune``: the standstill auto-tuning run, end to end.
 
 ramp -> deadband -> step -> K, tau, delay -> tuning rule -> controller configured -> validation
-sweep (NRMSE, HFR) -> summary. The bus side of the stack (simulated vehicle, CAN bridge,
-recorder) runs in this process, the experiment, controller and tuner nodes in a child process
-(`nodes.node_process`), and every step goes through the nodes' ROS interfaces (services,
-parameters, topics), as it would with each node in a process of its own. With no arguments it
-runs against the built-in simulated vehicle on a python-can virtual bus, on simulated time
-(deterministic: the same seed gives the same tuning). ``--interface socketcan --channel can0
---yes`` runs it on a vehicle.
+sweep (NRMSE, HFR) -> summary and `report.html` beside the bag. The bus side of the stack
+(simulated vehicle, CAN bridge, recorder) runs in this process, the experiment, controller and
+tuner nodes in a child process (`nodes.node_process`), and every step goes through the nodes'
+ROS interfaces (services, parameters, topics), as it would with each node in a process of its
+own. With no arguments it runs against the built-in simulated vehicle on a python-can virtual
+bus, on simulated time (deterministic: the same seed gives the same tuning). ``--interface
+socketcan --channel can0 --yes`` runs it on a vehicle.
 
 On Ctrl-C, SIGTERM or any fault the valve goes to zero and the bag is finalised. The exit
 status says what came of the run (`cli`): 0 tuned and validated, 2 tuned but not validated,
@@ -43,7 +43,7 @@ from .canbus.bus import BusError
 from .cli import NO_RESULT, NOT_VALIDATED, OK, USAGE, ArgumentParser, one_line
 from .config_paths import config_file
 from .nodes.can_bridge import CanBridge
-from .core.metrics import HFR_MAX, NRMSE_MAX
+from .core.metrics import HFR_MAX, NRMSE_MAX, validation_misses
 from .nodes.controller import VALIDATION_TOPIC, Controller
 from .nodes.interfaces import (ANGLE_TOPIC, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                                NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC, VALVE_CMD_TOPIC,
@@ -61,7 +61,6 @@ __all__ = ["AutotuneError", "ConfigError", "AutotuneResult", "Autotune", "build_
            "main"]
 
 
-SATURATION_MAX = 0.02   # largest fraction of validation samples at the valve limit
 
 
 class AutotuneError(RuntimeError):
@@ -81,11 +80,12 @@ class AutotuneResult:
     """What a run produced."""
 
     ok: bool = False           # tuned and applied to the controller
-    validated: bool = False    # the validation sweep met HFR <= 0.01 and < 2 % at the valve limit
+    validated: bool = False    # the validation sweep missed nothing (`validation_misses`)
     status: int = NO_RESULT    # the exit status (`cli`)
     reason: str = ""
     bag: str = ""
     params_file: str = ""
+    report: str = ""           # report.html beside the bag ("" if none could be made)
     summary: dict = field(default_factory=dict)
     validation: dict = field(default_factory=dict)
 
@@ -410,8 +410,7 @@ class Autotune:
             if self.args.validation_duration > 0:
                 self._require_recording()
                 result.validation = self._validate(self.args.validation_duration)
-                result.validated = result.validation["hfr_ok"] and \
-                    result.validation["saturation"] < SATURATION_MAX
+                result.validated = not validation_misses(result.validation)
         except ConfigError as exc:
             result.reason, result.status = str(exc), exc.status
             print(f"autotune: {exc}", file=sys.stderr)
@@ -429,6 +428,7 @@ class Autotune:
             result.status = NOT_VALIDATED if validating and not result.validated else OK
         if result.bag:
             self._write_summary(result)
+            result.report = self._write_report(result)
         return result
 
     def _require_recording(self) -> None:
@@ -514,6 +514,19 @@ class Autotune:
             print(f"autotune: cannot write the summary: {exc}", file=sys.stderr)
 
 
+    def _write_report(self, result: AutotuneResult) -> str:
+        """The run report beside the bag, from the bag alone (also after a failed run);
+        "" if it cannot be made, which never fails the run."""
+        from .report.data import load_report_data
+        from .report.render import write_report
+        try:
+            return str(write_report(load_report_data(result.bag),
+                                    Path(result.bag) / "report.html"))
+        except Exception as exc:  # the report is an extra: any failure is one line
+            print(f"autotune: no report: {one_line(exc)}", file=sys.stderr)
+            return ""
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     ros_args = []
@@ -538,9 +551,12 @@ def main(argv=None) -> int:
         print(f"bag: {result.bag}")
         if result.params_file:
             print(f"controller parameters: {result.params_file}")
+        if result.report:
+            print(f"report: {result.report}")
     if result.status == NOT_VALIDATED:
-        print("autotune: tuned, but the validation sweep missed HFR <= 0.01 or < 2 % at the "
-              f"valve limit (exit status {NOT_VALIDATED})")
+        print("autotune: tuned, but the validation sweep missed "
+              + "; ".join(validation_misses(result.validation or {}))
+              + f" (exit status {NOT_VALIDATED})")
     return result.status
 
 

@@ -50,6 +50,7 @@ __all__ = [
     "identify_flow_line",
     "profile_se",
     "lagged_apos_sse",
+    "apos_fitted",
 ]
 
 # Family-wise false-alarm probability of the "did the angle move" F-test over all breakpoints.
@@ -652,6 +653,27 @@ def lagged_apos_sse(u: np.ndarray, y: np.ndarray, breakpoints: np.ndarray,
             sse[i] = float(r @ r)
         out[start:start + d.size] = sse
     return out
+
+
+def apos_fitted(u_valve: Any, angle: Any, d_hat: float, *, lag: float = 0.0) -> np.ndarray:
+    """The A-pos model's angle at breakpoint `d_hat`, least squares, in the samples' order.
+
+    The tied hinge (3.6) of `identify_apos` (with a `lag` of a sample or more, the lagged hinge
+    of `lagged_apos_sse`, samples in recording order) fitted at the given half-width: what a
+    plot of a ramp lays over the measured angle. `d_hat` is a positive current in the ramp's
+    direction, as `DeadbandFit.d_hat`.
+    """
+    u, y, direction = _prepare(u_valve, angle, 8, sort=False)
+    lag = _check_lag(lag)
+    d = _check_pos("d_hat", d_hat)
+    if lag >= 1.0:
+        c1, c2 = _lagged_columns(u, np.array([d]), lag)
+        X = np.column_stack([c1[0], c2[0], _nuisance_basis(u.size, lag)])
+    else:
+        s = np.maximum(u - d, 0.0) / max(float(u.max()) - d, 1e-300)
+        X = np.column_stack([np.ones(u.size), s, s * s])
+    beta, *_ = np.linalg.lstsq(X, y, rcond=None)
+    return direction * (X @ beta)
 
 
 def _identify_apos_lagged(u_valve: Any, angle: Any, lag: float,

@@ -16,7 +16,9 @@ __all__ = [
     'NRMSE_MAX',
     'HFR_MAX',
     'SATURATED',
+    'SATURATION_MAX',
     'validation_metrics',
+    'validation_misses',
 ]
 
 NRMSE_MAX = 0.5
@@ -25,6 +27,8 @@ HFR_MAX = 0.01
 """Largest HFR (3.12) of a validation sweep's controller output (thesis 3.5.2.3)."""
 SATURATED = 0.999
 """A valve command at or beyond this fraction of V_max counts as at the valve limit."""
+SATURATION_MAX = 0.02
+"""A validated sweep has fewer than this fraction of its samples at the valve limit."""
 
 
 class MetricsError(ValueError):
@@ -269,3 +273,19 @@ def validation_metrics(samples, f_ref_max: float) -> dict:
     sat = float(np.mean(np.abs(data[:, 4]) >= SATURATED))
     return {'nrmse': float(e), 'hfr': float(h), 'saturation': sat, 'samples': int(len(t)),
             'nrmse_ok': bool(e <= NRMSE_MAX), 'hfr_ok': bool(h <= HFR_MAX)}
+
+
+def validation_misses(result: dict) -> list:
+    """What a `validation_metrics` result misses of a validated sweep: HFR <= `HFR_MAX` and
+    fewer than `SATURATION_MAX` of the samples at the valve limit (the NRMSE is reported
+    against `NRMSE_MAX`, not required). Empty when validated; a result without scores
+    (``error``) misses them all."""
+    if 'hfr' not in result or 'saturation' not in result:
+        return [f"no score: {result.get('error', 'the sweep was not scored')}"]
+    misses = []
+    if not result['hfr'] <= HFR_MAX:
+        misses.append(f"HFR {result['hfr']:.4f} > {HFR_MAX}")
+    if not result['saturation'] < SATURATION_MAX:
+        misses.append(f"{100 * result['saturation']:.1f} % of samples at the valve limit "
+                      f"(< {100 * SATURATION_MAX:g} %)")
+    return misses

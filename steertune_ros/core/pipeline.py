@@ -48,6 +48,7 @@ __all__ = [
     "tune",
     "search_model",
     "ramp_response_model",
+    "keyed_step_records",
     "significant_delay",
     "run_experiment",
     "identify_offline",
@@ -341,7 +342,7 @@ def _side(key: str) -> str:
     return key.split("_")[0]
 
 
-def _step_records(records):
+def keyed_step_records(records):
     """``(key, label, record)`` of the step records, keyed as `PlantResult.fits`."""
     seen: dict = {}
     for rec in records:
@@ -449,7 +450,7 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
         With stage ``"plant"``.
     """
     steps = {}                          # key -> (label, t, y, u_lti)
-    for key, label, rec in _step_records(records):
+    for key, label, rec in keyed_step_records(records):
         t, _, y = rec.arrays()
         steps[key] = (label, t, y, rec.u_lti)
     if not steps:
@@ -540,7 +541,7 @@ def deadband_from_steps(records, plant: PlantResult) -> dict:
     the currents are left out.
     """
     rows: dict = {}
-    for key, _, rec in _step_records(records):
+    for key, _, rec in keyed_step_records(records):
         fit = plant.fits.get(key)
         if fit is None or not (math.isfinite(fit.K_se) and fit.K_se > 0):
             continue

@@ -374,6 +374,7 @@ class Controller(SteertuneNode):
         except MetricsError as exc:
             result = {"error": str(exc)}
         result["duration"] = float(self._sweep.duration)
+        result["f_ref_max"] = float(self._sweep.f_ref_max)
         self.validation = result
         self._validation_pub.publish(String(data=yaml.safe_dump(result, sort_keys=False)))
 

@@ -12,14 +12,15 @@ from __future__ import annotations
 
 import math
 import sys
+from pathlib import Path
 
 from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import BagError
-from ..cli import DATA, OK, ArgumentParser
+from ..cli import DATA, OK, USAGE, ArgumentParser
 from ..topics import TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
 from .recording import EXPERIMENTS, ReplayError, check_summary, load_recording
 
-__all__ = ["inspect_bag", "phases", "main"]
+__all__ = ["inspect_bag", "phases", "default_report_path", "main"]
 
 VALIDATION_NUMBERS = ("nrmse", "hfr", "saturation")
 """Values of the validation result (``/controller/validation``) that are numbers."""
@@ -141,14 +142,50 @@ def inspect_bag(path, *, recover: bool = False) -> str:
     return "\n".join(lines)
 
 
+def default_report_path(bag, fmt: str) -> Path:
+    """Where ``inspect --report`` writes by default: into a bag directory (the run
+    directory), or beside a bare ``.mcap`` file."""
+    bag = Path(bag)
+    if bag.is_dir():
+        return bag / ("report.html" if fmt == "html" else "report_figures")
+    return bag.with_name(bag.stem + (".report.html" if fmt == "html" else "_report_figures"))
+
+
+def _report(args) -> int:
+    from ..report.data import load_report_data
+    from ..report.render import write_pngs, write_report
+    data = load_report_data(args.bag, recover=args.recover)
+    out = Path(args.output) if args.output else default_report_path(args.bag, args.format)
+    try:
+        if args.format == "png":
+            paths = write_pngs(data, out)
+            print("\n".join(str(p) for p in paths) or f"{args.bag}: no figure to write")
+        else:
+            print(write_report(data, out))
+    except OSError as exc:
+        print(f"inspect: cannot write the report: {exc.strerror or exc} ({out})",
+              file=sys.stderr)
+        return USAGE
+    return OK
+
+
 def main(argv=None) -> int:
-    """``inspect BAG [--recover]``: exit status 0, `cli.USAGE` or `cli.DATA` (unreadable bag)."""
+    """``inspect BAG [--recover] [--report [-o OUT] [--format html|png]]``: exit status 0,
+    `cli.USAGE` (bad flag, unwritable output) or `cli.DATA` (unreadable bag)."""
     parser = ArgumentParser(prog="inspect", description="Summarise a steertune bag.")
     parser.add_argument("bag", help="bag directory or .mcap file")
     parser.add_argument("--recover", action="store_true",
                         help="read a damaged or truncated bag up to its last complete chunk")
+    parser.add_argument("--report", action="store_true",
+                        help="write the run report (HTML with embedded figures) instead")
+    parser.add_argument("-o", "--output", help="report file (html) or directory (png); "
+                        "default: report.html in the bag directory")
+    parser.add_argument("--format", choices=("html", "png"), default="html",
+                        help="one self-contained HTML file, or the figures as PNG files")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
     try:
+        if args.report:
+            return _report(args)
         print(inspect_bag(args.bag, recover=args.recover))
     except BagError as exc:
         damaged = getattr(exc, "reason", "") in ("truncated", "corrupt") and not args.recover

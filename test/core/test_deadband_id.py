@@ -15,6 +15,7 @@ from steertune_ros.core.deadband_id import (
     identify_deadband,
     identify_threshold,
     lagged_apos_sse,
+    apos_fitted,
 )
 
 ALPHA = 0.002  # ramp slope [1/s] of thesis Section 3.4.2.1
@@ -555,3 +556,23 @@ def test_lagged_apos_on_a_long_ramp_finds_the_minimum_over_every_candidate():
     fit = identify_apos(u, y, lag=tau / TS)
     every = lagged_apos_sse(u, y, u[9:u.size - 10], tau / TS)
     assert fit.index == 9 + int(np.argmin(every))
+
+
+def test_apos_fitted_is_the_hinge_at_the_fit():
+    u, y = make_ramp(2000, sigma=0.01, seed=2)
+    fit = identify_apos(u, y)
+    fitted = apos_fitted(u, y, fit.d_hat)
+    # the tied hinge at the fit's breakpoint: its residual is the fit's RMSE
+    assert np.sqrt(np.mean((y - fitted) ** 2)) == pytest.approx(fit.rmse, rel=1e-9)
+    # mirrored for a ramp to the left
+    np.testing.assert_allclose(apos_fitted(-u, -y, fit.d_hat), -fitted, atol=1e-12)
+
+
+def test_apos_fitted_with_lag_follows_the_lagged_response():
+    tau = 1.0
+    u, y = lagged_ramp(tau, u1=0.3 + LAG_SLOPE * (3.0 + tau), sigma=0.002, seed=4)
+    fit = identify_apos(u, y, lag=tau / TS)
+    fitted = apos_fitted(u, y, fit.d_hat, lag=tau / TS)
+    assert np.sqrt(np.mean((y - fitted) ** 2)) == pytest.approx(fit.rmse, rel=1e-9)
+    noise_free = ramp_response(u, 0.3, tau=tau, alpha=LAG_SLOPE)
+    assert np.max(np.abs(fitted - noise_free)) < 0.002

@@ -8,6 +8,7 @@ identification at the simulated noise (sigma = 0.002 rad), see test/core/test_pi
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import yaml
@@ -131,3 +132,19 @@ def test_bag_holds_the_run(tmp_path_factory):
                   "/controller/output", "/diagnostics"):
         assert counts.get(topic, 0) > 0, (topic, counts)
     assert counts["/can/rx"] >= counts["/steering/angle"] > 10000
+
+
+def test_the_run_leaves_its_report(tmp_path_factory):
+    """report.html beside the bag, from the bag alone: the sweep the controller scored."""
+    from steertune_ros.report.data import load_report_data
+    from steertune_ros.report.render import SECTIONS
+    result, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
+    assert result.report and Path(result.report) == Path(result.bag) / "report.html"
+    page = Path(result.report).read_text()
+    for section in SECTIONS:
+        assert f'<section id="{section}">' in page
+    assert page.count('src="data:image/png;base64,') == 3     # ramp, steps, validation
+    data = load_report_data(result.bag)
+    assert data.verdict.kind == ("validated" if result.validated else "not_validated")
+    assert data.sweep.t.size == result.validation["samples"]
+    assert data.sweep.t[-1] == pytest.approx(200.0, abs=0.05)

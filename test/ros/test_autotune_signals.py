@@ -84,6 +84,10 @@ def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
         for _, frame in reader.decoded(["/can/tx"])]
     assert max(abs(c) for c in currents) > 100.0       # the ramp was driving the valve
     assert currents[-1] == 0.0                          # and the last word was zero current
+    # what was measured up to the interruption, and why it stopped, in the run's report
+    page = (bags[0] / "report.html").read_text()
+    assert ("not tuned" if phase != "validation" else "tuned, validation sweep not finished") \
+        in page
 
 
 def test_unwritable_output_refuses_to_start(tmp_path, capsys):

@@ -1,0 +1,1 @@
+"""Run reports: the thesis's figures for a recorded run (no rclpy; matplotlib Agg)."""

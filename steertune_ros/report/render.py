@@ -1,0 +1,312 @@
+"""A run report as one self-contained HTML file (figures embedded as PNG), or as PNG files.
+
+Sections, in order: verdict and next steps; what was identified and chosen; the ramps
+(thesis Figure 3.5: angle against valve command, the A-pos model, the half-widths); the steps
+(Figure 3.10: response and fitted model, residuals below); the validation sweep (Figure 3.12:
+reference and angle, tracking error, valve command against its limits, the controller
+output's spectrum with the HFR cut); the tuning search; the run's health (CAN counters and
+faults from /diagnostics). A figure whose data the bag lacks is replaced by a line saying so.
+Every array comes from `data.load_report_data`.
+"""
+
+from __future__ import annotations
+
+import base64
+import datetime
+import html
+import io
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .. import __version__  # noqa: E402
+from ..core.metrics import (HFR_MAX, NRMSE_MAX, SATURATED, SATURATION_MAX,  # noqa: E402
+                             hfr_cutoff)
+from .data import ReportData  # noqa: E402
+
+__all__ = ["FIGURES", "SECTIONS", "figures", "render_html", "write_report", "write_pngs"]
+
+SECTIONS = ("verdict", "identified", "ramp", "steps", "validation", "search", "health")
+"""HTML ids of the report's sections, in order."""
+
+FIGURES = ("ramp", "steps", "validation")
+"""Figures a report can hold, by name (PNG file stem with ``--format png``)."""
+
+_DPI = 90
+
+
+def _ramp_figure(data: ReportData):
+    starts = [r for r in data.ramps if r.kind == "start"]
+    if not starts:
+        return None
+    directions = sorted({r.direction for r in data.ramps}, reverse=True)
+    applied = (data.summary or {}).get("deadband") or {}
+    fig, axes = plt.subplots(1, len(directions), figsize=(5.2 * len(directions), 3.8),
+                             squeeze=False)
+    for ax, direction in zip(axes[0], directions):
+        for ramp in (r for r in data.ramps if r.direction == direction):
+            u, y = ramp.paired()
+            up = ramp.kind == "start"
+            ax.plot(np.abs(u), y, ".", ms=1.5, color="C0" if up else "C1",
+                    label=f"angle, ramp {'up' if up else 'down'}")
+            if ramp.fitted is not None:
+                ax.plot(np.abs(u), ramp.fitted, "-", lw=1.2, color="C3" if up else "C2",
+                        label=f"A-pos model ({ramp.kind})")
+            if ramp.half_width is not None:
+                ax.axvline(ramp.half_width, ls="--", lw=1, color="C3" if up else "C2",
+                           label=f"{ramp.kind} half-width {ramp.half_width:.4f}")
+        side = "pos" if direction > 0 else "neg"
+        for key, style, label in ((f"d_{side}", ":", "start"), (f"d_stop_{side}", "-.", "stop")):
+            value = applied.get(key)
+            if isinstance(value, float) and math.isfinite(value):
+                ax.axvline(value, ls=style, lw=1, color="k",
+                           label=f"tuner's {label} {value:.4f} (ramp and steps)")
+        ax.set_title(f"ramp, direction {direction:+d}")
+        ax.set_xlabel("|valve command| [V_max], paired with the delayed angle")
+        ax.set_ylabel("angle [rad]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def _step_figure(data: ReportData):
+    if not data.steps:
+        return None
+    n = len(data.steps)
+    cols = min(n, 4)
+    rows = int(math.ceil(n / cols))
+    fig, axes = plt.subplots(2 * rows, cols, figsize=(3.4 * cols, 2.9 * rows),
+                             squeeze=False, gridspec_kw={"height_ratios": [3, 1] * rows})
+    for i, step in enumerate(data.steps):
+        ax, res = axes[2 * (i // cols), i % cols], axes[2 * (i // cols) + 1, i % cols]
+        ax.plot(step.t, step.angle, ".", ms=1.5, color="C0", label="angle")
+        if step.model is not None:
+            ax.plot(step.t, step.model, "-", color="C3", lw=1.2, label="fit")
+            res.plot(step.t, step.angle - step.model, ".", ms=1.0, color="C3")
+        fit = step.fit
+        title = f"{step.key}: u {step.u_lti:+.2f}"
+        if "tau" in fit:
+            title += f"  tau {fit['tau']:.3f} s"
+        if "theta" in fit:
+            title += f"  theta {fit['theta']:.3f} s"
+        ax.set_title(title, fontsize=8)
+        ax.grid(alpha=0.3)
+        res.grid(alpha=0.3)
+        res.set_xlabel("t from onset [s]", fontsize=8)
+        if i % cols == 0:
+            ax.set_ylabel("angle [rad]", fontsize=8)
+            res.set_ylabel("residual", fontsize=8)
+        if i == 0:
+            ax.legend(fontsize=7)
+    for j in range(n, rows * cols):
+        axes[2 * (j // cols), j % cols].set_visible(False)
+        axes[2 * (j // cols) + 1, j % cols].set_visible(False)
+    fig.tight_layout()
+    return fig
+
+
+def _validation_figure(data: ReportData):
+    sweep = data.sweep
+    if sweep is None:
+        return None
+    fig, axes = plt.subplots(4, 1, figsize=(10, 9))
+    axes[0].plot(sweep.t, sweep.reference, lw=1, label="reference")
+    axes[0].plot(sweep.t, sweep.angle, lw=1, label="angle")
+    axes[0].set_ylabel("[rad]")
+    axes[0].legend(fontsize=8)
+    axes[1].plot(sweep.t, sweep.reference - sweep.angle, lw=0.8, color="C3")
+    axes[1].set_ylabel("error [rad]")
+    axes[2].plot(sweep.t, sweep.u_valve, lw=0.6, color="C2", label="valve command")
+    for limit in (-SATURATED, SATURATED):
+        axes[2].axhline(limit, ls="--", lw=0.8, color="k")
+    axes[2].set_ylabel("valve [V_max]")
+    axes[2].set_xlabel("t from the sweep's start [s]")
+    u = sweep.u_comp - np.mean(sweep.u_comp)
+    Ts = float(np.median(np.diff(sweep.t))) if sweep.t.size > 1 else 0.01
+    freq = np.fft.rfftfreq(u.size, Ts)
+    power = np.abs(np.fft.rfft(u)) ** 2
+    axes[3].semilogy(freq[1:], power[1:] + 1e-30, lw=0.7)
+    axes[3].axvline(hfr_cutoff(sweep.f_ref_max), ls="--", color="C3",
+                    label=f"HFR cut {hfr_cutoff(sweep.f_ref_max):.2f} Hz")
+    axes[3].set_xlabel("frequency [Hz]")
+    axes[3].set_ylabel("|U_comp|^2")
+    axes[3].legend(fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+_BUILDERS = {"ramp": _ramp_figure, "steps": _step_figure, "validation": _validation_figure}
+
+
+def figures(data: ReportData) -> dict:
+    """Name -> PNG bytes of every figure the bag has the data for (`FIGURES` order)."""
+    out = {}
+    for name in FIGURES:
+        fig = _BUILDERS[name](data)
+        if fig is None:
+            continue
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=_DPI)
+        plt.close(fig)
+        out[name] = buf.getvalue()
+    return out
+
+
+def _fmt(value, spec=".4g") -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, (int, float)):
+        return format(float(value), spec) if math.isfinite(float(value)) else str(value)
+    return "n/a" if value is None else str(value)
+
+
+def _table(rows) -> str:
+    body = "".join(f"<tr><th>{html.escape(str(k))}</th><td>{html.escape(_fmt(v))}</td></tr>"
+                   for k, v in rows)
+    return f"<table>{body}</table>"
+
+
+def _identified_rows(data: ReportData) -> list:
+    s = data.summary or {}
+    rows = []
+    d, p, c = (s.get(k) or {} for k in ("deadband", "plant", "controller"))
+    se = d.get("se") or {}
+    for key, label in (("d_pos", "start half-width +"), ("d_neg", "start half-width -"),
+                       ("d_stop_pos", "stop half-width +"), ("d_stop_neg", "stop half-width -")):
+        if key in d:
+            se_key = key.replace("d_stop_", "stop_").replace("d_", "start_")
+            rows.append((f"{label} [V_max]", f"{_fmt(d[key])} ± {_fmt(se.get(se_key), '.2g')}"))
+    for key, unit in (("K", "rad/s"), ("tau", "s"), ("theta", "s")):
+        if key in p:
+            rows.append((f"{key} [{unit}]", f"{_fmt(p[key])} ± {_fmt(p.get(key + '_se'), '.2g')}"))
+    for side, line in sorted((d.get("flow_lines") or {}).items()):
+        if isinstance(line, dict) and "K" in line:
+            rows.append((f"K {side} side, steps' flow line [rad/s]",
+                         f"{_fmt(line['K'])} ± {_fmt(line.get('K_se'), '.2g')}"))
+    rule = (s.get("search") or {}).get("rule") or {}
+    for key in ("order", "b0", "omega_cl", "k_eso", "input_delay"):
+        if key in rule:
+            rows.append((f"rule: {key}", rule[key]))
+    for key in ("order", "b0", "omega_cl", "k_eso", "input_delay", "deadband_pos",
+                "deadband_neg", "gain_scale_pos", "gain_scale_neg"):
+        if key in c:
+            rows.append((f"applied: {key}", c[key]))
+    if "search" in s and "deadband_scale" in s["search"]:
+        rows.append(("compensator scale (search)", s["search"]["deadband_scale"]))
+    v = data.validation or {}
+    if "nrmse" in v:
+        rows += [(f"validation NRMSE (reported against {NRMSE_MAX})", v["nrmse"]),
+                 (f"validation HFR (<= {HFR_MAX})", v.get("hfr")),
+                 (f"samples at the valve limit [%] (< {100 * SATURATION_MAX:g})",
+                  100 * float(v.get("saturation") or 0.0))]
+    elif "error" in v:
+        rows.append(("validation", v["error"]))
+    return rows
+
+
+def _search_html(data: ReportData) -> str:
+    search = (data.summary or {}).get("search")
+    if not search:
+        return "<p>No tuning search ran (the rule's tuning was applied).</p>"
+    keys = ("n_candidates", "n_checked", "nrmse_nominal", "nrmse", "nrmse_worst", "hfr",
+            "saturation", "rule_nrmse", "deadband_scale", "from_rule", "reason")
+    rows = [(k, search[k]) for k in keys if k in search]
+    rows += [(f"uncertainty: {k}", v) for k, v in (search.get("uncertainty") or {}).items()]
+    return (_table(rows) + "<p>NRMSE on the identified plant (nominal) and the worst over its "
+            "perturbed copies; the candidates' grid is not recorded in the bag.</p>")
+
+
+def _health_html(data: ReportData) -> str:
+    if not data.diagnostics:
+        return "<p>The bag holds no /diagnostics.</p>"
+    parts = []
+    for name, values in sorted(data.diagnostics.items()):
+        parts.append(f"<h3>{html.escape(name)}</h3>" + _table(sorted(values.items())))
+    return "".join(parts)
+
+
+def _next_steps(data: ReportData) -> list:
+    bag = data.path
+    steps = [f"ros2 run steertune_ros inspect {bag}", f"ros2 run steertune_ros replay {bag}"]
+    if data.verdict.kind in ("validated", "not_validated", "tuned"):
+        params = str(Path(bag).parent / "controller.yaml")
+        steps.insert(0, "ros2 run steertune_ros controller --ros-args --params-file " + params)
+    return steps
+
+
+def render_html(data: ReportData, pngs: dict | None = None) -> str:
+    """The report of `data` as one HTML document (figures embedded, no network)."""
+    pngs = figures(data) if pngs is None else pngs
+    v = data.verdict
+    colour = {"validated": "#1b7f3b", "not_validated": "#b36b00", "tuned": "#1f5f9f"}.get(
+        v.kind, "#a61b1b")
+
+    def img(name, what):
+        if name not in pngs:
+            return f"<p>No {what} in this bag.</p>"
+        b64 = base64.b64encode(pngs[name]).decode("ascii")
+        return f'<img alt="{name}" src="data:image/png;base64,{b64}">'
+
+    phases_rows = []
+    for name, changes in data.phases.items():
+        if changes:
+            t, phase, _, reason = changes[-1]
+            phases_rows.append((f"{name}: last phase", f"{phase} at {t:.1f} s"
+                                + (f" ({reason})" if reason else "")))
+    notes = "".join(f"<li>{html.escape(n)}</li>" for n in data.notes)
+    warnings = "".join(f"<li>{html.escape(str(w))}</li>"
+                       for w in (data.summary or {}).get("warnings") or [])
+    made = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    body = f"""
+<section id="verdict"><h2>Verdict</h2>
+<p class="verdict" style="color:{colour}">{html.escape(v.text)}</p>
+{f'<p>{html.escape(v.reason)}</p>' if v.reason else ''}
+{_table([("bag", data.path), ("recorded", f"{data.duration:.1f} s"),
+         ("package", f"steertune_ros {__version__}"), ("report made", made), *phases_rows])}
+<h3>Next steps</h3><pre>{html.escape(chr(10).join(_next_steps(data)))}</pre>
+{f'<h3>Notes</h3><ul>{notes}</ul>' if notes else ''}</section>
+<section id="identified"><h2>Identified and chosen</h2>
+{_table(_identified_rows(data)) if data.summary else '<p>The tuner reported no result.</p>'}
+{f'<h3>Warnings</h3><ul>{warnings}</ul>' if warnings else ''}</section>
+<section id="ramp"><h2>Ramps (thesis Figure 3.5)</h2>{img("ramp", "ramp")}</section>
+<section id="steps"><h2>Steps (thesis Figure 3.10)</h2>{img("steps", "step")}</section>
+<section id="validation"><h2>Validation sweep (thesis Figure 3.12)</h2>
+{img("validation", "validation sweep")}</section>
+<section id="search"><h2>Tuning search</h2>{_search_html(data)}</section>
+<section id="health"><h2>Health (last /diagnostics)</h2>{_health_html(data)}</section>
+"""
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
+             "table{border-collapse:collapse}th,td{border:1px solid #ccc;padding:2px 8px;"
+             "text-align:left;font-size:90%}img{max-width:100%}.verdict{font-size:150%;"
+             "font-weight:bold}")
+    return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>steertune_ros run report</title><style>{style}</style></head>"
+            f"<body><h1>steertune_ros run report</h1>{body}</body></html>\n")
+
+
+def write_report(data: ReportData, out) -> Path:
+    """Write the HTML report of `data` to `out`; return its path."""
+    out = Path(out)
+    out.write_text(render_html(data), encoding="utf-8")
+    out.chmod(0o644)
+    return out
+
+
+def write_pngs(data: ReportData, directory) -> list:
+    """Write each figure of `data` as ``<directory>/<name>.png``; return the paths."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, png in figures(data).items():
+        path = directory / f"{name}.png"
+        path.write_bytes(png)
+        paths.append(path)
+    return paths

@@ -1,0 +1,188 @@
+"""The run report: made from a bag alone, every section, every figure from the bag's data.
+
+The golden bags (tuned, no validation sweep) and a crashed run (a golden bag cut in half, read
+with recovery) go through `load_report_data` and `render_html`. The series the figures plot are
+checked against the bag read independently, and each model curve against the fit the tuner
+recorded: the A-pos hinge at the recorded half-width leaves exactly the recorded RMSE.
+"""
+
+from __future__ import annotations
+
+import base64
+import html.parser
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from steertune_ros.bag.reader import BagReader
+from steertune_ros.core.experiments import Segment, array_from_message, records_from_array
+from steertune_ros.replay.inspect_bag import main as inspect_main
+from steertune_ros.report.data import load_report_data
+from steertune_ros.report.render import FIGURES, SECTIONS, figures, render_html
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+GOLDEN = sorted(p for p in DATA.iterdir() if (p / "metadata.yaml").is_file())
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+class _Page(html.parser.HTMLParser):
+    """Section ids in order and the images (alt -> PNG bytes) of an HTML page."""
+
+    def __init__(self):
+        super().__init__()
+        self.sections, self.images, self.text = [], {}, []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "section":
+            self.sections.append(attrs.get("id"))
+        if tag == "img":
+            src = attrs.get("src", "")
+            assert src.startswith("data:image/png;base64,"), "images are embedded"
+            self.images[attrs.get("alt")] = base64.b64decode(src.split(",", 1)[1])
+        for value in attrs.values():
+            assert "http://" not in (value or "") and "https://" not in (value or "")
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def parse(page: str) -> _Page:
+    parser = _Page()
+    parser.feed(page)
+    parser.close()
+    return parser
+
+
+_cache = {}
+
+
+def report(bag, **kw):
+    key = (str(bag), tuple(sorted(kw.items())))
+    if key not in _cache:
+        data = load_report_data(bag, **kw)
+        pngs = figures(data)
+        _cache[key] = (data, pngs, render_html(data, pngs))
+    return _cache[key]
+
+
+def recorded_records(bag, topic):
+    reader = BagReader(bag, recover=True)
+    last = None
+    for _, msg in reader.decoded(topic):
+        last = msg
+    return records_from_array(array_from_message(last)) if last is not None else []
+
+
+@pytest.mark.parametrize("bag", GOLDEN, ids=[p.name for p in GOLDEN])
+def test_golden_bag_report_has_every_section_and_figure(bag):
+    data, pngs, page = report(bag)
+    parsed = parse(page)
+    assert parsed.sections == list(SECTIONS)
+    assert set(pngs) == {"ramp", "steps"}            # no validation sweep in a golden bag
+    for name in ("ramp", "steps"):
+        assert parsed.images[name] == pngs[name] and pngs[name].startswith(PNG)
+        assert len(pngs[name]) > 10_000
+    text = " ".join(parsed.text)
+    assert data.verdict.kind == "tuned" and "tuned, no validation sweep" in text
+    assert "No validation sweep in this bag." in text
+    summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
+    assert f"{summary['plant']['K']:.4g}" in text and f"{summary['deadband']['d_pos']:.4g}" in text
+    assert "controller --ros-args --params-file" in text
+
+
+@pytest.mark.parametrize("bag", GOLDEN, ids=[p.name for p in GOLDEN])
+def test_golden_bag_ramp_series_are_the_bag_and_the_model_is_the_recorded_fit(bag):
+    data, _, _ = report(bag)
+    summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
+    fits = summary["deadband"]["fits"]
+    ramps = [r for r in recorded_records(bag, "/ramp_experiment/data")
+             if r.segment in (Segment.RAMP_UP, Segment.RAMP_DOWN)]
+    assert len(data.ramps) == len(ramps) == 4
+    for series, rec in zip(data.ramps, ramps):
+        t, u, y = rec.arrays()
+        np.testing.assert_array_equal(series.u_valve, u)
+        np.testing.assert_array_equal(series.angle, y)
+        key = f"{series.kind}_{'pos' if series.direction > 0 else 'neg'}"
+        if key not in fits:             # a ramp back down the tuner found no breakpoint in
+            assert series.kind == "stop" and series.half_width is None
+            assert series.fitted is None
+            continue
+        assert series.half_width == fits[key]["d_hat"]
+        assert series.shift == summary["deadband"]["delay_shift_samples"]
+        _, paired = series.paired()
+        rmse = math.sqrt(float(np.mean((paired - series.fitted) ** 2)))
+        assert rmse == pytest.approx(fits[key]["rmse"], rel=1e-6)
+
+
+@pytest.mark.parametrize("bag", GOLDEN, ids=[p.name for p in GOLDEN])
+def test_golden_bag_step_series_are_the_bag_and_the_model_fits_them(bag):
+    data, _, _ = report(bag)
+    summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
+    steps = [r for r in recorded_records(bag, "/step_experiment/data")
+             if r.segment is Segment.STEP]
+    assert len(data.steps) == len(steps) == len(summary["plant"]["fits"])
+    for series, rec in zip(data.steps, steps):
+        t, u, y = rec.arrays()
+        np.testing.assert_array_equal(series.t, t)
+        np.testing.assert_array_equal(series.angle, y)
+        fit = summary["plant"]["fits"][series.key]
+        assert series.fit["tau"] == fit["tau"] and series.u_lti == rec.u_lti
+        # the recorded fit's curve through the measured response: residuals at the noise
+        resid = series.angle[t > 0] - series.model[t > 0]
+        assert math.sqrt(float(np.mean(resid ** 2))) < 2.0 * fit["rmse"]
+
+
+@pytest.fixture(scope="module")
+def crashed_bag(tmp_path_factory):
+    """A run cut short mid-way: the golden delay bag's file cut in half (no tuner result)."""
+    src = DATA / "golden_delay"
+    root = tmp_path_factory.mktemp("crashed") / "crashed"
+    root.mkdir()
+    mcap = next(src.glob("*.mcap"))
+    data = mcap.read_bytes()
+    (root / mcap.name).write_bytes(data[: len(data) // 2])
+    shutil.copy(src / "metadata.yaml", root / "metadata.yaml")
+    return root
+
+
+def test_crashed_run_report_says_not_tuned_and_shows_what_was_measured(crashed_bag):
+    data, pngs, page = report(crashed_bag, recover=True)
+    parsed = parse(page)
+    assert parsed.sections == list(SECTIONS)
+    assert data.verdict.kind == "not_tuned"
+    # the ramp was done: its deadband is reported, the steps were cut short
+    assert data.summary["stage"] == "deadband" and len(data.ramps) == 4
+    assert "after the ramp" in data.verdict.reason
+    text = " ".join(parsed.text)
+    assert "not tuned" in text and f"{data.summary['deadband']['d_pos']:.4g}" in text
+    assert "ramp" in pngs
+    assert "controller --ros-args" not in text      # nothing to apply
+    for name in pngs:
+        assert parsed.images[name].startswith(PNG)
+    assert set(pngs) <= set(FIGURES)
+
+
+def test_inspect_report_writes_html_and_pngs(tmp_path, capsys):
+    bag = DATA / "golden_fast"
+    out = tmp_path / "fast.html"
+    assert inspect_main([str(bag), "--report", "-o", str(out)]) == 0
+    assert capsys.readouterr().out.strip() == str(out)
+    assert parse(out.read_text()).sections == list(SECTIONS)
+    assert out.stat().st_mode & 0o777 == 0o644
+    assert inspect_main([str(bag), "--report", "--format", "png", "-o", str(tmp_path / "f")]) == 0
+    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == ["ramp.png", "steps.png"]
+
+
+def test_inspect_report_errors_are_one_line(tmp_path, capsys):
+    assert inspect_main([str(tmp_path / "missing"), "--report"]) == 65
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("inspect: ") and "\n" not in err
+    out = tmp_path / "no" / "such" / "dir" / "r.html"
+    assert inspect_main([str(DATA / "golden_fast"), "--report", "-o", str(out)]) == 64
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("inspect: cannot write the report") and "\n" not in err
