@@ -1,5 +1,8 @@
 """``ros2 run steertune_ros inspect BAG``: what a recorded run holds, and whether it replays.
 
+With ``--report`` it writes the run report instead (`steertune_ros.report`), with
+``--compare BAG BAG...`` several runs side by side.
+
 Prints the topics with types and counts, the duration, the experiment phases (from the
 experiments' ``~/status``: when each phase began, in which direction), the tuner's results, the
 validation score if the run had one, and whether the bag meets the replay contract. Works
@@ -169,11 +172,29 @@ def _report(args) -> int:
     return OK
 
 
+def _compare(args) -> int:
+    from ..report.data import load_report_data
+    from ..report.render import render_comparison
+    page = render_comparison([load_report_data(bag, recover=args.recover) for bag in args.bag])
+    out = Path(args.output or "comparison.html")
+    try:
+        out.write_text(page, encoding="utf-8")
+        out.chmod(0o644)
+    except OSError as exc:
+        print(f"inspect: cannot write the comparison: {exc.strerror or exc} ({out})",
+              file=sys.stderr)
+        return USAGE
+    print(out)
+    return OK
+
+
 def main(argv=None) -> int:
-    """``inspect BAG [--recover] [--report [-o OUT] [--format html|png]]``: exit status 0,
-    `cli.USAGE` (bad flag, unwritable output) or `cli.DATA` (unreadable bag)."""
+    """``inspect BAG [--recover] [--report [-o OUT] [--format html|png]]`` or ``inspect
+    --compare BAG BAG... [-o OUT]``: exit status 0, `cli.USAGE` (bad flag, unwritable output)
+    or `cli.DATA` (unreadable bag)."""
     parser = ArgumentParser(prog="inspect", description="Summarise a steertune bag.")
-    parser.add_argument("bag", help="bag directory or .mcap file")
+    parser.add_argument("bag", nargs="+", help="bag directory or .mcap file (several with "
+                        "--compare)")
     parser.add_argument("--recover", action="store_true",
                         help="read a damaged or truncated bag up to its last complete chunk")
     parser.add_argument("--report", action="store_true",
@@ -182,8 +203,16 @@ def main(argv=None) -> int:
                         "default: report.html in the bag directory")
     parser.add_argument("--format", choices=("html", "png"), default="html",
                         help="one self-contained HTML file, or the figures as PNG files")
+    parser.add_argument("--compare", action="store_true",
+                        help="set several runs side by side in one HTML page (default "
+                        "comparison.html)")
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if not args.compare and len(args.bag) != 1:
+        parser.error("one bag, or several with --compare")
     try:
+        if args.compare:
+            return _compare(args)
+        args.bag = args.bag[0]
         if args.report:
             return _report(args)
         print(inspect_bag(args.bag, recover=args.recover))

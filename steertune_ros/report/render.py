@@ -29,7 +29,8 @@ from ..core.metrics import (HFR_MAX, NRMSE_MAX, SATURATED, SATURATION_MAX,  # no
                              hfr_cutoff)
 from .data import ReportData  # noqa: E402
 
-__all__ = ["FIGURES", "SECTIONS", "figures", "render_html", "write_report", "write_pngs"]
+__all__ = ["FIGURES", "SECTIONS", "COMPARED", "figures", "render_html", "write_report",
+           "write_pngs", "compared_values", "render_comparison"]
 
 SECTIONS = ("verdict", "identified", "ramp", "steps", "validation", "search", "health")
 """HTML ids of the report's sections, in order."""
@@ -310,3 +311,79 @@ def write_pngs(data: ReportData, directory) -> list:
         path.write_bytes(png)
         paths.append(path)
     return paths
+
+
+COMPARED = (("deadband", "d_pos", "start half-width + [V_max]"),
+            ("deadband", "d_neg", "start half-width - [V_max]"),
+            ("deadband", "d_stop_pos", "stop half-width + [V_max]"),
+            ("deadband", "d_stop_neg", "stop half-width - [V_max]"),
+            ("plant", "K", "K [rad/s]"), ("plant", "tau", "tau [s]"),
+            ("plant", "theta", "theta [s]"),
+            ("controller", "omega_cl", "omega_CL [rad/s]"), ("controller", "b0", "b0"),
+            ("validation", "nrmse", "validation NRMSE"), ("validation", "hfr", "validation HFR"))
+"""Values `render_comparison` sets side by side: (summary section, key, label)."""
+
+
+def compared_values(data: ReportData) -> dict:
+    """Label -> value of each `COMPARED` entry of one run (None where it has none)."""
+    out = {}
+    for section, key, label in COMPARED:
+        source = data.validation if section == "validation" else \
+            (data.summary or {}).get(section)
+        value = (source or {}).get(key)
+        out[label] = float(value) if isinstance(value, (int, float)) and \
+            not isinstance(value, bool) else None
+    return out
+
+
+def _comparison_figure(runs: list):
+    labels = [label for _, _, label in COMPARED]
+    present = [label for label in labels if any(v[label] is not None for _, v in runs)]
+    if not present:
+        return None
+    cols = 3
+    rows = int(math.ceil(len(present) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols, 2.6 * rows), squeeze=False)
+    x = np.arange(len(runs))
+    for ax, label in zip(axes.flat, present):
+        y = [np.nan if v[label] is None else v[label] for _, v in runs]
+        ax.plot(x, y, "o-")
+        ax.set_title(label, fontsize=9)
+        ax.set_xticks(x, [str(i + 1) for i in x])
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(present):]:
+        ax.set_visible(False)
+    fig.supxlabel("run (in the order given)")
+    fig.tight_layout()
+    return fig
+
+
+def render_comparison(datas: list) -> str:
+    """One HTML page setting several runs side by side: a table of the verdicts and
+    `COMPARED` values, and one panel per value across the runs (drift over time or between
+    vehicles)."""
+    runs = [(d, compared_values(d)) for d in datas]
+    head = "".join(f"<th>{i + 1}</th>" for i in range(len(runs)))
+
+    def row(name, cells):
+        return f"<tr><th>{html.escape(name)}</th>{''.join(f'<td>{c}</td>' for c in cells)}</tr>"
+
+    rows = [row("bag", [html.escape(d.path) for d, _ in runs]),
+            row("verdict", [html.escape(d.verdict.text) for d, _ in runs])]
+    for _, _, label in COMPARED:
+        rows.append(row(label, [html.escape(_fmt(v[label])) for _, v in runs]))
+    fig = _comparison_figure(runs)
+    image = ""
+    if fig is not None:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=_DPI)
+        plt.close(fig)
+        image = ('<img alt="comparison" src="data:image/png;base64,'
+                 f'{base64.b64encode(buf.getvalue()).decode("ascii")}">')
+    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            "<title>steertune_ros runs compared</title><style>table{border-collapse:collapse}"
+            "th,td{border:1px solid #ccc;padding:2px 8px;font-size:90%}img{max-width:100%}"
+            "body{font-family:sans-serif;max-width:1200px;margin:auto}</style></head><body>"
+            f"<h1>steertune_ros runs compared</h1><section id=\"table\"><table><tr><th></th>"
+            f"{head}</tr>{''.join(rows)}</table></section><section id=\"drift\">{image}"
+            "</section></body></html>\n")

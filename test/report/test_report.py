@@ -22,7 +22,8 @@ from steertune_ros.bag.reader import BagReader
 from steertune_ros.core.experiments import Segment, array_from_message, records_from_array
 from steertune_ros.replay.inspect_bag import main as inspect_main
 from steertune_ros.report.data import load_report_data
-from steertune_ros.report.render import FIGURES, SECTIONS, figures, render_html
+from steertune_ros.report.render import (FIGURES, SECTIONS, compared_values, figures,
+                                         render_html)
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 GOLDEN = sorted(p for p in DATA.iterdir() if (p / "metadata.yaml").is_file())
@@ -186,3 +187,22 @@ def test_inspect_report_errors_are_one_line(tmp_path, capsys):
     assert inspect_main([str(DATA / "golden_fast"), "--report", "-o", str(out)]) == 64
     err = capsys.readouterr().err.strip()
     assert err.startswith("inspect: cannot write the report") and "\n" not in err
+
+
+def test_compare_sets_the_runs_side_by_side(tmp_path, capsys):
+    out = tmp_path / "cmp.html"
+    assert inspect_main(["--compare", *map(str, GOLDEN), "-o", str(out)]) == 0
+    page = out.read_text()
+    parsed = parse(page)
+    assert parsed.sections == ["table", "drift"] and parsed.images["comparison"].startswith(PNG)
+    for bag in GOLDEN:
+        tuning = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
+        values = compared_values(load_report_data(bag))
+        assert values["K [rad/s]"] == tuning["plant"]["K"]
+        assert values["start half-width - [V_max]"] == tuning["deadband"]["d_neg"]
+        assert values["validation NRMSE"] is None            # no sweep in a golden bag
+        assert f"{tuning['plant']['tau']:.4g}" in page
+    with pytest.raises(SystemExit) as usage:                    # several bags need --compare
+        inspect_main([str(GOLDEN[0]), str(GOLDEN[1])])
+    assert usage.value.code == 64
+    assert capsys.readouterr().err.strip().endswith("one bag, or several with --compare")
