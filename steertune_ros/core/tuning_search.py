@@ -234,6 +234,13 @@ class SearchResult:
         The rule's tuning the search started from.
     uncertainty : Uncertainty
         The perturbation the tuning was checked against.
+    landscape : dict
+        The nominal plant's NRMSE over the grid: ``omega_cl`` and ``k_eso`` (the axes) and
+        ``nrmse[i][j]``, the best over the other settings at ``k_eso[i]``, ``omega_cl[j]``
+        (None where every such candidate saturated); empty without a grid.
+    checked : list
+        ``[omega_cl, k_eso, nrmse_nominal, nrmse_mean, nrmse_worst, qualified]`` of every
+        tuning checked on the perturbed plants, the rule's first.
     """
 
     tuning: AdrcTuning
@@ -250,6 +257,8 @@ class SearchResult:
     reason: str = ''
     rule: Optional[AdrcTuning] = None
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    landscape: dict = field(default_factory=dict)
+    checked: list = field(default_factory=list)
 
     def as_dict(self) -> dict:
         rule = self.rule
@@ -261,7 +270,8 @@ class SearchResult:
                 'saturation': self.saturation, 'nrmse_nominal': self.nrmse_nominal,
                 'rule_nrmse': self.rule_nrmse, 'n_candidates': self.n_candidates,
                 'n_checked': self.n_checked, 'from_rule': self.from_rule, 'reason': self.reason,
-                'rule': rule_dict, 'uncertainty': dataclasses.asdict(self.uncertainty)}
+                'rule': rule_dict, 'uncertainty': dataclasses.asdict(self.uncertainty),
+                'landscape': self.landscape, 'checked': self.checked}
 
 
 def _scaled_deadband(model: PlantConfig, scale: float) -> dict:
@@ -458,6 +468,7 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     nom = _simulate(nominal, rows, model, g, reference, rule.half_gain, gain_scales,
                     hfr=False, stop_saturated=margin * sat_max, progress=count)
     ok = nom['saturation'] < margin * sat_max
+    landscape = _landscape(rows, nom['nrmse'], ok, config)
     ok[0] = False                       # the rule is checked regardless, below
     order = np.flatnonzero(ok)[np.argsort(nom['nrmse'][ok], kind='stable')]
     checked = [0]
@@ -518,7 +529,29 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
                         nrmse_nominal=float(per['nrmse'][i][0]), rule_nrmse=rule_nrmse,
                         n_candidates=len(rows) + len(cands) - len(checked),
                         n_checked=len(cands), from_rule=(i == 0), reason=reason, rule=rule,
-                        uncertainty=unc)
+                        uncertainty=unc, landscape=landscape,
+                        checked=[[float(c[2]), float(c[3]), float(per['nrmse'][j][0]),
+                                  float(mean[j]), float(per['nrmse'][j].max()), bool(ok[j])]
+                                 for j, c in enumerate(cands)])
+
+
+def _landscape(rows, nrmse: np.ndarray, usable: np.ndarray, config: SearchConfig) -> dict:
+    """The nominal NRMSE of the grid rows (`candidate_grid`'s product order after the rule's
+    row) over (k_ESO, omega_CL), the best over b0, delay and deadband scale; None where
+    every candidate at that point was unusable."""
+    nb, nw, nk = len(config.b0_factors), len(config.omega_factors), len(config.k_eso)
+    ns = len(config.deadband_scales)
+    grid = len(rows) - 1
+    if grid <= 0 or grid % (nb * nw * nk * ns):
+        return {}
+    nd = grid // (nb * nw * nk * ns)
+    shape = (nb, nw, nk, nd, ns)
+    e = np.where(usable[1:], nrmse[1:], np.inf).reshape(shape)
+    best = e.min(axis=(0, 3, 4)).T                      # (k_eso, omega_cl)
+    stride = nk * nd * ns
+    return {'omega_cl': [float(rows[1 + j * stride][2]) for j in range(nw)],
+            'k_eso': [float(k) for k in config.k_eso],
+            'nrmse': [[float(v) if math.isfinite(v) else None for v in row] for row in best]}
 
 
 def _half_step(values) -> float:

@@ -33,7 +33,7 @@ from ..replay.recording import EXPERIMENTS, TUNED_STATUSES, ReplayError, check_s
 from ..topics import (CONTROLLER_OUTPUT_TOPIC, RAMP_DATA_TOPIC, STEP_DATA_TOPIC,
                       TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC)
 
-__all__ = ["Verdict", "RampSeries", "StepSeries", "SweepSeries", "ReportData",
+__all__ = ["Verdict", "RampSeries", "StepSeries", "SweepSeries", "SearchSeries", "ReportData",
            "load_report_data"]
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
@@ -105,6 +105,21 @@ class SweepSeries:
 
 
 @dataclass(frozen=True)
+class SearchSeries:
+    """The tuning search as the tuner recorded it (`tuning_search.SearchResult`): the nominal
+    NRMSE over the (k_ESO, omega_CL) grid (NaN where every candidate saturated), and the rows
+    ``omega_cl, k_eso, nrmse_nominal, nrmse_mean, nrmse_worst, qualified`` of the tunings
+    checked on the perturbed plants (the rule's first); `chosen` the applied (omega_CL,
+    k_ESO)."""
+
+    omega_cl: np.ndarray
+    k_eso: np.ndarray
+    nrmse: np.ndarray
+    checked: np.ndarray
+    chosen: tuple
+
+
+@dataclass(frozen=True)
 class ReportData:
     """Everything a report shows, from one bag."""
 
@@ -118,6 +133,7 @@ class ReportData:
     steps: tuple
     sweep: Optional[SweepSeries]
     diagnostics: dict
+    search: Optional[SearchSeries] = None
     notes: tuple = ()
 
 
@@ -225,6 +241,30 @@ def _sweep(reader: BagReader, validation: Optional[dict], t_validation: Optional
     return SweepSeries(a[:, 0] - a[0, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], f_ref_max)
 
 
+def _search(summary: Optional[dict], notes: list) -> Optional[SearchSeries]:
+    """The recorded search, checked for shape (an older tuner recorded none)."""
+    search = (summary or {}).get("search") or {}
+    land = search.get("landscape") or {}
+    if not land or "checked" not in search:
+        return None
+    try:
+        omega = np.asarray(land["omega_cl"], dtype=float)
+        k_eso = np.asarray(land["k_eso"], dtype=float)
+        nrmse = np.asarray([[np.nan if v is None else v for v in row] for row in land["nrmse"]],
+                           dtype=float)
+        checked = np.asarray(search["checked"], dtype=float).reshape(-1, 6)
+        controller = summary.get("controller") or {}
+        chosen = (float(controller["omega_cl"]), float(controller["k_eso"]))
+    except (KeyError, TypeError, ValueError) as exc:
+        notes.append(f"tuning search: not plotted ({type(exc).__name__}: the recorded search "
+                     "does not have the tuner's structure)")
+        return None
+    if nrmse.shape != (k_eso.size, omega.size) or not checked.size:
+        notes.append("tuning search: not plotted (the grid does not match its axes)")
+        return None
+    return SearchSeries(omega, k_eso, nrmse, checked, chosen)
+
+
 def _diagnostics(reader: BagReader) -> dict:
     """Name -> {key: value} of each status in the last /diagnostics array that named it."""
     out: dict = {}
@@ -301,4 +341,4 @@ def load_report_data(path, *, recover: bool = False) -> ReportData:
                          reader.message_counts.get(CONTROLLER_OUTPUT_TOPIC, 0) > 0),
         summary=summary, validation=validation, phases=run_phases, ramps=ramps, steps=steps,
         sweep=_sweep(reader, validation, t_validation), diagnostics=_diagnostics(reader),
-        notes=tuple(notes))
+        search=_search(summary, notes), notes=tuple(notes))

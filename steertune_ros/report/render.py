@@ -35,7 +35,7 @@ __all__ = ["FIGURES", "SECTIONS", "COMPARED", "figures", "render_html", "write_r
 SECTIONS = ("verdict", "identified", "ramp", "steps", "validation", "search", "health")
 """HTML ids of the report's sections, in order."""
 
-FIGURES = ("ramp", "steps", "validation")
+FIGURES = ("ramp", "steps", "validation", "search")
 """Figures a report can hold, by name (PNG file stem with ``--format png``)."""
 
 _DPI = 90
@@ -144,7 +144,55 @@ def _validation_figure(data: ReportData):
     return fig
 
 
-_BUILDERS = {"ramp": _ramp_figure, "steps": _step_figure, "validation": _validation_figure}
+def _search_figure(data: ReportData):
+    search = data.search
+    if search is None:
+        return None
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    grid = np.ma.masked_invalid(search.nrmse)
+    mesh = ax.pcolormesh(np.arange(search.omega_cl.size + 1) - 0.5,
+                         np.arange(search.k_eso.size + 1) - 0.5, grid, cmap="viridis_r",
+                         shading="flat")
+    fig.colorbar(mesh, ax=ax, label="best nominal NRMSE")
+    ax.set_xticks(np.arange(search.omega_cl.size), [f"{w:.2g}" for w in search.omega_cl],
+                  fontsize=7)
+    ax.set_yticks(np.arange(search.k_eso.size), [f"{k:g}" for k in search.k_eso], fontsize=7)
+    ax.set_xlabel("omega_CL [rad/s]")
+    ax.set_ylabel("k_ESO")
+    ax.set_title("NRMSE on the identified plant, best over b0, delay and compensator "
+                 "scale\n(before the HFR and robustness checks)", fontsize=8)
+
+    def at(omega, k):
+        return (float(np.interp(np.log(omega), np.log(search.omega_cl),
+                                np.arange(search.omega_cl.size))),
+                float(np.interp(k, search.k_eso, np.arange(search.k_eso.size))))
+
+    ax.plot(*at(*search.checked[0, :2]), "wo", mec="k", ms=8, label="rule")
+    ax.plot(*at(*search.chosen), "r*", mec="k", ms=13, label="applied")
+    ax.legend(fontsize=7, loc="upper right")
+    c = search.checked
+    ok = c[:, 5] > 0
+    ax2.plot(c[ok, 2], c[ok, 4], "o", color="C0", label="qualified on every plant")
+    ax2.plot(c[~ok, 2], c[~ok, 4], "x", color="C7", label="failed HFR or saturation")
+    chosen = (np.isclose(c[:, 0], search.chosen[0]) & np.isclose(c[:, 1], search.chosen[1])
+              & ok)
+    if chosen.any():
+        j = int(np.flatnonzero(chosen)[np.argmin(c[chosen, 3])])
+        ax2.plot(c[j, 2], c[j, 4], "r*", mec="k", ms=13, label="applied")
+    ax2.plot(c[0, 2], c[0, 4], "wo", mec="k", ms=8, label="rule")
+    lim = [np.nanmin(c[:, 2:5]), np.nanmax(c[:, 2:5])]
+    ax2.plot(lim, lim, "k:", lw=0.8)
+    ax2.set_xlabel("NRMSE on the identified plant")
+    ax2.set_ylabel("worst NRMSE over the perturbed plants")
+    ax2.set_title("tunings checked for robustness", fontsize=9)
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+_BUILDERS = {"ramp": _ramp_figure, "steps": _step_figure, "validation": _validation_figure,
+             "search": _search_figure}
 
 
 def figures(data: ReportData) -> dict:
@@ -213,7 +261,7 @@ def _identified_rows(data: ReportData) -> list:
     return rows
 
 
-def _search_html(data: ReportData) -> str:
+def _search_html(data: ReportData, pngs: dict) -> str:
     search = (data.summary or {}).get("search")
     if not search:
         return "<p>No tuning search ran (the rule's tuning was applied).</p>"
@@ -221,8 +269,13 @@ def _search_html(data: ReportData) -> str:
             "saturation", "rule_nrmse", "deadband_scale", "from_rule", "reason")
     rows = [(k, search[k]) for k in keys if k in search]
     rows += [(f"uncertainty: {k}", v) for k, v in (search.get("uncertainty") or {}).items()]
+    image = ""
+    if "search" in pngs:
+        image = _img(pngs, "search")
+    elif data.search is None:
+        image = "<p>This bag's tuner recorded no candidates' grid.</p>"
     return (_table(rows) + "<p>NRMSE on the identified plant (nominal) and the worst over its "
-            "perturbed copies; the candidates' grid is not recorded in the bag.</p>")
+            "perturbed copies.</p>" + image)
 
 
 def _health_html(data: ReportData) -> str:
@@ -243,6 +296,11 @@ def _next_steps(data: ReportData) -> list:
     return steps
 
 
+def _img(pngs: dict, name: str) -> str:
+    b64 = base64.b64encode(pngs[name]).decode("ascii")
+    return f'<img alt="{name}" src="data:image/png;base64,{b64}">'
+
+
 def render_html(data: ReportData, pngs: dict | None = None) -> str:
     """The report of `data` as one HTML document (figures embedded, no network)."""
     pngs = figures(data) if pngs is None else pngs
@@ -251,10 +309,7 @@ def render_html(data: ReportData, pngs: dict | None = None) -> str:
         v.kind, "#a61b1b")
 
     def img(name, what):
-        if name not in pngs:
-            return f"<p>No {what} in this bag.</p>"
-        b64 = base64.b64encode(pngs[name]).decode("ascii")
-        return f'<img alt="{name}" src="data:image/png;base64,{b64}">'
+        return _img(pngs, name) if name in pngs else f"<p>No {what} in this bag.</p>"
 
     phases_rows = []
     for name, changes in data.phases.items():
@@ -281,7 +336,7 @@ def render_html(data: ReportData, pngs: dict | None = None) -> str:
 <section id="steps"><h2>Steps (thesis Figure 3.10)</h2>{img("steps", "step")}</section>
 <section id="validation"><h2>Validation sweep (thesis Figure 3.12)</h2>
 {img("validation", "validation sweep")}</section>
-<section id="search"><h2>Tuning search</h2>{_search_html(data)}</section>
+<section id="search"><h2>Tuning search</h2>{_search_html(data, pngs)}</section>
 <section id="health"><h2>Health (last /diagnostics)</h2>{_health_html(data)}</section>
 """
     style = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"

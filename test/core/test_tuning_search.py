@@ -210,3 +210,21 @@ def test_subprocess_search_reports_errors_and_cancellation(rule):
     with pytest.raises(SearchError, match="cancelled"):
         search_tuning_in_subprocess(MODEL, rule, delay_samples=17, cancelled=lambda: True)
     assert time.monotonic() - t0 < 5.0      # the default 200 s search would take ~10 s
+
+
+def test_result_records_the_landscape_and_the_checked_tunings(rule, result):
+    land = result.landscape
+    assert len(land["omega_cl"]) == len(SMALL.omega_factors)
+    assert land["k_eso"] == [float(k) for k in SMALL.k_eso]
+    assert np.shape(land["nrmse"]) == (len(SMALL.k_eso), len(SMALL.omega_factors))
+    values = [v for row in land["nrmse"] for v in row if v is not None]
+    assert values and all(0.0 < v < 10.0 for v in values)
+    assert land["omega_cl"] == sorted(land["omega_cl"])
+    checked = result.checked
+    assert len(checked) == result.n_checked
+    assert checked[0][:2] == [rule.omega_cl, rule.k_eso]          # the rule's first
+    chosen = [c for c in checked if c[:2] == [result.tuning.omega_cl, result.tuning.k_eso]]
+    assert chosen and any(c[5] for c in chosen)
+    # the mean over the plants is the objective; the worst bounds it from above
+    assert all(c[4] >= c[3] - 1e-12 for c in checked)
+    assert min(c[3] for c in checked if c[5]) == pytest.approx(result.nrmse)

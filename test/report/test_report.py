@@ -9,6 +9,7 @@ recorded: the A-pos hinge at the recorded half-width leaves exactly the recorded
 from __future__ import annotations
 
 import base64
+import dataclasses
 import html.parser
 import math
 import shutil
@@ -20,8 +21,11 @@ import yaml
 
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.core.experiments import Segment, array_from_message, records_from_array
+from steertune_ros.core.plant import PlantConfig
+from steertune_ros.core.tuning_rule import thesis_rule
+from steertune_ros.core.tuning_search import SearchConfig, search_tuning
 from steertune_ros.replay.inspect_bag import main as inspect_main
-from steertune_ros.report.data import load_report_data
+from steertune_ros.report.data import _search, load_report_data
 from steertune_ros.report.render import (FIGURES, SECTIONS, compared_values, figures,
                                          render_html)
 
@@ -206,3 +210,24 @@ def test_compare_sets_the_runs_side_by_side(tmp_path, capsys):
         inspect_main([str(GOLDEN[0]), str(GOLDEN[1])])
     assert usage.value.code == 64
     assert capsys.readouterr().err.strip().endswith("one bag, or several with --compare")
+
+
+def test_search_figure_from_the_recorded_search_and_a_malformed_one_is_a_note():
+    small = SearchConfig(b0_factors=(1.0, 2.0), omega_factors=(0.8, 1.4, 2.2),
+                         k_eso=(3.0, 5.0), deadband_scales=(1.0,), n_robust=3,
+                         sweep_duration=40.0)
+    model = PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54)
+    result = search_tuning(model, thesis_rule(model.K, model.tau), delay_samples=17,
+                           config=small)
+    summary = {"search": yaml.safe_load(yaml.safe_dump(result.as_dict())),
+               "controller": {"omega_cl": result.tuning.omega_cl, "k_eso": result.tuning.k_eso}}
+    notes = []
+    series = _search(summary, notes)
+    assert notes == [] and series.nrmse.shape == (2, 3)
+    assert series.checked.shape == (result.n_checked, 6)
+    np.testing.assert_array_equal(series.omega_cl, result.landscape["omega_cl"])
+    data, _, _ = report(GOLDEN[0])
+    pngs = figures(dataclasses.replace(data, search=series))
+    assert pngs["search"].startswith(PNG)
+    summary["search"]["landscape"]["nrmse"] = [[1.0, "x"]]
+    assert _search(summary, notes) is None and "not plotted" in notes[0]

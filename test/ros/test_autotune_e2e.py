@@ -143,7 +143,7 @@ def test_the_run_leaves_its_report(tmp_path_factory):
     page = Path(result.report).read_text()
     for section in SECTIONS:
         assert f'<section id="{section}">' in page
-    assert page.count('src="data:image/png;base64,') == 3     # ramp, steps, validation
+    assert page.count('src="data:image/png;base64,') == 4     # ramp, steps, sweep, search
     data = load_report_data(result.bag)
     assert data.verdict.kind == ("validated" if result.validated else "not_validated")
     assert data.sweep.t.size == result.validation["samples"]
