@@ -291,7 +291,8 @@ def _next_steps(data: ReportData) -> list:
     bag = data.path
     steps = [f"ros2 run steertune_ros inspect {bag}", f"ros2 run steertune_ros replay {bag}"]
     if data.verdict.kind in ("validated", "not_validated", "tuned"):
-        params = str(Path(bag).parent / "controller.yaml")
+        run_dir = Path(bag) if Path(bag).is_dir() else Path(bag).parent
+        params = str(run_dir / "controller.yaml")
         steps.insert(0, "ros2 run steertune_ros controller --ros-args --params-file " + params)
     return steps
 

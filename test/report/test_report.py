@@ -97,7 +97,7 @@ def test_golden_bag_report_has_every_section_and_figure(bag):
     assert "No validation sweep in this bag." in text
     summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
     assert f"{summary['plant']['K']:.4g}" in text and f"{summary['deadband']['d_pos']:.4g}" in text
-    assert "controller --ros-args --params-file" in text
+    assert f"controller --ros-args --params-file {bag / 'controller.yaml'}" in text
 
 
 @pytest.mark.parametrize("bag", GOLDEN, ids=[p.name for p in GOLDEN])
