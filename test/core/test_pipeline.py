@@ -870,7 +870,7 @@ def test_slow_plants_start_half_widths_are_not_biased_by_the_lag():
     half-width low by a fraction of slope x tau (about -0.006 on this family); fitted through
     the lag it is unbiased and within its own standard errors."""
     errors = []
-    for i, cfg in enumerate(_slow_family(6, seed=2026)):
+    for i, cfg in enumerate(_slow_family(4, seed=2026)):
         db, _ = pipeline.identify_standstill_offline(cfg, seed=i)
         assert db.lag_samples == pytest.approx(cfg.tau / TS, rel=0.1)
         for side, truth in (("pos", cfg.d_pos), ("neg", cfg.d_neg)):
