@@ -88,14 +88,16 @@ def test_golden_bag_report_has_every_section_and_figure(bag):
     data, pngs, page = report(bag)
     parsed = parse(page)
     assert parsed.sections == list(SECTIONS)
-    assert set(pngs) == {"ramp", "steps"}            # no validation sweep in a golden bag
-    for name in ("ramp", "steps"):
+    summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
+    # no validation sweep in a golden bag; the search's figure where its tuner recorded it
+    recorded = {"ramp", "steps"} | ({"search"} if "landscape" in summary["search"] else set())
+    assert set(pngs) == recorded
+    for name in recorded:
         assert parsed.images[name] == pngs[name] and pngs[name].startswith(PNG)
         assert len(pngs[name]) > 10_000
     text = " ".join(parsed.text)
     assert data.verdict.kind == "tuned" and "tuned, no validation sweep" in text
     assert "No validation sweep in this bag." in text
-    summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
     assert f"{summary['plant']['K']:.4g}" in text and f"{summary['deadband']['d_pos']:.4g}" in text
     assert f"controller --ros-args --params-file {bag / 'controller.yaml'}" in text
 
@@ -180,7 +182,8 @@ def test_inspect_report_writes_html_and_pngs(tmp_path, capsys):
     assert parse(out.read_text()).sections == list(SECTIONS)
     assert out.stat().st_mode & 0o777 == 0o644
     assert inspect_main([str(bag), "--report", "--format", "png", "-o", str(tmp_path / "f")]) == 0
-    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == ["ramp.png", "steps.png"]
+    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == ["ramp.png", "search.png",
+                                                                   "steps.png"]
 
 
 def test_inspect_report_errors_are_one_line(tmp_path, capsys):

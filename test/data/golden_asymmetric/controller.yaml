@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.9501971811118792
-    deadband_neg: 0.41054231988100653
-    deadband_pos: 0.5284875297849825
-    deadband_stop_neg: 0.41054231988100653
-    deadband_stop_pos: 0.5284875297849825
+    b0: 0.9504623188878155
+    deadband_neg: 0.41076075335591694
+    deadband_pos: 0.5284428892542128
+    deadband_stop_neg: 0.41076075335591694
+    deadband_stop_pos: 0.5284428892542128
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

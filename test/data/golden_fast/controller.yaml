@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.41400852435048424
-    deadband_neg: 0.4747607102850204
-    deadband_pos: 0.47385016831408955
-    deadband_stop_neg: 0.4747607102850204
-    deadband_stop_pos: 0.47385016831408955
+    b0: 0.4142201742942575
+    deadband_neg: 0.47555180972544586
+    deadband_pos: 0.4736968046896733
+    deadband_stop_neg: 0.47555180972544586
+    deadband_stop_pos: 0.4736968046896733
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 173560000000
+    nanoseconds: 173530000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 70320
+  message_count: 70308
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17256
+    message_count: 17253
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17259
+    message_count: 17256
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -350,14 +350,14 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17257
+    message_count: 17254
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17256
+    message_count: 17253
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -367,7 +367,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 173560000000
-    message_count: 70320
+      nanoseconds: 173530000000
+    message_count: 70308
   custom_data: {}
   ros_distro: ''
