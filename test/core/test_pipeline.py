@@ -342,16 +342,31 @@ def split_unresolved_steps(seed):
     return cfg, run_experiment(plant, StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3)))
 
 
+@pytest.fixture(scope="module")
+def unresolved_split_fits():
+    """The plant of `split_unresolved_steps` identified on six noise seeds."""
+    return [(seed, *split_unresolved_steps(seed)) for seed in range(6)]
+
+
+def test_unresolved_split_errors_are_as_large_as_their_standard_errors(unresolved_split_fits):
+    """Over six seeds the sum's and the delay's errors in units of their own standard errors
+    stay inside 3.5 and have an RMS near 1 (the standard errors are honest)."""
+    z_sum, z_theta = [], []
+    for _, cfg, recs in unresolved_split_fits:
+        res = identify_plant(recs)
+        z_sum.append((res.theta + res.tau - (cfg.delay + cfg.tau)) / res.lag_sum_se)
+        z_theta.append((res.theta - cfg.delay) / res.theta_se)
+    assert max(map(abs, z_sum + z_theta)) < 3.5, (z_sum, z_theta)
+    assert np.sqrt(np.mean(np.square(z_sum))) < 2.0 and np.sqrt(np.mean(np.square(z_theta))) < 2.0
+
+
 @pytest.mark.parametrize("seed", [0, 1])
-def test_plant_unresolved_split_is_reported_and_its_range_checked(seed):
+def test_plant_unresolved_split_is_reported_and_its_range_checked(seed, unresolved_split_fits):
     """The sum is resolved and the split is not: the plant is accepted with the split marked
-    unresolved, its errors covering the truth, and the search's corners spanning the truth;
-    the rule alone refuses it."""
-    cfg, recs = split_unresolved_steps(seed)
+    unresolved, and the search's corners spanning the truth; the rule alone refuses it."""
+    _, cfg, recs = unresolved_split_fits[seed]
     res = identify_plant(recs)
     assert not res.split_resolved and "not separated" in res.notes[-1]
-    assert abs(res.theta + res.tau - (cfg.delay + cfg.tau)) < 3 * res.lag_sum_se
-    assert abs(res.theta - cfg.delay) < 3 * res.theta_se
     assert res.tau_se > 0.25 * res.tau
     unc = Uncertainty.from_fit(res.K, res.K_se, res.theta_se, lag_sum_se=res.lag_sum_se)
     model = PlantConfig(K=res.K, tau=res.tau, delay=res.theta, d_pos=0.3, d_neg=0.3)
