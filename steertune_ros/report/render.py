@@ -39,6 +39,8 @@ FIGURES = ("ramp", "steps", "validation", "search")
 """Figures a report can hold, by name (PNG file stem with ``--format png``)."""
 
 _DPI = 90
+# Figures are laid out with fixed margins: matplotlib's tight_layout took a third of the
+# report's time (bench/bench_report.py).
 
 
 def _ramp_figure(data: ReportData):
@@ -72,7 +74,7 @@ def _ramp_figure(data: ReportData):
         ax.set_ylabel("angle [rad]")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.13, top=0.92, wspace=0.22)
     return fig
 
 
@@ -108,7 +110,7 @@ def _step_figure(data: ReportData):
     for j in range(n, rows * cols):
         axes[2 * (j // cols), j % cols].set_visible(False)
         axes[2 * (j // cols) + 1, j % cols].set_visible(False)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.07, right=0.99, bottom=0.07, top=0.95, hspace=0.75, wspace=0.3)
     return fig
 
 
@@ -140,7 +142,7 @@ def _validation_figure(data: ReportData):
     axes[3].legend(fontsize=8)
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.06, top=0.98, hspace=0.4)
     return fig
 
 
@@ -187,7 +189,7 @@ def _search_figure(data: ReportData):
     ax2.set_title("tunings checked for robustness", fontsize=9)
     ax2.grid(alpha=0.3)
     ax2.legend(fontsize=7)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.14, top=0.88, wspace=0.25)
     return fig
 
 
@@ -410,7 +412,7 @@ def _comparison_figure(runs: list):
     for ax in list(axes.flat)[len(present):]:
         ax.set_visible(False)
     fig.supxlabel("run (in the order given)")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.06, right=0.98, bottom=0.12, top=0.93, hspace=0.5, wspace=0.3)
     return fig
 
 
