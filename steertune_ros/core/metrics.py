@@ -280,7 +280,7 @@ def validation_misses(result: dict) -> list:
     fewer than `SATURATION_MAX` of the samples at the valve limit (the NRMSE is reported
     against `NRMSE_MAX`, not required). Empty when validated; a result without scores
     (``error``) misses them all."""
-    if 'hfr' not in result or 'saturation' not in result:
+    if result.get('hfr') is None or result.get('saturation') is None:
         return [f"no score: {result.get('error', 'the sweep was not scored')}"]
     misses = []
     if not result['hfr'] <= HFR_MAX:

@@ -21,12 +21,10 @@ from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import BagError
 from ..cli import DATA, OK, USAGE, ArgumentParser
 from ..topics import TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
-from .recording import EXPERIMENTS, ReplayError, check_summary, load_recording
+from .recording import (EXPERIMENTS, ReplayError, check_summary, check_validation,
+                        load_recording)
 
 __all__ = ["inspect_bag", "phases", "default_report_path", "main"]
-
-VALIDATION_NUMBERS = ("nrmse", "hfr", "saturation")
-"""Values of the validation result (``/controller/validation``) that are numbers."""
 
 
 def _direction(text: str, topic: str) -> int:
@@ -121,14 +119,10 @@ def inspect_bag(path, *, recover: bool = False) -> str:
                 f"{k} {v:.6g}" if isinstance(v, float) else f"{k} {v}" for k, v in c.items()))
     validation = _last_yaml(reader, VALIDATION_TOPIC)
     if validation is not None:
-        if not isinstance(validation, dict):
-            raise BagError(f"{VALIDATION_TOPIC} is not a YAML mapping", "invalid")
-        for key in VALIDATION_NUMBERS:
-            value = validation.get(key)
-            if value is not None and not (isinstance(value, float) or (
-                    isinstance(value, int) and not isinstance(value, bool)
-                    and abs(value) < 2**63)):
-                raise BagError(f"{VALIDATION_TOPIC}: {key} is not a number", "invalid")
+        try:
+            check_validation(validation)
+        except ReplayError as exc:
+            raise BagError(str(exc), "invalid") from None
         if "nrmse" in validation:
             lines.append(f"validation: NRMSE {_number(validation['nrmse'], '.3f')}  HFR "
                          f"{_number(validation.get('hfr'), '.4f')}  at valve limit "

@@ -37,11 +37,12 @@ import numpy as np
 from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import CAN_FRAME_TYPE, BagError
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
-from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC
+from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
 from .compare import TOLERANCES, summary_value
 
 __all__ = ["ReplayError", "RecordedFrame", "RecordedExperiment", "Recording", "load_recording",
-           "check_summary", "check_config", "check_parameters", "EXPERIMENTS",
+           "check_summary", "check_validation", "check_config", "check_parameters",
+           "EXPERIMENTS", "VALIDATION_NUMBERS",
            "TUNED_STATUSES", "REQUIRED_TOPICS"]
 
 EXPERIMENTS = ("ramp_experiment", "step_experiment")
@@ -231,6 +232,28 @@ def check_summary(value, what: str = TUNER_SUMMARY_TOPIC) -> dict:
     if summary.get("tuner_parameters") is not None:
         check_parameters(summary["tuner_parameters"], f"{what}: tuner_parameters")
     return summary
+
+
+VALIDATION_NUMBERS = ("nrmse", "hfr", "saturation")
+"""Values of the validation result (``/controller/validation``) that are numbers."""
+
+
+def check_validation(value, what: str = VALIDATION_TOPIC) -> dict:
+    """Check a validation result has the structure the controller writes: a mapping whose
+    `VALIDATION_NUMBERS` are numbers where present (None allowed).
+
+    Raises
+    ------
+    ReplayError
+        Naming the key that is wrong.
+    """
+    if not isinstance(value, dict):
+        raise ReplayError(f"{what} is not a YAML mapping", invalid=True)
+    for key in VALIDATION_NUMBERS:
+        item = value.get(key)
+        if item is not None and not _is_number(item):
+            raise ReplayError(f"{what}: {key} is not a number", invalid=True)
+    return value
 
 
 def check_config(value, what: str, *, started: bool = True) -> dict:

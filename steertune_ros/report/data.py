@@ -29,7 +29,8 @@ from ..core.pipeline import keyed_step_records
 from ..core.plant_id import step_response
 from ..core.reference import SineSweep
 from ..replay.inspect_bag import phases
-from ..replay.recording import EXPERIMENTS, TUNED_STATUSES, ReplayError, check_summary
+from ..replay.recording import (EXPERIMENTS, TUNED_STATUSES, ReplayError, check_summary,
+                                check_validation)
 from ..topics import (CONTROLLER_OUTPUT_TOPIC, RAMP_DATA_TOPIC, STEP_DATA_TOPIC,
                       TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC)
 
@@ -319,17 +320,15 @@ def load_report_data(path, *, recover: bool = False) -> ReportData:
     """
     reader = BagReader(path, recover=recover)
     notes: list = []
-    _, msg = _last(reader, TUNER_SUMMARY_TOPIC)
-    summary = None
-    if msg is not None:
-        try:
-            summary = check_summary(load_yaml(msg.data, TUNER_SUMMARY_TOPIC))
-        except ReplayError as exc:
-            raise BagError(str(exc), "invalid") from None
-    t_validation, msg = _last(reader, VALIDATION_TOPIC)
-    validation = load_yaml(msg.data, VALIDATION_TOPIC) if msg is not None else None
-    if validation is not None and not isinstance(validation, dict):
-        raise BagError(f"{VALIDATION_TOPIC} is not a YAML mapping", "invalid")
+    _, summary_msg = _last(reader, TUNER_SUMMARY_TOPIC)
+    t_validation, validation_msg = _last(reader, VALIDATION_TOPIC)
+    try:
+        summary = None if summary_msg is None else \
+            check_summary(load_yaml(summary_msg.data, TUNER_SUMMARY_TOPIC))
+        validation = None if validation_msg is None else \
+            check_validation(load_yaml(validation_msg.data, VALIDATION_TOPIC))
+    except ReplayError as exc:
+        raise BagError(str(exc), "invalid") from None
     run_phases = {name: phases(reader, name) for name in EXPERIMENTS}
     _, tuner_status = _last(reader, TUNER_STATUS_TOPIC)
     tuner_message = str(tuner_status.message) if tuner_status is not None else ""

@@ -18,8 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from mcap_ros2._dynamic import serialize_dynamic
 
+from steertune_ros.bag.msgdefs import message_definition
 from steertune_ros.bag.reader import BagReader
+from steertune_ros.bag.writer import BagWriter
 from steertune_ros.core.experiments import Segment, array_from_message, records_from_array
 from steertune_ros.core.plant import PlantConfig
 from steertune_ros.core.tuning_rule import thesis_rule
@@ -234,3 +237,26 @@ def test_search_figure_from_the_recorded_search_and_a_malformed_one_is_a_note():
     assert pngs["search"].startswith(PNG)
     summary["search"]["landscape"]["nrmse"] = [[1.0, "x"]]
     assert _search(summary, notes) is None and "not plotted" in notes[0]
+
+
+def _string_cdr(text: str) -> bytes:
+    encode = serialize_dynamic("std_msgs/msg/String",
+                               message_definition("std_msgs/msg/String"))["std_msgs/msg/String"]
+    return encode({"data": text})
+
+
+@pytest.mark.parametrize("validation, expected", [
+    ({"nrmse": 0.2, "hfr": "abc", "saturation": 0.0}, "hfr is not a number"),
+    ([1, 2], "is not a YAML mapping")])
+def test_report_refuses_a_malformed_validation_result_in_one_line(tmp_path, capsys, validation,
+                                                                   expected):
+    """The recorded validation result is untrusted like the rest of the bag: the checks
+    inspect applies (`recording.check_validation`), not a traceback in the verdict."""
+    bag = tmp_path / "bad"
+    with BagWriter(bag) as w:
+        w.add_topic("/controller/validation", "std_msgs/msg/String")
+        w.write("/controller/validation", _string_cdr(yaml.safe_dump(validation)), 10**9)
+    assert inspect_main([str(bag), "--report", "-o", str(tmp_path / "r.html")]) == 65
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("inspect: /controller/validation") and expected in err
+    assert "\n" not in err and not (tmp_path / "r.html").exists()
