@@ -168,12 +168,11 @@ def _report(args) -> int:
 
 def _compare(args) -> int:
     from ..report.data import load_report_data
-    from ..report.render import render_comparison
+    from ..report.render import render_comparison, write_page
     page = render_comparison([load_report_data(bag, recover=args.recover) for bag in args.bag])
     out = Path(args.output or "comparison.html")
     try:
-        out.write_text(page, encoding="utf-8")
-        out.chmod(0o644)
+        write_page(page, out)
     except OSError as exc:
         print(f"inspect: cannot write the comparison: {exc.strerror or exc} ({out})",
               file=sys.stderr)

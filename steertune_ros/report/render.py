@@ -29,8 +29,8 @@ from ..core.metrics import (HFR_MAX, NRMSE_MAX, SATURATED, SATURATION_MAX,  # no
                              hfr_cutoff)
 from .data import ReportData  # noqa: E402
 
-__all__ = ["FIGURES", "SECTIONS", "COMPARED", "figures", "render_html", "write_report",
-           "write_pngs", "compared_values", "render_comparison"]
+__all__ = ["FIGURES", "SECTIONS", "COMPARED", "figures", "render_html", "write_page",
+           "write_report", "write_pngs", "compared_values", "render_comparison"]
 
 SECTIONS = ("verdict", "identified", "ramp", "steps", "validation", "search", "health")
 """HTML ids of the report's sections, in order."""
@@ -197,17 +197,21 @@ _BUILDERS = {"ramp": _ramp_figure, "steps": _step_figure, "validation": _validat
              "search": _search_figure}
 
 
+def _png(fig) -> bytes:
+    """`fig` as PNG bytes; the figure is closed."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=_DPI)
+    plt.close(fig)
+    return buf.getvalue()
+
+
 def figures(data: ReportData) -> dict:
     """Name -> PNG bytes of every figure the bag has the data for (`FIGURES` order)."""
     out = {}
     for name in FIGURES:
         fig = _BUILDERS[name](data)
-        if fig is None:
-            continue
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=_DPI)
-        plt.close(fig)
-        out[name] = buf.getvalue()
+        if fig is not None:
+            out[name] = _png(fig)
     return out
 
 
@@ -342,21 +346,33 @@ def render_html(data: ReportData, pngs: dict | None = None) -> str:
 <section id="search"><h2>Tuning search</h2>{_search_html(data, pngs)}</section>
 <section id="health"><h2>Health (last /diagnostics)</h2>{_health_html(data)}</section>
 """
-    style = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
-             "table{border-collapse:collapse}th,td{border:1px solid #ccc;padding:2px 8px;"
-             "text-align:left;font-size:90%}img{max-width:100%}.verdict{font-size:150%;"
-             "font-weight:bold}")
+    return _page("steertune_ros run report", body)
+
+
+_STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:auto;padding:1em}"
+          "table{border-collapse:collapse}th,td{border:1px solid #ccc;padding:2px 8px;"
+          "text-align:left;font-size:90%}img{max-width:100%}.verdict{font-size:150%;"
+          "font-weight:bold}")
+
+
+def _page(title: str, body: str) -> str:
+    """A whole HTML document: `title` as title and heading, then `body`."""
     return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>steertune_ros run report</title><style>{style}</style></head>"
-            f"<body><h1>steertune_ros run report</h1>{body}</body></html>\n")
+            f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head>"
+            f"<body><h1>{html.escape(title)}</h1>{body}</body></html>\n")
+
+
+def write_page(page: str, out) -> Path:
+    """Write the HTML `page` to `out`, readable by all (0644); return its path."""
+    out = Path(out)
+    out.write_text(page, encoding="utf-8")
+    out.chmod(0o644)
+    return out
 
 
 def write_report(data: ReportData, out) -> Path:
     """Write the HTML report of `data` to `out`; return its path."""
-    out = Path(out)
-    out.write_text(render_html(data), encoding="utf-8")
-    out.chmod(0o644)
-    return out
+    return write_page(render_html(data), out)
 
 
 def write_pngs(data: ReportData, directory) -> list:
@@ -431,17 +447,7 @@ def render_comparison(datas: list) -> str:
     for _, _, label in COMPARED:
         rows.append(row(label, [html.escape(_fmt(v[label])) for _, v in runs]))
     fig = _comparison_figure(runs)
-    image = ""
-    if fig is not None:
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=_DPI)
-        plt.close(fig)
-        image = ('<img alt="comparison" src="data:image/png;base64,'
-                 f'{base64.b64encode(buf.getvalue()).decode("ascii")}">')
-    return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            "<title>steertune_ros runs compared</title><style>table{border-collapse:collapse}"
-            "th,td{border:1px solid #ccc;padding:2px 8px;font-size:90%}img{max-width:100%}"
-            "body{font-family:sans-serif;max-width:1200px;margin:auto}</style></head><body>"
-            f"<h1>steertune_ros runs compared</h1><section id=\"table\"><table><tr><th></th>"
-            f"{head}</tr>{''.join(rows)}</table></section><section id=\"drift\">{image}"
-            "</section></body></html>\n")
+    image = "" if fig is None else _img({"comparison": _png(fig)}, "comparison")
+    return _page("steertune_ros runs compared",
+                 f"<section id=\"table\"><table><tr><th></th>{head}</tr>{''.join(rows)}"
+                 f"</table></section><section id=\"drift\">{image}</section>")
