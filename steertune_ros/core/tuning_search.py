@@ -468,7 +468,7 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     nom = _simulate(nominal, rows, model, g, reference, rule.half_gain, gain_scales,
                     hfr=False, stop_saturated=margin * sat_max, progress=count)
     ok = nom['saturation'] < margin * sat_max
-    landscape = _landscape(rows, nom['nrmse'], ok, config)
+    landscape = _landscape(rows, nom['nrmse'], ok)
     ok[0] = False                       # the rule is checked regardless, below
     order = np.flatnonzero(ok)[np.argsort(nom['nrmse'][ok], kind='stable')]
     checked = [0]
@@ -535,23 +535,24 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
                                  for j, c in enumerate(cands)])
 
 
-def _landscape(rows, nrmse: np.ndarray, usable: np.ndarray, config: SearchConfig) -> dict:
-    """The nominal NRMSE of the grid rows (`candidate_grid`'s product order after the rule's
-    row) over (k_ESO, omega_CL), the best over b0, delay and deadband scale; None where
-    every candidate at that point was unusable."""
-    nb, nw, nk = len(config.b0_factors), len(config.omega_factors), len(config.k_eso)
-    ns = len(config.deadband_scales)
-    grid = len(rows) - 1
-    if grid <= 0 or grid % (nb * nw * nk * ns):
+def _landscape(rows, nrmse: np.ndarray, usable: np.ndarray) -> dict:
+    """The nominal NRMSE of the grid rows (all but the rule's, row 0) over (k_ESO, omega_CL),
+    the best over b0, delay and deadband scale; None where every candidate at that point was
+    unusable."""
+    grid = rows[1:]
+    if not grid:
         return {}
-    nd = grid // (nb * nw * nk * ns)
-    shape = (nb, nw, nk, nd, ns)
-    e = np.where(usable[1:], nrmse[1:], np.inf).reshape(shape)
-    best = e.min(axis=(0, 3, 4)).T                      # (k_eso, omega_cl)
-    stride = nk * nd * ns
-    return {'omega_cl': [float(rows[1 + j * stride][2]) for j in range(nw)],
-            'k_eso': [float(k) for k in config.k_eso],
-            'nrmse': [[float(v) if math.isfinite(v) else None for v in row] for row in best]}
+    omegas = sorted({float(r[2]) for r in grid})
+    ks = sorted({float(r[3]) for r in grid})
+    col = {w: j for j, w in enumerate(omegas)}
+    line = {k: i for i, k in enumerate(ks)}
+    best = np.full((len(ks), len(omegas)), np.inf)
+    for row, e, ok in zip(grid, nrmse[1:], usable[1:]):
+        if ok:
+            i, j = line[float(row[3])], col[float(row[2])]
+            best[i, j] = min(best[i, j], float(e))
+    return {'omega_cl': omegas, 'k_eso': ks,
+            'nrmse': [[v if math.isfinite(v) else None for v in map(float, r)] for r in best]}
 
 
 def _half_step(values) -> float:
