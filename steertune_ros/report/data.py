@@ -273,9 +273,7 @@ def _diagnostics(reader: BagReader) -> dict:
         return out
     for _, msg in reader.decoded(DIAGNOSTICS_TOPIC):
         for status in msg.status:
-            out[str(status.name)] = {"level": int.from_bytes(bytes(status.level), "little")
-                                     if isinstance(status.level, (bytes, bytearray))
-                                     else int(status.level),
+            out[str(status.name)] = {"level": int(status.level),   # a byte decodes as int
                                      "message": str(status.message),
                                      **{str(kv.key): str(kv.value) for kv in status.values}}
     return out
