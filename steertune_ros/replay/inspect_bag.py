@@ -24,7 +24,7 @@ from ..topics import TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
 from .recording import (EXPERIMENTS, ReplayError, check_summary, check_validation,
                         load_recording)
 
-__all__ = ["inspect_bag", "phases", "default_report_path", "main"]
+__all__ = ["inspect_bag", "phases", "last_message", "default_report_path", "main"]
 
 
 def _direction(text: str, topic: str) -> int:
@@ -61,14 +61,21 @@ def phases(reader: BagReader, name: str) -> list[tuple[float, str, int, str]]:
     return out
 
 
+def last_message(reader: BagReader, topic: str):
+    """``(log time [s], decoded message)`` of the last message on `topic`, or
+    ``(None, None)``."""
+    if topic not in reader.topics:
+        return None, None
+    last = (None, None)
+    for bag_msg, msg in reader.decoded(topic):
+        last = (bag_msg.log_time_ns * 1e-9, msg)
+    return last
+
+
 def _last_yaml(reader: BagReader, topic: str):
     """The YAML of the last message on `topic` (None if it has none)."""
-    if topic not in reader.topics:
-        return None
-    last = None
-    for _, msg in reader.decoded(topic):
-        last = msg.data
-    return load_yaml(last, topic) if last is not None else None
+    _, msg = last_message(reader, topic)
+    return load_yaml(msg.data, topic) if msg is not None else None
 
 
 def inspect_bag(path, *, recover: bool = False) -> str:

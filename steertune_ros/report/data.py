@@ -28,7 +28,7 @@ from ..core.metrics import validation_misses
 from ..core.pipeline import keyed_step_records
 from ..core.plant_id import step_response
 from ..core.reference import SineSweep
-from ..replay.inspect_bag import phases
+from ..replay.inspect_bag import last_message, phases
 from ..replay.recording import (EXPERIMENTS, TUNED_STATUSES, ReplayError, check_summary,
                                 check_validation)
 from ..topics import (CONTROLLER_OUTPUT_TOPIC, RAMP_DATA_TOPIC, STEP_DATA_TOPIC,
@@ -138,18 +138,8 @@ class ReportData:
     notes: tuple = ()
 
 
-def _last(reader: BagReader, topic: str):
-    """``(log time [s], message)`` of the last message on `topic`, or ``(None, None)``."""
-    if topic not in reader.topics:
-        return None, None
-    last = (None, None)
-    for bag_msg, msg in reader.decoded(topic):
-        last = (bag_msg.log_time_ns * 1e-9, msg)
-    return last
-
-
 def _records(reader: BagReader, topic: str, notes: list) -> list:
-    _, msg = _last(reader, topic)
+    _, msg = last_message(reader, topic)
     if msg is None:
         return []
     try:
@@ -318,8 +308,8 @@ def load_report_data(path, *, recover: bool = False) -> ReportData:
     """
     reader = BagReader(path, recover=recover)
     notes: list = []
-    _, summary_msg = _last(reader, TUNER_SUMMARY_TOPIC)
-    t_validation, validation_msg = _last(reader, VALIDATION_TOPIC)
+    _, summary_msg = last_message(reader, TUNER_SUMMARY_TOPIC)
+    t_validation, validation_msg = last_message(reader, VALIDATION_TOPIC)
     try:
         summary = None if summary_msg is None else \
             check_summary(load_yaml(summary_msg.data, TUNER_SUMMARY_TOPIC))
@@ -328,7 +318,7 @@ def load_report_data(path, *, recover: bool = False) -> ReportData:
     except ReplayError as exc:
         raise BagError(str(exc), "invalid") from None
     run_phases = {name: phases(reader, name) for name in EXPERIMENTS}
-    _, tuner_status = _last(reader, TUNER_STATUS_TOPIC)
+    _, tuner_status = last_message(reader, TUNER_STATUS_TOPIC)
     tuner_message = str(tuner_status.message) if tuner_status is not None else ""
     ramps = _ramps(_records(reader, RAMP_DATA_TOPIC, notes), summary, notes)
     steps = _steps(_records(reader, STEP_DATA_TOPIC, notes), summary, notes)
