@@ -41,16 +41,16 @@ AVAILABLE = numba is not None
 NONE, INVERSE, HYSTERESIS = 0, 1, 2
 
 
-def _inverse(u, d_pos, d_neg, gain_pos, gain_neg, slope_pos, slope_neg, g, v_max):
+def _inverse(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
     """Eq. (3.5) for one sample, the operations of ``simulate._practical_inverse``.
 
-    ``slope_pos = d_pos / g`` and ``slope_neg = d_neg / g`` come precomputed (the same
-    division, once). Every branch is computed and one selected: the command crosses the window
-    at random under noise, and a mispredicted jump costs more than the arithmetic.
+    The window is ``d * (u / g)``, which is exactly ``d`` at ``u = g`` (``(d / g) * u`` can
+    round past the deadband). Every branch is computed and one selected: the command crosses
+    the window at random under noise, and a mispredicted jump costs more than the arithmetic.
     """
     pos = d_pos + (u - g) * gain_pos
     neg = -d_neg + (u + g) * gain_neg
-    win = (slope_pos if u >= 0.0 else slope_neg) * u
+    win = (d_pos if u >= 0.0 else d_neg) * (u / g)
     v = pos if u > g else (neg if u < -g else win)
     return min(max(v, -v_max), v_max)
 
@@ -97,7 +97,6 @@ def _columns(r, noise, noise_row, sigma,
         gm, sp, sn = g[m], scale_pos[m], scale_neg[m]
         d0, d1, d2, d3 = start[m, 0], start[m, 1], start[m, 2], start[m, 3]
         h0, h1, h2, h3 = stop[m, 0], stop[m, 1], stop[m, 2], stop[m, 3]
-        d4, d5, h4, h5 = d0 / gm, d1 / gm, h0 / gm, h1 / gm
         use_stop = False
         prev = 0.0
         # plant (SteeringPlant): angle, rate, valve latches; a ring of u_LTI whose slot of
@@ -174,8 +173,7 @@ def _columns(r, noise, noise_row, sigma,
                             & (a <= b) & ((a < b) | use_stop)
                     prev = uc
                 uv = _inverse(uc, h0 if use_stop else d0, h1 if use_stop else d1,
-                              h2 if use_stop else d2, h3 if use_stop else d3,
-                              h4 if use_stop else d4, h5 if use_stop else d5, gm, v_max)
+                              h2 if use_stop else d2, h3 if use_stop else d3, gm, v_max)
             if keep_signals:
                 Y[m, k] = y
                 ANGLE[m, k] = angle

@@ -213,7 +213,7 @@ class Deadband:
         u = np.clip(_as_signal("u_comp", u_comp), -1.0, 1.0)
         pos = self.d_pos + (u - g) * ((self.v_max - self.d_pos) / (1.0 - g))
         neg = -self.d_neg + (u + g) * ((self.v_max - self.d_neg) / (1.0 - g))
-        win = np.where(u >= 0.0, (self.d_pos / g) * u, (self.d_neg / g) * u)
+        win = np.where(u >= 0.0, self.d_pos * (u / g), self.d_neg * (u / g))
         y = np.where(u > g, pos, np.where(u < -g, neg, win))
         return _out(np.clip(y, -self.v_max, self.v_max))
 

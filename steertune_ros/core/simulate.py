@@ -346,7 +346,7 @@ def _practical_inverse(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
     """
     pos = d_pos + (u - g) * gain_pos
     neg = -d_neg + (u + g) * gain_neg
-    win = np.where(u >= 0.0, (d_pos / g) * u, (d_neg / g) * u)
+    win = np.where(u >= 0.0, d_pos * (u / g), d_neg * (u / g))
     return np.clip(np.where(u > g, pos, np.where(u < -g, neg, win)), -v_max, v_max)
 
 

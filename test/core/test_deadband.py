@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from steertune_ros.core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
@@ -210,6 +210,7 @@ def test_property_practical_inverse_monotone(band, g, u1, u2):
 
 @PROPS
 @given(band=bands, g=gs, u=commands)
+@example(band=Deadband(0.4375 * 1.90234375, 0.0, 1.90234375), g=0.0859375, u=0.0859375)
 def test_property_exact_inverse_outside_window(band, g, u):
     u_lti = band.model(band.practical_inverse(u, g))
     if abs(u) > g:
