@@ -216,7 +216,8 @@ def main(argv=None) -> int:
         ratio = np.array([r["nrmse_ident"] / r["nrmse_true"] for r in nr])
         print(f"tuned NRMSE / true-plant search NRMSE over {len(nr)} runs: p50 "
               f"{np.percentile(ratio, 50):.3f}, p95 {np.percentile(ratio, 95):.3f}, max "
-              f"{ratio.max():.3f}")
+              f"{ratio.max():.3f}; below 1 (the identified plant's search did better on the "
+              f"true plant than the true plant's) on {int(np.sum(ratio < 1.0))}")
     return 0
 
 

@@ -333,10 +333,12 @@ class RampConfig:
         Ramp back down after the active part, to measure the stop current (hysteresis, 4.5.4).
     rest_rate : float
         Angle rate below which the vehicle counts as stopped on the way down [rad/s], estimated
-        as the least-squares slope over the last `rest_window` seconds (robust to sensor noise);
-        the ramp goes on down for one more `rest_window` at rest.
+        as the least-squares slope over a window of `rest_window` seconds, or longer where the
+        measured sensor noise needs it for a standard error of at most
+        ``rest_rate / STANDSTILL_Z``. The ramp then goes on down for one more such window, and
+        at least as far as the rate it could still have had there allows (`RampExperiment`).
     rest_window : float
-        Length of that slope window [s].
+        Shortest length of that slope window [s].
     safety : SafetyConfig
     """
 
@@ -729,8 +731,9 @@ class RampExperiment(_Experiment):
 
     Per direction: standstill (noise and baseline), with `RampConfig.probe` a fast probe ramp
     from zero until motion (`probe_onsets`), standstill again, then the slow ramp from below the
-    probe's onset up until motion and `active_travel`, back down until the angle stops, and the
-    return to the start angle. Motion and polarity are decided on a `detection.MOTION_WINDOW`
+    probe's onset up until motion and `active_travel`, back down until the angle stops (decided
+    at the measured noise) and on past the stop current (`_margin_past_rest`), and the return to
+    the start angle. Motion and polarity are decided on a `detection.MOTION_WINDOW`
     sample mean against the standstill baseline, at a threshold sized by the measured noise.
     """
 
@@ -751,6 +754,10 @@ class RampExperiment(_Experiment):
         self._home_set = False
         self._window = collections.deque()
         self._t_stopped = None           # when the ramp back down found the angle at rest
+        self._u_stopped = 0.0            # and the command then
+        self._rest_time = config.rest_window
+        self._rest_margin = 0.0
+        self._dt = 0.01                  # sample time measured at the last standstill [s]
         self.probe_onsets: dict = {}     # direction -> valve command at the probe's onset
         self.ramp_starts: dict = {}      # direction -> the slow ramp's start command
 
@@ -774,6 +781,7 @@ class RampExperiment(_Experiment):
         self._baseline = float(np.mean(angles))
         self._n_baseline = len(angles)
         dt = (self._settle[-1][0] - self._settle[0][0]) / max(len(angles) - 1, 1) or 0.01
+        self._dt = dt
         self._threshold = detection.motion_threshold(
             self.noise_sigma, detection.MOTION_WINDOW, self._n_baseline, s.max_duration, dt,
             floor=c.motion_threshold)
@@ -856,15 +864,16 @@ class RampExperiment(_Experiment):
         if self.phase is Phase.RAMP_DOWN:
             mag = self._down_start - c.slope * (t - self._t_phase)
             self._window.append((t, angle))
-            while t - self._window[0][0] > c.rest_window:
+            while t - self._window[0][0] > self._rest_time:
                 self._window.popleft()
-            if self._t_stopped is None and t - self._window[0][0] >= 0.9 * c.rest_window:
+            if self._t_stopped is None and t - self._window[0][0] >= 0.9 * self._rest_time:
                 tw, aw = np.array(self._window).T
                 if sign * np.polyfit(tw - tw[-1], aw, 1)[0] < c.rest_rate:
-                    self._t_stopped = t
+                    self._t_stopped, self._u_stopped = t, mag
             # past the stop, one more rest window at rest gives A-pos its flat segment
             if mag <= 0.0 or (self._t_stopped is not None
-                              and t - self._t_stopped >= c.rest_window - 1e-9):
+                              and t - self._t_stopped >= self._rest_time - 1e-9
+                              and mag <= self._u_stopped - self._rest_margin):
                 self._start_return(t, self._u_motion, angle)
                 return 0.0
             u = sign * mag
@@ -925,10 +934,39 @@ class RampExperiment(_Experiment):
         self._down_start = abs(self._u) if start is None else start
         self._window = collections.deque()
         self._t_stopped = None
+        n = detection.samples_for_slope(self.noise_sigma, c.rest_rate / STANDSTILL_Z, self._dt,
+                                        self._down_start / c.slope)
+        self._rest_time = max(c.rest_window, n * self._dt)
+        self._rest_margin = self._margin_past_rest()
         self._down = Record(Segment.RAMP_DOWN, self.direction)
         self.records.append(self._down)
         self._enter(Phase.RAMP_DOWN, t)
         return self.direction * self._down_start
+
+    def _margin_past_rest(self) -> float:
+        """How far the ramp back down goes on past where the angle is found at rest [V_max].
+
+        The rate falls as ``a (u - d_stop)`` toward the stop half-width, so a rate below
+        `rest_rate` is reached up to ``rest_rate / a`` above it: on a slow vehicle several
+        hundredths of V_max, more than a rest window of ramp. At the turn the rate was
+        ``a (u - d_stop) <= a u`` (``d_stop >= 0``, the response lagging the command), so
+        ``rest_rate u / rate`` covers ``rest_rate / a`` on any vehicle. The rate at the turn is
+        the least-squares slope over the last rest window of the ramp up; where it is not
+        `STANDSTILL_Z` standard errors from zero, the ramp goes on down to zero.
+        """
+        c = self.config
+        t, _, angle = self._record.arrays()
+        if t.size < 3:
+            return math.inf
+        recent = t >= t[-1] - self._rest_time
+        n = int(np.count_nonzero(recent))
+        if n < 3:
+            return math.inf
+        rate = self.direction * float(np.polyfit(t[recent] - t[-1], angle[recent], 1)[0])
+        se = detection.slope_standard_error(self.noise_sigma, n, self._dt)
+        if not rate > STANDSTILL_Z * se:
+            return math.inf
+        return c.rest_rate * self._down_start / rate
 
     def _on_window(self, t, angle) -> float:
         if self._u_motion is None:

@@ -32,7 +32,8 @@ class RampExperimentNode(ExperimentNode):
         "active_travel": (0.05, "Travel recorded past the motion threshold [rad]", 1e-3, 1.0),
         "rest_rate": (0.003, "Rate below which the vehicle counts as stopped on the way "
                       "down [rad/s]", 1e-5, 0.5),
-        "rest_window": (1.0, "Window of the stop-rate estimate [s]", 0.06, 10.0),
+        "rest_window": (1.0, "Shortest window of the stop-rate estimate [s] (longer where "
+                        "the measured noise needs it)", 0.06, 10.0),
     }
 
     def __init__(self, **kwargs):

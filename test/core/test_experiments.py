@@ -301,6 +301,27 @@ def test_ramp_window_edge_respected(plant_cfg):
     assert np.max(log["true"]) > high - 4 * SIGMA  # the edge was actually reached
 
 
+# a slow, noisy vehicle whose valve holds on far below its start current: its rate near the stop
+# is below `rest_rate` several hundredths of V_max above it, and a one-second slope over noise
+# of this size reads zero long before
+SLOW_DEEP_HYSTERESIS = dict(K=0.06, K_neg=0.066, tau=0.4, delay=0.2, d_pos=0.6, d_neg=0.62,
+                            d_stop_pos=0.33, d_stop_neg=0.34, noise_sigma=0.008)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_ramp_down_passes_the_stop_current_of_a_slow_noisy_vehicle(seed):
+    exp = RampExperiment(RampConfig())
+    plant = make_plant(seed=seed, **SLOW_DEEP_HYSTERESIS)
+    drive(exp, plant)
+    assert exp.done, exp.reason
+    downs = {r.direction: r for r in exp.records if r.segment is Segment.RAMP_DOWN}
+    assert set(downs) == {1, -1}
+    for sign, stop in ((1, plant.config.d_stop_pos), (-1, plant.config.d_stop_neg)):
+        _, u, _ = downs[sign].arrays()
+        # A-pos needs the flat part below the stop: at least a rest window of ramp past it
+        assert np.min(np.abs(u)) <= stop - RampConfig().slope * RampConfig().rest_window
+
+
 def test_ramp_record_at_window_edge_holds_the_command_sent():
     safety = SafetyConfig(angle_min=-0.3, angle_max=0.3, margin=0.1)
     exp = RampExperiment(RampConfig(active_travel=0.5, safety=safety))

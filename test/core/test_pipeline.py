@@ -894,3 +894,25 @@ def test_slow_plants_start_half_widths_are_not_biased_by_the_lag():
             assert abs(d - truth) <= 4 * se + 0.002, (i, side, d, truth, se)
             errors.append(d - truth)
     assert abs(np.mean(errors)) <= 0.002, errors
+
+
+def test_slow_noisy_plants_stop_half_widths_are_within_their_standard_errors():
+    """Slow, noisy plants with a deep start/stop hysteresis, drawn at random: the ramp back down
+    goes on past the stop current (its rate falls below `rest_rate` well above it), so A-pos
+    sees the flat part and the stop half-width is within its own standard errors; a ramp that
+    ended at the first noisy zero of a one-second slope read it 0.05 high at SE 0.004."""
+    rng = np.random.default_rng(4242)
+    for i in range(3):
+        d_pos, d_neg = rng.uniform(0.45, 0.65, size=2)
+        ratio = float(rng.uniform(0.5, 0.6))
+        cfg = PlantConfig(K=float(rng.uniform(0.05, 0.08)), tau=float(rng.uniform(0.2, 0.6)),
+                          delay=float(rng.uniform(0.1, 0.25)), d_pos=float(d_pos),
+                          d_neg=float(d_neg), d_stop_pos=ratio * float(d_pos),
+                          d_stop_neg=ratio * float(d_neg),
+                          noise_sigma=float(rng.uniform(0.005, 0.009)))
+        db, _ = pipeline.identify_standstill_offline(cfg, seed=i)
+        assert db.hysteresis, i
+        for side, truth in (("pos", cfg.stop_pos), ("neg", cfg.stop_neg)):
+            d = getattr(db.stop, f"d_{side}")
+            se = db.standard_error(f"stop_{side}")
+            assert abs(d - truth) <= 3 * se + 0.002, (i, side, d, truth, se)

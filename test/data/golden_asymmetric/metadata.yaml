@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 153330000000
+    nanoseconds: 155510000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 62084
+  message_count: 62970
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 15233
+    message_count: 15451
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 15236
+    message_count: 15454
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -204,7 +204,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 162
+    message_count: 174
   - topic_metadata:
       name: /step_experiment/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 190
+    message_count: 182
   - topic_metadata:
       name: /controller/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -343,21 +343,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 765
+    message_count: 775
   - topic_metadata:
       name: /can/rx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 15234
+    message_count: 15452
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 15233
+    message_count: 15451
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -367,7 +367,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 153330000000
-    message_count: 62084
+      nanoseconds: 155510000000
+    message_count: 62970
   custom_data: {}
   ros_distro: ''

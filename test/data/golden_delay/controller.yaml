@@ -1,15 +1,15 @@
 controller:
   ros__parameters:
-    b0: 0.290091034069633
-    deadband_neg: 0.59433
+    b0: 0.290447958949313
+    deadband_neg: 0.594165
     deadband_pos: 0.5941649999999999
-    deadband_stop_neg: 0.5504529078112005
-    deadband_stop_pos: 0.5508432312504964
+    deadband_stop_neg: 0.5504780991570718
+    deadband_stop_pos: 0.5497915464224976
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
     half_gain: true
-    input_delay: 17
+    input_delay: 16
     k_eso: 2.5
     omega_cl: 7.050429332435452
     order: 1

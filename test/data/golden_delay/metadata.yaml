@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 174160000000
+    nanoseconds: 182170000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 70573
+  message_count: 73832
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17316
+    message_count: 18117
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17319
+    message_count: 18120
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -204,7 +204,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 173
+    message_count: 188
   - topic_metadata:
       name: /step_experiment/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 221
+    message_count: 222
   - topic_metadata:
       name: /controller/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -270,7 +270,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 31
+    message_count: 30
   - topic_metadata:
       name: /can_bridge/config
       type: std_msgs/msg/String
@@ -343,21 +343,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 870
+    message_count: 910
   - topic_metadata:
       name: /can/rx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17317
+    message_count: 18118
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17316
+    message_count: 18117
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -367,7 +367,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 174160000000
-    message_count: 70573
+      nanoseconds: 182170000000
+    message_count: 73832
   custom_data: {}
   ros_distro: ''

@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.4142201742942575
-    deadband_neg: 0.47555180972544586
-    deadband_pos: 0.4736968046896733
-    deadband_stop_neg: 0.47555180972544586
-    deadband_stop_pos: 0.4736968046896733
+    b0: 0.41320384021065537
+    deadband_neg: 0.4726667005164119
+    deadband_pos: 0.4733788435776141
+    deadband_stop_neg: 0.4726667005164119
+    deadband_stop_pos: 0.4733788435776141
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

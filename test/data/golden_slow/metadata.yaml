@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 173530000000
+    nanoseconds: 178750000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 70308
+  message_count: 72430
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17253
+    message_count: 17775
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17256
+    message_count: 17778
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -204,7 +204,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 160
+    message_count: 170
   - topic_metadata:
       name: /step_experiment/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -270,7 +270,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 24
+    message_count: 23
   - topic_metadata:
       name: /can_bridge/config
       type: std_msgs/msg/String
@@ -343,21 +343,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 865
+    message_count: 890
   - topic_metadata:
       name: /can/rx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17254
+    message_count: 17776
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17253
+    message_count: 17775
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -367,7 +367,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 173530000000
-    message_count: 70308
+      nanoseconds: 178750000000
+    message_count: 72430
   custom_data: {}
   ros_distro: ''
