@@ -3,11 +3,12 @@
 Every bag is built here, in a temporary directory (random payloads seeded). Each case goes
 through the command-line tools, ``python -m steertune_ros.bag.reader info``, ``inspect`` and
 ``replay``, in a forked child of a runner process that has imported the tool once; the child's
-peak RSS (``os.wait4``) and wall time are measured. A case must exit non-zero with one line on
+peak RSS and CPU time (``os.wait4``) are measured. A case must exit non-zero with one line on
 stderr that says what is wrong, no traceback, no byte of a file outside the bag, under
-``MAX_RSS_MB`` and ``MAX_SECONDS``. A few limits are checked through the API with small
-:class:`BagLimits` (filling the default ones takes a bag of millions of records). No rclpy in
-this process: the ``replay`` runner imports it in its own.
+``MAX_RSS_MB`` and ``MAX_CPU_SECONDS`` (CPU time: what the case costs, whatever else loads the
+machine; wall time only guards against a hang, `CHILD_TIMEOUT`). A few limits are checked
+through the API with small :class:`BagLimits` (filling the default ones takes a bag of millions
+of records). No rclpy in this process: the ``replay`` runner imports it in its own.
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ from steertune_ros.replay.recording import load_recording
 
 ROOT = Path(__file__).resolve().parents[2]
 MAX_RSS_MB = 500
-MAX_SECONDS = 5.0
-CHILD_TIMEOUT = 30.0       # a child still running then is killed (and fails the case)
+MAX_CPU_SECONDS = 5.0
+CHILD_TIMEOUT = 120.0      # wall seconds: a child still running then is killed (a hang fails)
 SEED = 20240611
 T0 = 1_000_000_000         # 1 s: the synthetic run's clock starts here [ns]
 STR = "std_msgs/msg/String"
@@ -475,7 +476,8 @@ for name, path, out in cases:
             done, status, usage = os.wait4(pid, 0)
             break
         time.sleep(0.01)
-    results[name] = {"rc": os.waitstatus_to_exitcode(status), "seconds": time.monotonic() - start,
+    results[name] = {"rc": os.waitstatus_to_exitcode(status),
+                     "cpu_seconds": usage.ru_utime + usage.ru_stime,
                      "rss_mb": usage.ru_maxrss / 1024.0,
                      "stdout": open(out + ".out", errors="replace").read(),
                      "stderr": open(out + ".err", errors="replace").read()}
@@ -490,7 +492,7 @@ EXIT_STATUS = {"info": cli.DATA, "inspect": cli.DATA, "replay": cli.DATA}
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    """Build every case and run the tools on it: (case, tool) -> rc, seconds, rss_mb, output.
+    """Build every case and run the tools on it: (case, tool) -> rc, cpu_seconds, rss_mb, output.
 
     ``info`` runs on every case (content cases must pass it: their storage is sound), the
     other tools on the cases they must refuse.
@@ -525,7 +527,7 @@ def test_crafted_bag_ends_in_one_clear_line(results, case):
         assert "Traceback" not in result["stderr"], where
         assert SECRET not in result["stderr"] + result["stdout"], where
         assert result["rss_mb"] < MAX_RSS_MB, where
-        assert result["seconds"] < MAX_SECONDS, where
+        assert result["cpu_seconds"] < MAX_CPU_SECONDS, where
         if tool in refusing:
             assert result["rc"] == EXIT_STATUS[tool], where
             lines = result["stderr"].strip().splitlines()

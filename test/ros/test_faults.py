@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -25,6 +26,7 @@ from std_srvs.srv import SetBool, Trigger
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import ProtocolError, SteeringProtocol
+from steertune_ros.core.experiments import SafetyConfig
 from steertune_ros.core.plant import PlantConfig
 from steertune_ros.nodes.can_bridge import CanBridge
 from steertune_ros.nodes.controller import Controller
@@ -38,6 +40,7 @@ TS = 0.01
 CMD_TIMEOUT = 0.05
 SENSOR_TIMEOUT = 0.05
 ANGLE_TIMEOUT = 0.05
+STALL_SECONDS = 30.0       # wall time without simulated progress that counts as a hang
 REFERENCE = 0.1
 GOAL = 0.05          # the issue's goal for the time to zero [s]
 EPS = 1e-6           # float slack on simulated-time sums
@@ -155,7 +158,26 @@ class Rig:
         return self.ros.wait_for(lambda: first, what)[0]
 
     def wait_sim(self, t: float, what: str) -> None:
-        self.ros.wait_for(lambda: self.sim.time >= t, what, timeout=20.0)
+        self.wait_until(lambda: self.sim.time >= t, what, by=math.inf)
+
+    def wait_until(self, predicate, what: str, by: float):
+        """Poll `predicate` until truthy and return its value; fail once simulated time has
+        passed `by` without it, or when simulated time stops advancing for `STALL_SECONDS` of
+        wall time (a hang). How fast the machine runs the simulation does not matter."""
+        last, since = self.sim.time, time.monotonic()
+        while True:
+            self.ros.check()
+            value = predicate()
+            if value:
+                return value
+            now = self.sim.time
+            if now > by:
+                raise AssertionError(f"{what}: not by simulated t = {by:.2f} s (now {now:.2f} s)")
+            if now != last:
+                last, since = now, time.monotonic()
+            elif time.monotonic() - since > STALL_SECONDS:
+                raise AssertionError(f"{what}: simulated time stalled at {now:.2f} s")
+            time.sleep(0.005)
 
     # ----------------------------------------------------------------- controller
     def add_controller(self, params=None):
@@ -500,8 +522,9 @@ def test_experiment_node_dies_mid_ramp_then_a_new_one_stays_idle(rig):
 def test_ramp_refuses_a_vehicle_that_is_not_at_standstill(rig):
     k0, t0 = rig.inject_from_now(lambda k, angle: angle + 0.01 * k * TS)   # drifts 10 mrad/s
     ramp, start = _start_ramp(rig)
-    rig.ros.wait_for(lambda: ramp.status()["phase"] == "aborted", "the ramp to abort",
-                     timeout=20.0)
+    # the settle gives up after standstill_timeout of simulated time
+    rig.wait_until(lambda: ramp.status()["phase"] == "aborted", "the ramp to abort",
+                   by=rig.sim.time + SafetyConfig().standstill_timeout + 5.0)
     assert "not at standstill" in ramp.status()["reason"]
     valves = rig.log.valves(start)
     assert valves and all(current == 0.0 for *_, current in valves)   # never opened
@@ -511,8 +534,8 @@ def test_ramp_refuses_a_vehicle_that_is_not_at_standstill(rig):
 def test_ramp_aborts_when_the_valve_does_not_respond(rig):
     rig.inject_from_now(lambda k, angle: 0.0)          # the angle never moves
     ramp, start = _start_ramp(rig, start=0.8, u_end=0.9)
-    rig.ros.wait_for(lambda: ramp.status()["phase"] == "aborted", "the ramp to abort",
-                     timeout=60.0)
+    rig.wait_until(lambda: ramp.status()["phase"] == "aborted", "the ramp to abort",
+                   by=rig.sim.time + 60.0)
     assert "no motion" in ramp.status()["reason"]
     rig.wait_sim(rig.sim.time + 0.1, "0.1 s after the abort")
     entries = rig.log.snapshot()[start:]
