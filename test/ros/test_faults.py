@@ -41,6 +41,7 @@ CMD_TIMEOUT = 0.05
 SENSOR_TIMEOUT = 0.05
 ANGLE_TIMEOUT = 0.05
 STALL_SECONDS = 30.0       # wall time without simulated progress that counts as a hang
+RAMP_START_BY = 60.0       # simulated seconds a ramp may take to settle, probe and start
 REFERENCE = 0.1
 GOAL = 0.05          # the issue's goal for the time to zero [s]
 EPS = 1e-6           # float slack on simulated-time sums
@@ -229,8 +230,8 @@ class Rig:
         return len(expected)
 
     def wait_valves(self, start: int, n: int, what: str) -> list:
-        return self.ros.wait_for(lambda: (v := self.log.valves(start)) and len(v) >= n and v,
-                                 what, timeout=20.0)
+        return self.wait_until(lambda: (v := self.log.valves(start)) and len(v) >= n and v,
+                               what, by=math.inf)
 
 
 @pytest.fixture
@@ -374,8 +375,8 @@ def test_garbled_sensor_frames_are_rejected_and_zero_the_valve(rig, kind, monkey
 
 def test_sensor_silence_stops_a_running_experiment(rig):
     ramp, start = _start_ramp(rig)
-    rig.ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start",
-                     timeout=20.0)
+    rig.wait_until(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start",
+                   by=rig.sim.time + RAMP_START_BY)
     rig.wait_valves(start, 120, "valve frames of the ramp")
     mark = len(rig.log.snapshot())                  # the ramp is opening the valve here
     k0, t0 = rig.inject_from_now(lambda k, angle: None)
@@ -447,9 +448,9 @@ def _ramp_until_out_of_window_angle(rig, fault_angle=0.69):
     Returns the ramp node, the fault sample (k0, t0), and the valve frames before the fault
     and from the fault on.
     """
-    ros = rig.ros
     ramp, start = _start_ramp(rig)
-    ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start", timeout=20.0)
+    rig.wait_until(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start",
+                   by=rig.sim.time + RAMP_START_BY)
     rig.wait_valves(start, 120, "valve frames of the ramp")
     assert ramp.running
     _, high = ramp.experiment._safety.window
@@ -495,7 +496,8 @@ def test_ramp_experiment_aborts_on_implausible_angle_jump(rig):
 def test_experiment_node_dies_mid_ramp_then_a_new_one_stays_idle(rig):
     ros = rig.ros
     ramp, start = _start_ramp(rig)
-    ros.wait_for(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start", timeout=20.0)
+    rig.wait_until(lambda: ramp.status()["phase"] == "ramp_up", "the ramp to start",
+                   by=rig.sim.time + RAMP_START_BY)
     rig.wait_valves(start, 120, "valve frames of the ramp")
     spinner = next(s for s in ros.spinners if ramp in s.executor.get_nodes())
     mark = len(rig.log.snapshot())                   # the ramp is opening the valve here
