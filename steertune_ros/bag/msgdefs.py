@@ -29,6 +29,7 @@ __all__ = [
     "BUILTIN_DEFINITIONS",
     "MessageDefinitionError",
     "clear_cache",
+    "encode_message",
     "message_definition",
     "normalize_type_name",
     "search_roots",
@@ -211,7 +212,21 @@ def message_definition(type_name: str, *, search_paths: Sequence[str | os.PathLi
     return _full_definition(normalize_type_name(type_name), search_roots(search_paths))
 
 
+@functools.lru_cache(maxsize=None)
+def _encoder(type_name: str):
+    from mcap_ros2._dynamic import serialize_dynamic
+    return serialize_dynamic(type_name, message_definition(type_name))[type_name]
+
+
+def encode_message(type_name: str, value: dict) -> bytes:
+    """Return the CDR of `value` (the message's fields as a dict, nested types as dicts) as
+    rclpy would serialise a `type_name`, without rclpy (mcap_ros2's encoder for the schema
+    `message_definition` gives; one encoder per type, cached)."""
+    return _encoder(normalize_type_name(type_name))(value)
+
+
 def clear_cache() -> None:
-    """Forget cached definitions (after installing packages at run time)."""
+    """Forget cached definitions and encoders (after installing packages at run time)."""
     _load_text.cache_clear()
     _full_definition.cache_clear()
+    _encoder.cache_clear()

@@ -31,7 +31,7 @@ from mcap.exceptions import McapError
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType
 from mcap.writer import Writer as McapWriter
 
-from .msgdefs import message_definition, normalize_type_name
+from .msgdefs import encode_message, message_definition, normalize_type_name
 
 __all__ = [
     "BAG_VERSION",
@@ -166,9 +166,6 @@ def normalize_qos_profiles(qos_profiles: str | Sequence[Mapping[str, Any]]) -> l
     return result
 
 
-_FRAME_ENCODER = None
-
-
 def serialize_can_frame(*, stamp_ns: int, can_id: int, data: bytes, is_extended: bool = False,
                         is_rtr: bool = False, is_error: bool = False, dlc: int | None = None,
                         frame_id: str = "") -> bytes:
@@ -199,7 +196,6 @@ def serialize_can_frame(*, stamp_ns: int, can_id: int, data: bytes, is_extended:
     ValueError
         If a field is out of range.
     """
-    global _FRAME_ENCODER
     stamp_ns = _check_time(stamp_ns, "stamp_ns")
     sec, nanosec = divmod(stamp_ns, 1_000_000_000)
     if sec >= 2**31:
@@ -223,11 +219,7 @@ def serialize_can_frame(*, stamp_ns: int, can_id: int, data: bytes, is_extended:
         raise ValueError(f"dlc {dlc} != {len(data)} data bytes")
     if not isinstance(frame_id, str):
         raise ValueError(f"frame_id must be a string, got {frame_id!r}")
-    if _FRAME_ENCODER is None:
-        from mcap_ros2._dynamic import serialize_dynamic
-        _FRAME_ENCODER = serialize_dynamic(
-            CAN_FRAME_TYPE, message_definition(CAN_FRAME_TYPE))[CAN_FRAME_TYPE]
-    return _FRAME_ENCODER({
+    return encode_message(CAN_FRAME_TYPE, {
         "header": {"stamp": {"sec": sec, "nanosec": nanosec}, "frame_id": frame_id},
         "id": int(can_id),
         "is_rtr": is_rtr,

@@ -29,10 +29,9 @@ import pytest
 import yaml
 import zstandard
 from mcap.opcode import Opcode
-from mcap_ros2._dynamic import serialize_dynamic
 
 from steertune_ros import cli
-from steertune_ros.bag.msgdefs import message_definition
+from steertune_ros.bag.msgdefs import encode_message
 from steertune_ros.bag.reader import LIMITS, BagLimits, BagReader, load_yaml
 from steertune_ros.bag.writer import BagError, BagWriter
 from steertune_ros.core.experiments import RECORD_FIELDS
@@ -125,24 +124,14 @@ def bag_dir(path: Path, mcap: bytes, meta=None) -> Path:
 
 
 # -- a small replayable run, written with BagWriter -----------------------------------------
-_ENCODERS: dict = {}
-
-
-def cdr(type_name: str, value: dict) -> bytes:
-    if type_name not in _ENCODERS:
-        _ENCODERS[type_name] = serialize_dynamic(type_name, message_definition(type_name))[
-            type_name]
-    return _ENCODERS[type_name](value)
-
-
 def yaml_message(value) -> bytes:
     body = value if isinstance(value, str) else yaml.safe_dump(value, sort_keys=False)
-    return cdr(STR, {"data": body})
+    return encode_message(STR, {"data": body})
 
 
 def experiment_data(t0: float, segment: int, n: int = 50) -> bytes:
     rows = [[t0 + 0.01 * k, 0.1 * k, 0.001 * k, segment, 1, math.nan] for k in range(n)]
-    return cdr("std_msgs/msg/Float64MultiArray", {
+    return encode_message("std_msgs/msg/Float64MultiArray", {
         "layout": {"dim": [
             {"label": "sample", "size": n, "stride": n * len(RECORD_FIELDS)},
             {"label": ",".join(RECORD_FIELDS), "size": len(RECORD_FIELDS),
@@ -151,7 +140,7 @@ def experiment_data(t0: float, segment: int, n: int = 50) -> bytes:
 
 
 def status(phase: str, direction: str) -> bytes:
-    return cdr("diagnostic_msgs/msg/DiagnosticStatus", {
+    return encode_message("diagnostic_msgs/msg/DiagnosticStatus", {
         "level": 0, "name": "steertune/ramp_experiment", "message": phase,
         "hardware_id": "steering", "values": [{"key": "phase", "value": phase},
                                               {"key": "direction", "value": direction},
@@ -204,7 +193,7 @@ def valid_bag(path: Path) -> Path:
     with BagWriter(path) as w:
         w.add_topic("/s", STR)
         for i in range(50):
-            w.write("/s", cdr(STR, {"data": f"message {i}"}), T0 + i)
+            w.write("/s", encode_message(STR, {"data": f"message {i}"}), T0 + i)
     return path
 
 
