@@ -9,6 +9,7 @@
     margin: 0.1         # distance kept from it: the bridge's hard window, the experiments' window
 can_bridge:
   ros__parameters:
+    vehicle_name: ""    # which vehicle this is (recorded, shown in the run report)
     v_max_ma: 550.0     # valve current of a full command [mA]: the vehicle's valve limit
     cmd_timeout: 0.1
     sensor_timeout: 0.1

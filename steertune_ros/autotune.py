@@ -224,6 +224,7 @@ class Autotune:
 
     def _start(self) -> None:
         a = self.args
+        named = []      # a simulated run names its vehicle config; a real one the params file
         if self.simulated:
             path = a.vehicle_config or str(config_file("sim_vehicle.yaml") or "")
             plant = load_plant_config(path) if path else None
@@ -231,7 +232,9 @@ class Autotune:
                 *self._bus_params(), Parameter("seed", value=a.seed),
                 Parameter("clock_every", value=a.clock_every), *self._valve_params()])
             self.nodes.append(self.sim)
-        self.bridge = self._node(CanBridge, *self._bus_params(), *self._valve_params())
+            named = [Parameter("vehicle_name", value=f"simulated ({Path(path).name or 'default'}"
+                                                     f", seed {a.seed})")]
+        self.bridge = self._node(CanBridge, *self._bus_params(), *self._valve_params(), *named)
         self.monitor = self._node(_Monitor)
         # The bus side (vehicle, bridge, recorder) stays in this process: a virtual CAN bus
         # exists only inside one. The nodes that talk ROS only run in a process of their own,

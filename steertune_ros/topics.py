@@ -8,6 +8,7 @@ __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
     "VALVE_ARM_TOPIC", "CONFIG_TOPIC", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "BRIDGE_CONFIG_TOPIC",
+    "BRIDGE_STATUS_NAME",
 ]
 
 ANGLE_TOPIC = "/steering/angle"
@@ -23,3 +24,4 @@ CONFIG_TOPIC = "~/config"                      # relative: /<node>/config
 BRIDGE_CONFIG_TOPIC = "/can_bridge/config"
 CAN_RX_TOPIC = "/can/rx"                       # bag only: angle-sensor (and unknown) frames
 CAN_TX_TOPIC = "/can/tx"                       # bag only: valve frames
+BRIDGE_STATUS_NAME = "steertune/can_bridge"  # the bridge's DiagnosticStatus on /diagnostics

@@ -14,7 +14,10 @@ The bridge also sends zero current when the holder's newest command is older tha
 arrived for ``sensor_timeout``, on a non-finite command, and on shutdown. Nothing but zero goes
 out until a commander holds the arm. The safety parameters are read-only, except the two
 timeouts, which may only be tightened at run time. All timing is on the node clock, so
-``use_sim_time`` works.
+``use_sim_time`` works. Only the control-step latency reported on /diagnostics (from an angle
+frame's arrival to the valve frame answering it, `steertune_ros.canbus.latency`) is taken on
+the monotonic wall clock, for samples that arrive while a commander holds the arm: a
+measurement of the computer, nothing decides on it.
 
 A bus that fails (receive raises, e.g. the interface went down or bus-off; or ``SEND_FAILURES``
 sends in a row fail) is reported on /diagnostics as an ERROR with the cause; the bridge tries
@@ -28,6 +31,7 @@ from __future__ import annotations
 import collections
 import sys
 import threading
+import time
 
 import can
 import yaml
@@ -39,6 +43,7 @@ from std_msgs.msg import String
 
 from .base import SteertuneNode
 from ..canbus.bus import BoundedReceiver, bus_state_name, open_bus
+from ..canbus.latency import LatencyHistogram
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..canbus.supervisor import ValveSupervisor
 from .spin import spin_node
@@ -46,6 +51,7 @@ from .interfaces import (ANGLE_TOPIC, CLAIM, CONFIG_TOPIC, CONTROL_QOS, LATCHED_
                          NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RELEASE, VALVE_ARM_TOPIC,
                          VALVE_CMD_TOPIC, angle_message, config_message, diagnostics_message,
                          sec_to_stamp, status_message)
+from ..topics import BRIDGE_STATUS_NAME
 from .vehicle import declare_window, loosened, window_of
 
 __all__ = ["CanBridge", "SAFETY_EVENTS", "main"]
@@ -81,6 +87,8 @@ class CanBridge(SteertuneNode):
     def __init__(self, **kwargs):
         super().__init__("can_bridge", **kwargs)
         ro = dict(read_only=True)
+        self.declare_parameter("vehicle_name", "", ParameterDescriptor(
+            description="Name of the vehicle on this bus (recorded, shown in reports)", **ro))
         self.declare_parameter("interface", "socketcan", ParameterDescriptor(
             description="python-can interface: socketcan on the vehicle, virtual in tests", **ro))
         self.declare_parameter("channel", "can0", ParameterDescriptor(
@@ -130,6 +138,8 @@ class CanBridge(SteertuneNode):
         self._counts = self._supervisor.counts       # one set of counters for the node
         self._reported = collections.Counter()      # counts at the previous diagnostics
         self._last_counter = None
+        self._received = {}              # counter -> monotonic arrival of an armed sample
+        self._latency = LatencyHistogram()   # angle frame in -> the valve frame answering it
         self._last_angle = None          # (t, angle) of the newest published sample
         self._last_cmd = 0.0
         self._sent_zero_for_stale = False
@@ -252,11 +262,11 @@ class CanBridge(SteertuneNode):
     def _on_frame(self, msg: can.Message) -> None:
         """Handle one received frame (the bus reader's thread); count it when done."""
         try:
-            self._handle_frame(msg)
+            self._handle_frame(msg, time.perf_counter())
         finally:
             self._counts["rx_frames"] += 1
 
-    def _handle_frame(self, msg: can.Message) -> None:
+    def _handle_frame(self, msg: can.Message, received: float) -> None:
         if msg.is_error_frame:
             self._counts["error_frames"] += 1
             return
@@ -283,6 +293,8 @@ class CanBridge(SteertuneNode):
                                              sample.angle)
             if rate is not None:
                 self._last_counter = sample.counter
+                if self._supervisor.holder is not None:    # a control step, not an idle wait
+                    self._received[sample.counter] = received
                 self._last_angle = (t, sample.angle)
                 self._counts["angle_frames"] += 1
                 valve = self._last_cmd
@@ -344,6 +356,11 @@ class CanBridge(SteertuneNode):
         if decision.u != 0.0:
             self._sent_zero_for_stale = False
         self._send(decision.u, decision.counter)
+        if decision.counter is not None:
+            with self._lock:                  # the first answer to a sample is its latency
+                received = self._received.pop(decision.counter, None)
+                if received is not None:
+                    self._latency.add(time.perf_counter() - received)
 
     def _announce_arm_events(self) -> None:
         with self._lock:
@@ -451,8 +468,10 @@ class CanBridge(SteertuneNode):
         values = {"bus_state": self._bus_state, "last_command": f"{self._last_cmd:.4f}",
                   "armed_for": holder[1] if holder else ""}
         values.update({k: v for k, v in sorted(counts.items())})
+        with self._lock:
+            values.update(self._latency.diagnostic_values())
         self._diag_pub.publish(diagnostics_message(
-            self, status_message("steertune/can_bridge", level, message, values)))
+            self, status_message(BRIDGE_STATUS_NAME, level, message, values)))
 
     def close(self) -> None:
         """Send zero current and release the bus (idempotent)."""

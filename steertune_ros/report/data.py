@@ -3,7 +3,8 @@
 `load_report_data` reads a bag the recorder wrote (any run: tuned, validated, failed or
 interrupted) into a `ReportData`: the verdict, the tuner's summary and the validation result
 as recorded, every ramp and step as the experiments recorded them, the sweep as the controller
-published it, and the last diagnostics. The figures and the tests take their arrays from
+published it, the last diagnostics (with the CAN bridge's control-step latency histogram) and
+the vehicle the bridge was configured for. The figures and the tests take their arrays from
 here, so a report made later from the bag equals the one made at the end of the run.
 
 Model curves beside the measurements are the recorded identification evaluated, not a
@@ -21,6 +22,7 @@ import numpy as np
 
 from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import BagError
+from ..canbus import latency
 from ..core.deadband_id import DeadbandIdentificationError, apos_fitted
 from ..core.experiments import (ExperimentError, Segment, array_from_message,
                                 records_from_array)
@@ -31,8 +33,9 @@ from ..core.reference import SineSweep
 from ..replay.inspect_bag import last_message, phases
 from ..replay.recording import (EXPERIMENTS, TUNED_STATUSES, ReplayError, check_summary,
                                 check_validation)
-from ..topics import (CONTROLLER_OUTPUT_TOPIC, RAMP_DATA_TOPIC, STEP_DATA_TOPIC,
-                      TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC)
+from ..topics import (BRIDGE_CONFIG_TOPIC, BRIDGE_STATUS_NAME, CONTROLLER_OUTPUT_TOPIC,
+                      RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC,
+                      VALIDATION_TOPIC)
 
 __all__ = ["Verdict", "RampSeries", "StepSeries", "SweepSeries", "SearchSeries", "ReportData",
            "load_report_data"]
@@ -122,7 +125,8 @@ class SearchSeries:
 
 @dataclass(frozen=True)
 class ReportData:
-    """Everything a report shows, from one bag."""
+    """Everything a report shows, from one bag (`bridge`: the CAN bridge's parameters as
+    recorded; `latency`: its control-step latency histogram from the last diagnostics)."""
 
     path: str
     duration: float
@@ -136,6 +140,9 @@ class ReportData:
     diagnostics: dict
     search: Optional[SearchSeries] = None
     notes: tuple = ()
+    vehicle: str = ""
+    bridge: dict = field(default_factory=dict)
+    latency: Optional[latency.LatencyHistogram] = None
 
 
 def _records(reader: BagReader, topic: str, notes: list) -> list:
@@ -269,6 +276,47 @@ def _diagnostics(reader: BagReader) -> dict:
     return out
 
 
+def _bridge_parameters(reader: BagReader, notes: list) -> Optional[dict]:
+    """The CAN bridge's parameters as it recorded them (None if the bag has none)."""
+    _, msg = last_message(reader, BRIDGE_CONFIG_TOPIC)
+    if msg is None:
+        return None
+    try:
+        config = load_yaml(msg.data, BRIDGE_CONFIG_TOPIC)
+    except BagError as exc:
+        notes.append(str(exc))
+        return None
+    params = config.get("parameters") if isinstance(config, dict) else None
+    if not isinstance(params, dict):
+        notes.append(f"{BRIDGE_CONFIG_TOPIC}: not the bridge's configuration")
+        return None
+    return params
+
+
+def _vehicle(bridge: Optional[dict]) -> str:
+    """The bridge's ``vehicle_name``, else what bus it ran on."""
+    if bridge is None:
+        return "not recorded (no readable bridge configuration in the bag)"
+    name = bridge.get("vehicle_name")
+    if isinstance(name, str) and name.strip():
+        return name.strip()
+    return (f"unnamed (can_bridge vehicle_name not set), on {bridge.get('interface', '?')} "
+            f"channel {bridge.get('channel', '?')}")
+
+
+def _latency(diagnostics: dict, notes: list):
+    """The bridge's control-step latency histogram from its last diagnostics."""
+    text = (diagnostics.get(BRIDGE_STATUS_NAME) or {}).get(latency.HISTOGRAM_KEY)
+    if text is None:
+        return None
+    try:
+        histogram = latency.decode(text)
+    except ValueError as exc:
+        notes.append(f"control-step latency: not plotted ({exc})")
+        return None
+    return histogram if histogram.total else None
+
+
 def _verdict(summary, validation, run_phases, tuner_message, controlled: bool) -> Verdict:
     status = (summary or {}).get("status")
     if status not in TUNED_STATUSES:
@@ -322,10 +370,15 @@ def load_report_data(path, *, recover: bool = False) -> ReportData:
     tuner_message = str(tuner_status.message) if tuner_status is not None else ""
     ramps = _ramps(_records(reader, RAMP_DATA_TOPIC, notes), summary, notes)
     steps = _steps(_records(reader, STEP_DATA_TOPIC, notes), summary, notes)
+    diagnostics = _diagnostics(reader)
+    bridge = _bridge_parameters(reader, notes)
+    step_latency = _latency(diagnostics, notes)
+    search = _search(summary, notes)
     return ReportData(
         path=str(path), duration=reader.duration * 1e-9,
         verdict=_verdict(summary, validation, run_phases, tuner_message,
                          reader.message_counts.get(CONTROLLER_OUTPUT_TOPIC, 0) > 0),
         summary=summary, validation=validation, phases=run_phases, ramps=ramps, steps=steps,
-        sweep=_sweep(reader, validation, t_validation), diagnostics=_diagnostics(reader),
-        search=_search(summary, notes), notes=tuple(notes))
+        sweep=_sweep(reader, validation, t_validation), diagnostics=diagnostics,
+        search=search, vehicle=_vehicle(bridge), bridge=bridge or {}, latency=step_latency,
+        notes=tuple(notes))

@@ -4,8 +4,9 @@ Sections, in order: verdict and next steps; what was identified and chosen; the 
 (thesis Figure 3.5: angle against valve command, the A-pos model, the half-widths); the steps
 (Figure 3.10: response and fitted model, residuals below); the validation sweep (Figure 3.12:
 reference and angle, tracking error, valve command against its limits, the controller
-output's spectrum with the HFR cut); the tuning search; the run's health (CAN counters and
-faults from /diagnostics). A figure whose data the bag lacks is replaced by a line saying so.
+output's spectrum with the HFR cut); the tuning search; the run's health (the CAN bridge's
+control-step latency histogram, CAN counters and faults from /diagnostics). A figure whose
+data the bag lacks is replaced by a line saying so.
 Every array comes from `data.load_report_data`.
 """
 
@@ -25,6 +26,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .. import __version__  # noqa: E402
+from ..canbus.latency import HISTOGRAM_KEY  # noqa: E402
 from ..core.metrics import (HFR_MAX, NRMSE_MAX, SATURATED, SATURATION_MAX,  # noqa: E402
                              hfr_cutoff)
 from .data import ReportData  # noqa: E402
@@ -35,7 +37,7 @@ __all__ = ["FIGURES", "SECTIONS", "COMPARED", "figures", "render_html", "write_p
 SECTIONS = ("verdict", "identified", "ramp", "steps", "validation", "search", "health")
 """HTML ids of the report's sections, in order."""
 
-FIGURES = ("ramp", "steps", "validation", "search")
+FIGURES = ("ramp", "steps", "validation", "search", "latency")
 """Figures a report can hold, by name (PNG file stem with ``--format png``)."""
 
 _DPI = 90
@@ -193,8 +195,38 @@ def _search_figure(data: ReportData):
     return fig
 
 
+def _latency_figure(data: ReportData):
+    hist = data.latency
+    if hist is None:
+        return None
+    edges = np.asarray(hist.edges_ms)
+    lower = np.concatenate(([edges[0] / 1.5], edges))
+    upper = np.concatenate((edges, [max(hist.max_ms, 1.5 * edges[-1])]))
+    counts = np.asarray(hist.counts, dtype=float)
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    ax.bar(lower, counts, width=upper - lower, align="edge", color="C0", edgecolor="k", lw=0.4)
+    ax.set_xscale("log")
+    ax.set_yscale("symlog", linthresh=1.0)
+    for q, style in ((0.5, "--"), (0.99, "-.")):
+        bound = hist.quantile_bound(q)
+        ax.axvline(bound, color="C1", ls=style, lw=1, label=f"p{100 * q:g} <= {bound:.3g} ms")
+    ax.axvline(hist.max_ms, color="C3", lw=1, label=f"max {hist.max_ms:.3g} ms")
+    timeout = data.bridge.get("cmd_timeout")
+    if isinstance(timeout, float) and math.isfinite(timeout):
+        ax.axvline(1e3 * timeout, color="k", ls=":", lw=1,
+                   label=f"cmd_timeout {1e3 * timeout:g} ms (zero current after)")
+    ax.set_xlabel("angle frame in -> valve frame out [ms]")
+    ax.set_ylabel("control steps")
+    ax.set_title("control-step latency through the bridge and the commander (experiments, "
+                 f"controller): {hist.total} armed steps", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.16, top=0.9)
+    return fig
+
+
 _BUILDERS = {"ramp": _ramp_figure, "steps": _step_figure, "validation": _validation_figure,
-             "search": _search_figure}
+             "search": _search_figure, "latency": _latency_figure}
 
 
 def _png(fig) -> bytes:
@@ -284,12 +316,14 @@ def _search_html(data: ReportData, pngs: dict) -> str:
             "perturbed copies.</p>" + image)
 
 
-def _health_html(data: ReportData) -> str:
+def _health_html(data: ReportData, pngs: dict) -> str:
     if not data.diagnostics:
         return "<p>The bag holds no /diagnostics.</p>"
-    parts = []
+    parts = [_img(pngs, "latency") if "latency" in pngs else
+             "<p>No control-step latency in this bag's diagnostics.</p>"]
     for name, values in sorted(data.diagnostics.items()):
-        parts.append(f"<h3>{html.escape(name)}</h3>" + _table(sorted(values.items())))
+        shown = sorted((k, v) for k, v in values.items() if k != HISTOGRAM_KEY)  # plotted
+        parts.append(f"<h3>{html.escape(name)}</h3>" + _table(shown))
     return "".join(parts)
 
 
@@ -332,7 +366,8 @@ def render_html(data: ReportData, pngs: dict | None = None) -> str:
 <section id="verdict"><h2>Verdict</h2>
 <p class="verdict" style="color:{colour}">{html.escape(v.text)}</p>
 {f'<p>{html.escape(v.reason)}</p>' if v.reason else ''}
-{_table([("bag", data.path), ("recorded", f"{data.duration:.1f} s"),
+{_table([("vehicle", data.vehicle), ("bag", data.path),
+         ("recorded", f"{data.duration:.1f} s"),
          ("package", f"steertune_ros {__version__}"), ("report made", made), *phases_rows])}
 <h3>Next steps</h3><pre>{html.escape(chr(10).join(_next_steps(data)))}</pre>
 {f'<h3>Notes</h3><ul>{notes}</ul>' if notes else ''}</section>
@@ -344,7 +379,7 @@ def render_html(data: ReportData, pngs: dict | None = None) -> str:
 <section id="validation"><h2>Validation sweep (thesis Figure 3.12)</h2>
 {img("validation", "validation sweep")}</section>
 <section id="search"><h2>Tuning search</h2>{_search_html(data, pngs)}</section>
-<section id="health"><h2>Health (last /diagnostics)</h2>{_health_html(data)}</section>
+<section id="health"><h2>Health (last /diagnostics)</h2>{_health_html(data, pngs)}</section>
 """
     return _page("steertune_ros run report", body)
 

@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from mcap_ros2._dynamic import serialize_dynamic
 
-from steertune_ros.bag.msgdefs import message_definition
+from steertune_ros.bag.msgdefs import encode_message
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.bag.writer import BagWriter
+from steertune_ros.canbus.latency import HISTOGRAM_KEY, LatencyHistogram
 from steertune_ros.core.experiments import Segment, array_from_message, records_from_array
 from steertune_ros.core.plant import PlantConfig
 from steertune_ros.core.tuning_rule import thesis_rule
@@ -31,6 +31,7 @@ from steertune_ros.replay.inspect_bag import main as inspect_main
 from steertune_ros.report.data import _search, load_report_data
 from steertune_ros.report.render import (FIGURES, SECTIONS, compared_values, figures,
                                          render_html)
+from steertune_ros.topics import BRIDGE_STATUS_NAME
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 GOLDEN = sorted(p for p in DATA.iterdir() if (p / "metadata.yaml").is_file())
@@ -240,9 +241,49 @@ def test_search_figure_from_the_recorded_search_and_a_malformed_one_is_a_note():
 
 
 def _string_cdr(text: str) -> bytes:
-    encode = serialize_dynamic("std_msgs/msg/String",
-                               message_definition("std_msgs/msg/String"))["std_msgs/msg/String"]
-    return encode({"data": text})
+    return encode_message("std_msgs/msg/String", {"data": text})
+
+
+def _bridge_bag(path, vehicle_name: str, histogram: str):
+    """A bag holding only what the bridge records: its configuration and one /diagnostics."""
+    status = {"level": 0, "name": BRIDGE_STATUS_NAME, "message": "ok", "hardware_id": "",
+              "values": [{"key": "valve_frames", "value": "12"},
+                         {"key": HISTOGRAM_KEY, "value": histogram}]}
+    with BagWriter(path) as w:
+        w.add_topic("/can_bridge/config", "std_msgs/msg/String")
+        w.add_topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
+        w.write("/can_bridge/config", _string_cdr(yaml.safe_dump(
+            {"node": "can_bridge", "parameters": {"vehicle_name": vehicle_name,
+                                                  "interface": "socketcan", "channel": "can0",
+                                                  "cmd_timeout": 0.1}})), 10**9)
+        w.write("/diagnostics", encode_message("diagnostic_msgs/msg/DiagnosticArray", {
+            "header": {"stamp": {"sec": 2, "nanosec": 0}, "frame_id": ""},
+            "status": [status]}), 2 * 10**9)
+    return path
+
+
+def test_health_section_plots_the_recorded_latency_and_names_the_vehicle(tmp_path):
+    hist = LatencyHistogram()
+    for ms in (0.8, 1.2, 1.3, 2.5, 2.6, 2.7, 40.0, 3000.0):
+        hist.add(ms * 1e-3)
+    data, pngs, page = report(_bridge_bag(tmp_path / "b", "loader 7", hist.encode()))
+    assert data.vehicle == "loader 7" and data.notes == ()
+    assert data.latency.counts == hist.counts and data.latency.edges_ms == hist.edges_ms
+    parsed = parse(page)
+    assert parsed.images["latency"] == pngs["latency"] and pngs["latency"].startswith(PNG)
+    text = " ".join(parsed.text)
+    assert "loader 7" in text and "valve_frames" in text
+    assert hist.encode() not in text                  # plotted, not printed
+    unnamed, _, _ = report(_bridge_bag(tmp_path / "u", "", hist.encode()))
+    assert unnamed.vehicle.startswith("unnamed") and "socketcan channel can0" in unnamed.vehicle
+
+
+def test_a_malformed_recorded_latency_histogram_is_a_note_not_a_figure(tmp_path):
+    data, pngs, page = report(_bridge_bag(tmp_path / "m", "x", "0.1:3 0.2:x inf:0 max:1"))
+    assert data.latency is None and "latency" not in pngs
+    assert data.notes == ("control-step latency: not plotted (the latency histogram holds a "
+                          "field that is not a number)",)
+    assert "No control-step latency in this bag" in " ".join(parse(page).text)
 
 
 @pytest.mark.parametrize("validation, expected", [

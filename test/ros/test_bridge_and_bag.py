@@ -19,11 +19,13 @@ import can
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 
 from steertune_ros.bag.msgdefs import message_definition
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.canbus.bus import open_bus
+from steertune_ros.canbus.latency import HISTOGRAM_KEY, decode
 from steertune_ros.canbus.protocol import SteeringProtocol
 from steertune_ros.nodes.can_bridge import CanBridge
 from steertune_ros.canbus.supervisor import PERIOD_MIN_FRAMES, TRUST_AFTER
@@ -31,6 +33,7 @@ from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CLAIM, CONTROL_QOS, JOI
                                             VALVE_CMD_TOPIC, valve_arm_message,
                                             valve_command_message)
 from steertune_ros.nodes.recorder import CAN_RX_TOPIC, CAN_TX_TOPIC, Recorder
+from steertune_ros.topics import BRIDGE_STATUS_NAME
 
 V_MAX_MA = 550.0
 # Watchdog limits far above any scheduling hiccup: these tests never rely on wall-clock timing.
@@ -243,6 +246,48 @@ def test_bridge_angle_frames_commands_faults_and_close(ros, can_channel):
         assert (valve.current_ma, valve.enable) == (0.0, False)
         assert valve.counter == PROTOCOL.decode_angle(sentinel).counter
         assert bridge.counts()["valve_frames"] == sent + 1
+    finally:
+        rig.close()
+
+
+def test_bridge_reports_the_latency_of_each_answered_sample_on_diagnostics(ros, can_channel):
+    """Each sample that arrives armed and is answered adds one latency (frame handled ->
+    valve frame sent) to the histogram on /diagnostics, at most the test's own send-to-receive
+    time; a second command for the same sample adds none, nor does the answer to a sample that
+    arrived before anyone held the arm (an idle wait, not a control step)."""
+    rig = Rig(ros, can_channel)
+    statuses = []
+    rig.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: statuses.extend(
+        s for s in m.status if s.name == BRIDGE_STATUS_NAME), 10)
+    try:
+        for _ in range(PERIOD_MIN_FRAMES + 1):
+            rig.send_angle(0.1)
+            rig.wait_angles(len(rig.angles) + 1)
+        rig.claim()
+        rig.ros.wait_for(lambda: rig.bridge.supervisor.holder is not None, "the arm")
+        rig.command(0.1)                            # answers the sample from before the claim
+        rig.recv_valve()
+        round_trips = []
+        for i in range(20):
+            n = len(rig.angles)
+            t0 = time.perf_counter()
+            rig.send_angle(0.1)
+            rig.wait_angles(n + 1)
+            rig.command(0.1)
+            rig.recv_valve()
+            round_trips.append(time.perf_counter() - t0)
+            if i == 0:                              # answered again: not a second latency
+                rig.command(0.2)
+                rig.recv_valve()
+
+        def reported():
+            values = {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
+            return values if values.get("latency_samples") == "20" else None
+
+        values = rig.ros.wait_for(reported, "the 20 latencies on /diagnostics")
+        hist = decode(values[HISTOGRAM_KEY])
+        assert hist.total == 20 and 0.0 < hist.max_ms <= 1e3 * max(round_trips)
+        assert float(values["latency_max_ms"]) == pytest.approx(hist.max_ms, rel=1e-3)
     finally:
         rig.close()
 
