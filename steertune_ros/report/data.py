@@ -141,6 +141,7 @@ class ReportData:
     search: Optional[SearchSeries] = None
     notes: tuple = ()
     vehicle: str = ""
+    start: float = 0.0            # the first message's log time [s on the recording clock]
     bridge: dict = field(default_factory=dict)
     latency: Optional[latency.LatencyHistogram] = None
 
@@ -380,5 +381,6 @@ def load_report_data(path, *, recover: bool = False) -> ReportData:
                          reader.message_counts.get(CONTROLLER_OUTPUT_TOPIC, 0) > 0),
         summary=summary, validation=validation, phases=run_phases, ramps=ramps, steps=steps,
         sweep=_sweep(reader, validation, t_validation), diagnostics=diagnostics,
-        search=search, vehicle=_vehicle(bridge), bridge=bridge or {}, latency=step_latency,
+        search=search, vehicle=_vehicle(bridge), start=(reader.start_ns or 0) * 1e-9,
+        bridge=bridge or {}, latency=step_latency,
         notes=tuple(notes))

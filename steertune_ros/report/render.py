@@ -342,6 +342,17 @@ def _img(pngs: dict, name: str) -> str:
     return f'<img alt="{name}" src="data:image/png;base64,{b64}">'
 
 
+SIMULATED_EPOCH_BEFORE = 946684800.0   # 2000-01-01: earlier log times are simulated time
+
+
+def _recorded(data: ReportData) -> str:
+    """When and how long the bag recorded (a simulated clock starts near zero)."""
+    if data.start < SIMULATED_EPOCH_BEFORE:
+        return f"{data.duration:.1f} s of simulated time from t = {data.start:.1f} s"
+    start = datetime.datetime.fromtimestamp(data.start, datetime.timezone.utc)
+    return f"{data.duration:.1f} s from {start:%Y-%m-%d %H:%M:%S} UTC"
+
+
 def render_html(data: ReportData, pngs: dict | None = None) -> str:
     """The report of `data` as one HTML document (figures embedded, no network)."""
     pngs = figures(data) if pngs is None else pngs
@@ -366,8 +377,7 @@ def render_html(data: ReportData, pngs: dict | None = None) -> str:
 <section id="verdict"><h2>Verdict</h2>
 <p class="verdict" style="color:{colour}">{html.escape(v.text)}</p>
 {f'<p>{html.escape(v.reason)}</p>' if v.reason else ''}
-{_table([("vehicle", data.vehicle), ("bag", data.path),
-         ("recorded", f"{data.duration:.1f} s"),
+{_table([("vehicle", data.vehicle), ("bag", data.path), ("recorded", _recorded(data)),
          ("package", f"steertune_ros {__version__}"), ("report made", made), *phases_rows])}
 <h3>Next steps</h3><pre>{html.escape(chr(10).join(_next_steps(data)))}</pre>
 {f'<h3>Notes</h3><ul>{notes}</ul>' if notes else ''}</section>
@@ -478,6 +488,8 @@ def render_comparison(datas: list) -> str:
         return f"<tr><th>{html.escape(name)}</th>{''.join(f'<td>{c}</td>' for c in cells)}</tr>"
 
     rows = [row("bag", [html.escape(d.path) for d, _ in runs]),
+            row("vehicle", [html.escape(d.vehicle) for d, _ in runs]),
+            row("recorded", [html.escape(_recorded(d)) for d, _ in runs]),
             row("verdict", [html.escape(d.verdict.text) for d, _ in runs])]
     for _, _, label in COMPARED:
         rows.append(row(label, [html.escape(_fmt(v[label])) for _, v in runs]))

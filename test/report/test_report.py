@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import dataclasses
+import html
 import html.parser
 import math
 import shutil
@@ -93,13 +94,19 @@ def test_golden_bag_report_has_every_section_and_figure(bag):
     parsed = parse(page)
     assert parsed.sections == list(SECTIONS)
     summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())["tuning"]
-    # no validation sweep in a golden bag; the search's figure where its tuner recorded it
-    recorded = {"ramp", "steps"} | ({"search"} if "landscape" in summary["search"] else set())
+    # no validation sweep in a golden bag; the search's figure where its tuner recorded it;
+    # the control steps of the experiments' latency from the bridge's diagnostics
+    recorded = {"ramp", "steps", "latency"} | (
+        {"search"} if "landscape" in summary["search"] else set())
     assert set(pngs) == recorded
     for name in recorded:
         assert parsed.images[name] == pngs[name] and pngs[name].startswith(PNG)
         assert len(pngs[name]) > 10_000
     text = " ".join(parsed.text)
+    config = bag.name.replace("golden_", "sim_").replace("sim_delay", "sim_vehicle")
+    assert data.vehicle == f"simulated ({config}.yaml, seed 7)" and data.vehicle in text
+    bridge = data.diagnostics[BRIDGE_STATUS_NAME]
+    assert data.latency.total == int(bridge["latency_samples"]) > 1000
     assert data.verdict.kind == "tuned" and "tuned, no validation sweep" in text
     assert "No validation sweep in this bag." in text
     assert f"{summary['plant']['K']:.4g}" in text and f"{summary['deadband']['d_pos']:.4g}" in text
@@ -186,8 +193,8 @@ def test_inspect_report_writes_html_and_pngs(tmp_path, capsys):
     assert parse(out.read_text()).sections == list(SECTIONS)
     assert out.stat().st_mode & 0o777 == 0o644
     assert inspect_main([str(bag), "--report", "--format", "png", "-o", str(tmp_path / "f")]) == 0
-    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == ["ramp.png", "search.png",
-                                                                   "steps.png"]
+    assert sorted(p.name for p in (tmp_path / "f").iterdir()) == [
+        "latency.png", "ramp.png", "search.png", "steps.png"]
 
 
 def test_inspect_report_errors_are_one_line(tmp_path, capsys):
@@ -213,6 +220,7 @@ def test_compare_sets_the_runs_side_by_side(tmp_path, capsys):
         assert values["start half-width - [V_max]"] == tuning["deadband"]["d_neg"]
         assert values["validation NRMSE"] is None            # no sweep in a golden bag
         assert f"{tuning['plant']['tau']:.4g}" in page
+        assert html.escape(load_report_data(bag).vehicle) in page
     with pytest.raises(SystemExit) as usage:                    # several bags need --compare
         inspect_main([str(GOLDEN[0]), str(GOLDEN[1])])
     assert usage.value.code == 64
@@ -244,8 +252,9 @@ def _string_cdr(text: str) -> bytes:
     return encode_message("std_msgs/msg/String", {"data": text})
 
 
-def _bridge_bag(path, vehicle_name: str, histogram: str):
-    """A bag holding only what the bridge records: its configuration and one /diagnostics."""
+def _bridge_bag(path, vehicle_name: str, histogram: str, t0_ns: int = 10**9):
+    """A bag holding only what the bridge records: its configuration and one /diagnostics,
+    from log time `t0_ns` on."""
     status = {"level": 0, "name": BRIDGE_STATUS_NAME, "message": "ok", "hardware_id": "",
               "values": [{"key": "valve_frames", "value": "12"},
                          {"key": HISTOGRAM_KEY, "value": histogram}]}
@@ -255,10 +264,10 @@ def _bridge_bag(path, vehicle_name: str, histogram: str):
         w.write("/can_bridge/config", _string_cdr(yaml.safe_dump(
             {"node": "can_bridge", "parameters": {"vehicle_name": vehicle_name,
                                                   "interface": "socketcan", "channel": "can0",
-                                                  "cmd_timeout": 0.1}})), 10**9)
+                                                  "cmd_timeout": 0.1}})), t0_ns)
         w.write("/diagnostics", encode_message("diagnostic_msgs/msg/DiagnosticArray", {
             "header": {"stamp": {"sec": 2, "nanosec": 0}, "frame_id": ""},
-            "status": [status]}), 2 * 10**9)
+            "status": [status]}), t0_ns + 10**9)
     return path
 
 
@@ -273,9 +282,12 @@ def test_health_section_plots_the_recorded_latency_and_names_the_vehicle(tmp_pat
     assert parsed.images["latency"] == pngs["latency"] and pngs["latency"].startswith(PNG)
     text = " ".join(parsed.text)
     assert "loader 7" in text and "valve_frames" in text
+    assert "1.0 s of simulated time from t = 1.0 s" in text
     assert hist.encode() not in text                  # plotted, not printed
-    unnamed, _, _ = report(_bridge_bag(tmp_path / "u", "", hist.encode()))
+    unnamed, _, page = report(_bridge_bag(tmp_path / "u", "", hist.encode(),
+                                          t0_ns=1_797_552_000 * 10**9))
     assert unnamed.vehicle.startswith("unnamed") and "socketcan channel can0" in unnamed.vehicle
+    assert "1.0 s from 2026-12-18 00:00:00 UTC" in " ".join(parse(page).text)
 
 
 def test_a_malformed_recorded_latency_histogram_is_a_note_not_a_figure(tmp_path):

@@ -137,14 +137,18 @@ def test_bag_holds_the_run(tmp_path_factory):
 def test_the_run_leaves_its_report(tmp_path_factory):
     """report.html beside the bag, from the bag alone: the sweep the controller scored."""
     from steertune_ros.report.data import load_report_data
-    from steertune_ros.report.render import SECTIONS
+    from steertune_ros.report.render import FIGURES, SECTIONS
     result, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
     assert result.report and Path(result.report) == Path(result.bag) / "report.html"
     page = Path(result.report).read_text()
     for section in SECTIONS:
         assert f'<section id="{section}">' in page
-    assert page.count('src="data:image/png;base64,') == 4     # ramp, steps, sweep, search
+    # ramp, steps, sweep, search, latency
+    assert page.count('src="data:image/png;base64,') == len(FIGURES) == 5
     data = load_report_data(result.bag)
+    # every armed control step of the experiments and the 200 s sweep, in the bridge's histogram
+    assert data.latency.total > result.validation["samples"]
+    assert data.vehicle == "simulated (sim_fast.yaml, seed 0)"
     assert data.verdict.kind == ("validated" if result.validated else "not_validated")
     assert data.sweep.t.size == result.validation["samples"]
     assert data.sweep.t[-1] == pytest.approx(200.0, abs=0.05)
