@@ -30,6 +30,7 @@ setup(
             'controller = steertune_ros.nodes.controller:main',
             'recorder = steertune_ros.nodes.recorder:main',
             'sim_vehicle = steertune_ros.nodes.sim_vehicle:main',
+            'sim_bus = steertune_ros.canbus.sim_bus:main',
             'autotune = steertune_ros.autotune:main',
             'replay = steertune_ros.replay.replay:main',
             'inspect = steertune_ros.replay.inspect_bag:main',

@@ -103,6 +103,10 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--no-sim", action="store_true",
                         help="do not start the built-in simulated vehicle on a virtual bus "
                              "(something else simulates the vehicle on the channel)")
+    parser.add_argument("--sim-time", action="store_true",
+                        help="the vehicle is simulated by a sim_vehicle process of its own (on a "
+                             "sim_bus, autostart false): run on its simulated time and start it "
+                             "once every node is discovered (implies --no-sim; needs --yes)")
     parser.add_argument("--vehicle-config", default="",
                         help="YAML of the simulated vehicle (default config/sim_vehicle.yaml)")
     parser.add_argument("--seed", type=int, default=0, help="noise seed of the simulation")
@@ -156,6 +160,7 @@ class _Monitor(Node):
             "step_start": self.create_client(Trigger, "/step_experiment/start"),
             "step_abort": self.create_client(Trigger, "/step_experiment/abort"),
             "arm": self.create_client(SetBool, "/controller/arm"),
+            "sim_start": self.create_client(Trigger, "/sim_vehicle/start"),
         }
         self.params = {n: AsyncParameterClient(self, n) for n in ("step_experiment",
                                                                   "controller")}
@@ -180,7 +185,9 @@ class Autotune:
 
     def __init__(self, args: argparse.Namespace, ros_args=None):
         self.args = args
-        self.simulated = args.interface == "virtual" and not args.no_sim
+        # the built-in simulated vehicle; --sim-time: one in a process of its own
+        self.simulated = args.interface == "virtual" and not (args.no_sim or args.sim_time)
+        self.sim_time = self.simulated or args.sim_time
         self.channel = args.channel or (f"steertune_{uuid.uuid4().hex[:8]}"
                                         if args.interface == "virtual" else "can0")
         # the thesis pipeline is the rule alone; the delay-aware rule comes with the search
@@ -208,7 +215,7 @@ class Autotune:
     # ----------------------------------------------------------------------------- set-up
     def _node(self, cls, *extra, **kw):
         """Build a node of the stack in this run's context (simulated time if simulated)."""
-        overrides = [Parameter("use_sim_time", value=self.simulated), *extra]
+        overrides = [Parameter("use_sim_time", value=self.sim_time), *extra]
         node = cls(context=self.context, parameter_overrides=overrides, **kw)
         self.nodes.append(node)
         return node
@@ -242,7 +249,7 @@ class Autotune:
         # three nodes that take every angle sample share one executor: one wake per sample.
         # The bridge keeps an executor of its own: a recorder flush (fsync) must not delay a
         # valve command.
-        sim_time = ("use_sim_time", self.simulated)
+        sim_time = ("use_sim_time", self.sim_time)
         self.params_file = str(Path(a.output_dir) / self.bag_name / "controller.yaml")
         self.node_process = NodeProcess(self.init_args, [
             [(RampExperimentNode, [sim_time]), (StepExperimentNode, [sim_time]),
@@ -272,6 +279,9 @@ class Autotune:
         self._say_safety()
         if self.sim is not None:
             self.sim.start_background()
+        elif self.args.sim_time:
+            response = self._call("sim_start", Trigger.Request(), 30.0)
+            self._say(f"simulated vehicle: {response.message}")
 
     def _say_safety(self) -> None:
         """The bridge's safety parameters in effect, before anything can move."""
@@ -336,7 +346,7 @@ class Autotune:
     def _call(self, name: str, request, timeout=10.0):
         client = self.monitor.clients_[name]
         if not client.wait_for_service(timeout_sec=timeout):
-            raise AutotuneError(f"service for {name} not available")
+            raise AutotuneError(f"service {client.srv_name} not available")
         future = client.call_async(request)
         self._wait(name, future.done, timeout)
         return future.result()

@@ -8,6 +8,11 @@ and as fast as the nodes answer. While nobody commands the valve, simulated time
 
 ``lockstep_timeout > 0`` lets time advance without an answer after that much wall time, holding
 the last current like a real valve amplifier would; fault-injection tests use it.
+
+Run as a process of its own (``sim_vehicle`` on ``interface: remote`` of a `sim_bus`), it
+starts on ``autostart`` or when ``~/start`` (std_srvs/Trigger) is called: autotune calls it once
+every node it runs has been discovered, so that every node hears the first sample, as in one
+process.
 """
 
 from __future__ import annotations
@@ -17,12 +22,13 @@ import threading
 import time
 from pathlib import Path
 
-import can
 import yaml
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 
 from .base import SteertuneNode
+from ..cli import one_line
 from ..canbus.bus import open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..core.plant import PlantConfig, PlantError, SteeringPlant
@@ -100,6 +106,8 @@ class SimVehicle(SteertuneNode):
             integer_range=[IntegerRange(from_value=1, to_value=1000)]))
         self.declare_parameter("start_time", 1.0, ParameterDescriptor(
             description="Simulated time of the first sample [s]", **ro))
+        self.declare_parameter("autostart", True, ParameterDescriptor(
+            description="Start simulating once spinning (false: on a call of ~/start)", **ro))
         p = self.get_parameter
         if plant_config is None:
             path = p("vehicle_config").value
@@ -125,6 +133,8 @@ class SimVehicle(SteertuneNode):
         self._bus = open_bus(p("interface").value, p("channel").value,
                              preserve_timestamps=p("interface").value == "virtual")
         self._thread = None
+        self._autostart = bool(p("autostart").value)
+        self.create_service(Trigger, "~/start", self._on_start)
         self.built()
 
     @property
@@ -138,12 +148,35 @@ class SimVehicle(SteertuneNode):
         return self._current
 
     def start_background(self) -> None:
-        """Run the simulation loop in a background thread."""
+        """Run the simulation loop in a background thread (once; later calls do nothing)."""
+        if self._thread is not None:
+            return
         self._thread = threading.Thread(target=self.run, name="sim_vehicle", daemon=True)
         self._thread.start()
 
+    def on_spin(self) -> None:
+        """Called by `spin_node` before it spins: start where ``autostart`` says so."""
+        if self._autostart:
+            self.start_background()
+
+    def _on_start(self, request, response):
+        running = self._thread is not None
+        self.start_background()
+        response.success = True
+        response.message = "already running" if running else f"started at t = {self._t:g} s"
+        return response
+
     def run(self) -> None:
-        """Simulation loop until `stop` is called."""
+        """Simulation loop until `stop` is called, or the bus fails (one ERROR line; the
+        simulated vehicle stands still: nothing moves it without a bus)."""
+        try:
+            self._simulate()
+        except Exception as exc:  # noqa: BLE001 - any bus library's failure ends the loop
+            if not self._stop.is_set():
+                self.get_logger().error(f"simulation stopped at t = {self._t:g} s: the CAN "
+                                        f"bus failed: {type(exc).__name__}: {one_line(exc)}")
+
+    def _simulate(self) -> None:
         angle = self.plant.measure()
         while not self._stop.is_set():
             counter = self._k % 256
@@ -192,7 +225,7 @@ class SimVehicle(SteertuneNode):
             self._thread.join(timeout=10.0)
         try:
             self._bus.shutdown()
-        except can.CanError:
+        except Exception:  # noqa: BLE001 - a bus already gone (its server ended) is released
             pass
 
     def teardown(self) -> None:

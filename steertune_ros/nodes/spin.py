@@ -85,9 +85,9 @@ def spin_node(factory, args=None) -> int:
     status = OK
     try:
         node = factory()
-        start = getattr(node, "start_background", None)
-        if start is not None:
-            start()
+        on_spin = getattr(node, "on_spin", None)     # e.g. the simulated vehicle's loop
+        if on_spin is not None:
+            on_spin()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
