@@ -295,6 +295,8 @@ class CanBridge(SteertuneNode):
                 self._last_counter = sample.counter
                 if self._supervisor.holder is not None:    # a control step, not an idle wait
                     self._received[sample.counter] = received
+                else:                                      # an older sample's, never answered
+                    self._received.pop(sample.counter, None)
                 self._last_angle = (t, sample.angle)
                 self._counts["angle_frames"] += 1
                 valve = self._last_cmd

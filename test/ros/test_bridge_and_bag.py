@@ -30,7 +30,7 @@ from steertune_ros.canbus.protocol import SteeringProtocol
 from steertune_ros.nodes.can_bridge import CanBridge
 from steertune_ros.canbus.supervisor import PERIOD_MIN_FRAMES, TRUST_AFTER
 from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CLAIM, CONTROL_QOS, JOINT_NAME,
-                                            VALVE_CMD_TOPIC, valve_arm_message,
+                                            RELEASE, VALVE_CMD_TOPIC, valve_arm_message,
                                             valve_command_message)
 from steertune_ros.nodes.recorder import CAN_RX_TOPIC, CAN_TX_TOPIC, Recorder
 from steertune_ros.topics import BRIDGE_STATUS_NAME
@@ -288,6 +288,26 @@ def test_bridge_reports_the_latency_of_each_answered_sample_on_diagnostics(ros, 
         hist = decode(values[HISTOGRAM_KEY])
         assert hist.total == 20 and 0.0 < hist.max_ms <= 1e3 * max(round_trips)
         assert float(values["latency_max_ms"]) == pytest.approx(hist.max_ms, rel=1e-3)
+
+        # An armed sample left unanswered, the arm released, and its counter back 256 frames
+        # later with nobody armed: answering that one after a new claim is no latency.
+        n = len(rig.angles)
+        rig.send_angle(0.1)
+        rig.wait_angles(n + 1)
+        rig.cmd_pub.publish(valve_arm_message(rig.angles[-1].header.stamp, RELEASE,
+                                              rig.node.get_fully_qualified_name()))
+        rig.ros.wait_for(lambda: rig.bridge.supervisor.holder is None, "the release")
+        frames = rig.bridge.counts()["angle_frames"]
+        for burst in range(1, 33):                # 8 at a time: the receive queue is bounded
+            for _ in range(8):
+                rig.send_angle(0.1)
+            rig.ros.wait_for(lambda: rig.bridge.counts()["angle_frames"] == frames + 8 * burst,
+                             "the burst's angle frames")
+        rig.claim()
+        rig.ros.wait_for(lambda: rig.bridge.supervisor.holder is not None, "the arm again")
+        rig.command(0.1)
+        rig.recv_valve()
+        assert rig.bridge._latency.total == 20
     finally:
         rig.close()
 
