@@ -28,7 +28,7 @@ PACKAGE = "steertune_ros"
 PACKAGE_PATHS = ("package.xml", "setup.py", "setup.cfg", "resource", "steertune_ros", "config",
                  "launch")
 EXECUTABLES = {"can_bridge", "ramp_experiment", "step_experiment", "tuner", "controller",
-               "recorder", "sim_vehicle", "autotune", "replay", "inspect"}
+               "recorder", "sim_vehicle", "sim_bus", "autotune", "replay", "inspect"}
 PY = f"python{sys.version_info.major}.{sys.version_info.minor}"
 
 
