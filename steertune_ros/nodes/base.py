@@ -1,4 +1,5 @@
-"""What every node of the package shares: numbers as a user writes them, and a safe teardown.
+"""What every node of the package shares: numbers as a user writes them, the descriptor of a
+bounded double parameter, and a safe teardown.
 
 * A double parameter takes an integer (``omega_cl: 2`` in a params file, ``ros2 param set
   /controller omega_cl 2``): rclpy would refuse both, a params file with a traceback while the
@@ -10,10 +11,19 @@
 
 from __future__ import annotations
 
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-__all__ = ["SteertuneNode"]
+__all__ = ["SteertuneNode", "float_descriptor"]
+
+
+def float_descriptor(description: str, lo: float, hi: float, *,
+                     read_only: bool = False) -> ParameterDescriptor:
+    """The descriptor of a double parameter in [lo, hi] (rclpy refuses values outside)."""
+    return ParameterDescriptor(description=description, read_only=read_only,
+                               floating_point_range=[FloatingPointRange(from_value=lo,
+                                                                        to_value=hi)])
 
 
 def _as_double(param: Parameter, expected) -> Parameter:

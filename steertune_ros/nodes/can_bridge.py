@@ -36,12 +36,12 @@ import time
 import can
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from .base import SteertuneNode
+from .base import SteertuneNode, float_descriptor
 from ..canbus.bus import BoundedReceiver, bus_state_name, open_bus
 from ..canbus.latency import LatencyHistogram
 from ..canbus.protocol import ProtocolError, SteeringProtocol
@@ -70,11 +70,6 @@ SAFETY_EVENTS = (
 )
 
 
-def _float_param(description, lo, hi, step=0.0):
-    return ParameterDescriptor(description=description, floating_point_range=[
-        FloatingPointRange(from_value=lo, to_value=hi, step=step)])
-
-
 def _source(info) -> bytes:
     """The identity of a command's writer: its DDS publisher GID (empty if rmw gives none)."""
     gid = (info or {}).get("publisher_gid") or {}
@@ -99,20 +94,18 @@ class CanBridge(SteertuneNode):
             integer_range=[IntegerRange(from_value=0, to_value=8_000_000)], **ro))
         self.declare_parameter("dbc_file", "", ParameterDescriptor(
             description="DBC file with the frame layout ('' = the package's steering.dbc)", **ro))
-        self.declare_parameter("v_max_ma", 550.0, ParameterDescriptor(
-            description="Valve current at a normalised command of 1 [mA]",
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3000.0)], **ro))
-        self.declare_parameter("cmd_timeout", 0.1, _float_param(
+        self.declare_parameter("v_max_ma", 550.0, float_descriptor(
+            "Valve current at a normalised command of 1 [mA]", 1.0, 3000.0, **ro))
+        self.declare_parameter("cmd_timeout", 0.1, float_descriptor(
             "A command older than this is stale and zero current is sent [s]; may only be "
             "lowered at run time", 0.005, 5.0))
-        self.declare_parameter("sensor_timeout", 0.1, _float_param(
+        self.declare_parameter("sensor_timeout", 0.1, float_descriptor(
             "No angle frame for this long: sensor silent, zero current [s]; may only be "
             "lowered at run time", 0.005, 5.0))
         declare_window(self)
-        self.declare_parameter("watchdog_period", 0.01, ParameterDescriptor(
-            description="Period of the zero-current watchdog [s]", read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1.0)]))
-        self.declare_parameter("reconnect_period", 1.0, _float_param(
+        self.declare_parameter("watchdog_period", 0.01, float_descriptor(
+            "Period of the zero-current watchdog [s]", 0.001, 1.0, **ro))
+        self.declare_parameter("reconnect_period", 1.0, float_descriptor(
             "Interval of re-open attempts while the bus is failed [s]", 0.05, 60.0))
         self.declare_parameter("stamp_source", "frame", ParameterDescriptor(
             description="Angle stamps from the CAN frame timestamp ('frame': kernel receive "

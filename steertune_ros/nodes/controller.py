@@ -18,7 +18,7 @@ import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -27,7 +27,7 @@ import yaml
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool
 
-from .base import SteertuneNode
+from .base import SteertuneNode, float_descriptor
 from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
 from ..core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
 from ..core.metrics import MetricsError, validation_metrics
@@ -46,11 +46,6 @@ OUTPUT_FIELDS = ("t", "reference", "angle", "u_comp", "u_valve")
 
 G_MIN = 1e-3     # narrowest practical-inverse window (for a deadband of about zero)
 SWEEP_BLEND = 2.0  # s: the sweep starts from the angle at arming and blends to zero this fast
-def _fdesc(description, lo, hi):
-    return ParameterDescriptor(description=description, floating_point_range=[
-        FloatingPointRange(from_value=lo, to_value=hi)])
-
-
 TUNING = {
     "b0": (0.145, "ADRC critical gain b0 (rule: K for order 1, K/tau for order 2; the tuning "
            "search scales it)", 1e-4, 1e4),
@@ -113,17 +108,16 @@ class Controller(SteertuneNode):
         self.declare_parameter("hysteresis_compensation", True, ParameterDescriptor(
             description="Use the stop deadband while the command shrinks (direction-aware "
                         "inverse); false: the thesis's single deadband"))
-        self.declare_parameter("Ts", 0.01, ParameterDescriptor(
-            description="Controller sample time [s] (the sensor frame period)", read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=0.1)]))
-        self.declare_parameter("angle_timeout", 0.1, _fdesc(
+        self.declare_parameter("Ts", 0.01, float_descriptor(
+            "Controller sample time [s] (the sensor frame period)", 1e-4, 0.1, read_only=True))
+        self.declare_parameter("angle_timeout", 0.1, float_descriptor(
             "Angle older than this: stop commanding and disarm [s]; may only be lowered at run "
             "time", 0.005, 5.0))
         self.declare_parameter("reference_mode", "topic", ParameterDescriptor(
             description="'topic': follow /steering/reference; 'sweep': run the validation "
                         "sine sweep once from arming, then disarm"))
         for name, (default, desc, lo, hi) in {**TUNING, **SWEEP}.items():
-            self.declare_parameter(name, default, _fdesc(desc, lo, hi))
+            self.declare_parameter(name, default, float_descriptor(desc, lo, hi))
         declare_window(self)
         self._window = window_of(self)
         problem = self._reference_limits_problem({})

@@ -14,13 +14,13 @@ from __future__ import annotations
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
-from .base import SteertuneNode
+from .base import SteertuneNode, float_descriptor
 from ..core.experiments import (RECORD_FIELDS, ExperimentError, Phase, SafetyConfig,
                                 records_to_array)
 from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO_QOS_EVENTS_PUB,
@@ -29,13 +29,7 @@ from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO
                          valve_command_message)
 from .vehicle import WINDOW_PARAMS, declare_window, loosened
 
-__all__ = ["ExperimentNode", "float_descriptor", "records_message"]
-
-
-def float_descriptor(description: str, lo: float, hi: float) -> ParameterDescriptor:
-    """Return a descriptor for a float parameter in [lo, hi]."""
-    return ParameterDescriptor(description=description, floating_point_range=[
-        FloatingPointRange(from_value=lo, to_value=hi)])
+__all__ = ["ExperimentNode", "records_message"]
 
 
 def records_message(records) -> Float64MultiArray:

@@ -23,11 +23,11 @@ import time
 from pathlib import Path
 
 import yaml
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
-from .base import SteertuneNode
+from .base import SteertuneNode, float_descriptor
 from ..cli import one_line
 from ..canbus.bus import open_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
@@ -91,15 +91,13 @@ class SimVehicle(SteertuneNode):
         self.declare_parameter("vehicle_config", "", ParameterDescriptor(
             description="YAML with the plant parameters (plant: K, tau, delay, d_pos, ...) in "
                         "normalised valve units; '' keeps the built-in default", **ro))
-        self.declare_parameter("v_max_ma", 550.0, ParameterDescriptor(
-            description="Valve current of a normalised command of 1 [mA]", **ro,
-            floating_point_range=[FloatingPointRange(from_value=1.0, to_value=3000.0)]))
+        self.declare_parameter("v_max_ma", 550.0, float_descriptor(
+            "Valve current of a normalised command of 1 [mA]", 1.0, 3000.0, **ro))
         self.declare_parameter("seed", 0, ParameterDescriptor(
             description="Seed of the measurement noise", **ro))
-        self.declare_parameter("lockstep_timeout", 0.0, ParameterDescriptor(
-            description="Wall time to wait for a valve frame before advancing anyway "
-                        "(0 = wait forever: strict lockstep)", **ro,
-            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=60.0)]))
+        self.declare_parameter("lockstep_timeout", 0.0, float_descriptor(
+            "Wall time to wait for a valve frame before advancing anyway (0 = wait forever: "
+            "strict lockstep)", 0.0, 60.0, **ro))
         self.declare_parameter("clock_every", 1, ParameterDescriptor(
             description="Publish /clock every this many samples (1: every sample); node "
                         "timers then run at that granularity of simulated time", **ro,

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 
 from ..canbus.supervisor import Window
+from .base import float_descriptor
 
 __all__ = ["WINDOW_PARAMS", "declare_window", "loosened", "window_of"]
 
@@ -28,9 +28,8 @@ WINDOW_PARAMS = {
 def declare_window(node) -> None:
     """Declare the window parameters on `node` (read-only, with ranges)."""
     for name, (default, description, lo, hi) in WINDOW_PARAMS.items():
-        node.declare_parameter(name, default, ParameterDescriptor(
-            description=description, read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=lo, to_value=hi)]))
+        node.declare_parameter(name, default, float_descriptor(description, lo, hi,
+                                                               read_only=True))
 
 
 def window_of(node) -> Window:
