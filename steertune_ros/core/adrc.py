@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from numbers import Integral, Real
+from numbers import Integral
 from typing import Iterable, Optional, Sequence
 
 import numpy as np
+
+from .checks import real_number
 
 __all__ = [
     'ORDERS',
@@ -59,16 +61,8 @@ def _check_order(order) -> int:
 
 def _check_real(name: str, value, *, positive: bool = False,
                 allow_inf: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (Real, np.floating, np.integer)):
-        raise AdrcError(f'{name} must be a real number, got {value!r}')
-    v = float(value)
-    if math.isnan(v):
-        raise AdrcError(f'{name} is NaN')
-    if not allow_inf and math.isinf(v):
-        raise AdrcError(f'{name} must be finite, got {v}')
-    if positive and not v > 0.0:
-        raise AdrcError(f'{name} must be > 0, got {v}')
-    return v
+    return real_number(name, value, AdrcError, lo=0.0 if positive else None, lo_open=positive,
+                       allow_inf=allow_inf)
 
 
 def _pole(name: str, omega: float, Ts: float) -> float:

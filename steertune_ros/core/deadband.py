@@ -14,11 +14,12 @@ thesis Section 4.5.4.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from .checks import real_number
 
 __all__ = [
     "DeadbandError",
@@ -33,12 +34,7 @@ class DeadbandError(ValueError):
 
 
 def _real(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise DeadbandError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise DeadbandError(f"{name} must be finite, got {value!r}")
-    return value
+    return real_number(name, value, DeadbandError)
 
 
 def _check_g(g: Any) -> float:

@@ -38,6 +38,8 @@ from typing import Any
 import numpy as np
 from scipy import signal, stats
 
+from .checks import real_number
+
 __all__ = [
     "DeadbandIdentificationError",
     "DeadbandFit",
@@ -116,12 +118,7 @@ def _check_int(name: str, value: Any, minimum: int) -> int:
 
 
 def _check_pos(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise DeadbandIdentificationError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not (math.isfinite(value) and value > 0.0):
-        raise DeadbandIdentificationError(f"{name} must be finite and > 0, got {value!r}")
-    return value
+    return real_number(name, value, DeadbandIdentificationError, lo=0.0, lo_open=True)
 
 
 def _sort_order(u: np.ndarray):
@@ -568,13 +565,7 @@ def identify_apos(u_valve: Any, angle: Any, *, min_segment: int = 10,
 
 
 def _check_lag(lag: Any) -> float:
-    try:
-        value = float(lag)
-    except (TypeError, ValueError):
-        raise DeadbandIdentificationError(f"lag must be a number of samples, got {lag!r}") from None
-    if not (math.isfinite(value) and value >= 0.0):
-        raise DeadbandIdentificationError(f"lag must be finite and >= 0 samples, got {lag!r}")
-    return value
+    return real_number("lag [samples]", lag, DeadbandIdentificationError, lo=0.0)
 
 
 # Candidate breakpoints evaluated together by `lagged_apos_sse` (rows of one filter call).

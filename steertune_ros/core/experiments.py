@@ -23,6 +23,7 @@ from typing import Optional
 import numpy as np
 
 from . import detection
+from .checks import real_number
 
 __all__ = [
     "ExperimentError",
@@ -197,16 +198,7 @@ def _check_safety(safety) -> None:
 
 
 def _check(name, value, lo=None, hi=None, lo_open=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ExperimentError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ExperimentError(f"{name} must be finite, got {value!r}")
-    if lo is not None and (value <= lo if lo_open else value < lo):
-        raise ExperimentError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {value}")
-    if hi is not None and value > hi:
-        raise ExperimentError(f"{name} must be <= {hi}, got {value}")
-    return value
+    return real_number(name, value, ExperimentError, lo=lo, hi=hi, lo_open=lo_open)
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from .checks import real_number
+
 __all__ = [
     'MetricsError',
     'half_period_windows',
@@ -185,13 +187,7 @@ def nrmse(t, r, y) -> float:
 
 def hfr_cutoff(f_ref_max: float) -> float:
     """Return the HFR cutoff :math:`f_c = 2 f_{ref,max}` in Hz (thesis: 0.6 Hz)."""
-    try:
-        f = float(f_ref_max)
-    except (TypeError, ValueError):
-        raise MetricsError(f'f_ref_max must be a real number, got {f_ref_max!r}') from None
-    if not math.isfinite(f) or not f > 0.0:
-        raise MetricsError(f'f_ref_max must be finite and > 0, got {f_ref_max!r}')
-    return 2.0 * f
+    return 2.0 * real_number("f_ref_max", f_ref_max, MetricsError, lo=0.0, lo_open=True)
 
 
 def hfr(u, Ts: float, f_c: float) -> float:
@@ -230,15 +226,10 @@ def hfr(u, Ts: float, f_c: float) -> float:
         On non-finite or too short u, or Ts/f_c out of range.
     """
     u = _as_1d('u', u)
-    try:
-        Ts = float(Ts)
-        f_c = float(f_c)
-    except (TypeError, ValueError):
-        raise MetricsError(f'Ts and f_c must be real numbers, got {Ts!r}, {f_c!r}') from None
-    if not math.isfinite(Ts) or not Ts > 0.0:
-        raise MetricsError(f'Ts must be finite and > 0, got {Ts}')
+    Ts = real_number("Ts", Ts, MetricsError, lo=0.0, lo_open=True)
+    f_c = real_number("f_c", f_c, MetricsError)
     f_nyq = 0.5 / Ts
-    if not math.isfinite(f_c) or not 0.0 < f_c < f_nyq:
+    if not 0.0 < f_c < f_nyq:
         raise MetricsError(f'f_c must be in (0, f_Nyq={f_nyq:g} Hz), got {f_c}')
     n = u.size
     P = np.abs(np.fft.rfft(u)) ** 2

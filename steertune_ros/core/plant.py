@@ -23,6 +23,8 @@ import numpy as np
 from numpy.random import PCG64, Generator
 from scipy.linalg import expm
 
+from .checks import real_number
+
 __all__ = [
     "PlantError",
     "PlantConfig",
@@ -36,12 +38,7 @@ class PlantError(ValueError):
 
 
 def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise PlantError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise PlantError(f"{name} must be finite, got {value!r}")
-    return value
+    return real_number(name, value, PlantError)
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ import numpy as np
 from scipy import stats
 from scipy.optimize import least_squares, minimize_scalar
 
+from .checks import real_number
 from .detection import FALSE_ALARM
 
 __all__ = [
@@ -488,14 +489,13 @@ def _check_inputs(t, y, u_step, Ts, theta_max, y0):
     if isinstance(u_step, bool) or not np.isscalar(u_step) or not np.isfinite(u_step) \
             or u_step == 0:
         raise bad(f"u_step must be a finite nonzero number, got {u_step!r}")
-    if not np.isfinite(theta_max) or theta_max < 0:
-        raise bad(f"theta_max must be finite and >= 0, got {theta_max}")
+    theta_max = real_number("theta_max", theta_max, bad, lo=0.0)
     if t.size < 2:
         raise PlantIdentificationError("too_short", f"only {t.size} samples")
     if Ts is None:
         Ts = float(np.median(np.diff(t)))
-    elif not np.isfinite(Ts) or Ts <= 0:
-        raise bad(f"Ts must be finite and > 0, got {Ts}")
+    else:
+        Ts = real_number("Ts", Ts, bad, lo=0.0, lo_open=True)
     if y0 is None:
         pre = t <= 0.0
         n_y0 = int(np.count_nonzero(pre)) or 1

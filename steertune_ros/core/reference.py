@@ -7,6 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import real_number
+
 __all__ = [
     'ReferenceSignalError',
     'SineSweep',
@@ -21,15 +23,8 @@ class ReferenceSignalError(ValueError):
 
 
 def _finite(name: str, value, positive: bool = False) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ReferenceSignalError(f'{name} must be a real number, got {value!r}') from None
-    if not math.isfinite(v):
-        raise ReferenceSignalError(f'{name} must be finite, got {value!r}')
-    if positive and not v > 0.0:
-        raise ReferenceSignalError(f'{name} must be > 0, got {value!r}')
-    return v
+    return real_number(name, value, ReferenceSignalError, lo=0.0 if positive else None,
+                       lo_open=positive)
 
 
 def _times(t) -> np.ndarray:

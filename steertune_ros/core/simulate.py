@@ -24,6 +24,7 @@ from numpy.random import PCG64, Generator
 
 from . import batch_kernel
 from .adrc import BatchErrorAdrc, ErrorAdrc
+from .checks import real_number
 from .deadband import direction_gain
 from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
 from .plant import PlantConfig, SteeringPlant, zoh_delay_matrices
@@ -220,12 +221,7 @@ def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference,
     if compensator is not None and not callable(compensator):
         raise SimulationError(f'compensator must be callable, got {compensator!r}')
     r = _reference(reference)
-    try:
-        Ts = float(Ts)
-    except (TypeError, ValueError):
-        raise SimulationError(f'Ts must be a real number, got {Ts!r}') from None
-    if not math.isfinite(Ts) or Ts <= 0.0:
-        raise SimulationError(f'Ts must be finite and > 0, got {Ts}')
+    Ts = real_number("Ts", Ts, SimulationError, lo=0.0, lo_open=True)
     _same_ts('plant', plant.config.Ts, Ts)
     _same_ts('controller', controller.params.Ts, Ts)
     v_max = float(plant.config.v_max)

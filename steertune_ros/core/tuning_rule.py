@@ -31,6 +31,7 @@ import numpy as np
 from scipy.signal import ss2tf
 
 from .adrc import MAX_INPUT_DELAY, AdrcError, AdrcParams, ErrorAdrc
+from .checks import real_number
 from .plant import zoh_delay_matrices
 
 __all__ = [
@@ -180,13 +181,7 @@ TABLE_3_2 = (
 
 
 def _check_positive(name: str, value) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise TuningError(f'{name} must be a real number, got {value!r}') from None
-    if isinstance(value, bool) or not math.isfinite(v) or not v > 0.0:
-        raise TuningError(f'{name} must be finite and > 0, got {value!r}')
-    return v
+    return real_number(name, value, TuningError, lo=0.0, lo_open=True)
 
 
 def thesis_rule(K: float, tau: float) -> AdrcTuning:
@@ -257,13 +252,7 @@ def _plant_matrices(K: float, tau: float, Ts: float, theta: float):
 
 
 def _check_theta(theta) -> float:
-    try:
-        v = float(theta)
-    except (TypeError, ValueError):
-        raise TuningError(f'theta must be a real number, got {theta!r}') from None
-    if isinstance(theta, bool) or not math.isfinite(v) or v < 0.0:
-        raise TuningError(f'theta (transport delay) must be finite and >= 0 s, got {theta!r}')
-    return v
+    return real_number("theta (transport delay) [s]", theta, TuningError, lo=0.0)
 
 
 def _params_of(tuning, Ts: float, input_delay: Optional[int]) -> AdrcParams:
@@ -561,12 +550,7 @@ def delay_aware_rule(K: float, tau: float, theta: float, *, Ts: float = 0.01,
     base = thesis_rule(K, tau)
     K, tau = float(K), float(tau)
     theta = _check_theta(theta)
-    try:
-        Ts = float(Ts)
-    except (TypeError, ValueError):
-        raise TuningError(f'Ts must be a real number, got {Ts!r}') from None
-    if not math.isfinite(Ts) or not Ts > 0.0:
-        raise TuningError(f'Ts must be finite and > 0, got {Ts!r}')
+    Ts = _check_positive("Ts", Ts)
     if not isinstance(compensate_delay, (bool, np.bool_)):
         raise TuningError(f'compensate_delay must be a bool, got {compensate_delay!r}')
     if phase_margin_deg is None:

@@ -1,0 +1,46 @@
+"""Argument checks shared by the core modules: a number is a real number, finite, in range.
+
+Each module raises its own error type (``PlantError``, ``TuningError``, ...), so the caller
+passes it; the message is one line naming the argument and the value given.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Callable, Optional
+
+__all__ = ["real_number"]
+
+
+def real_number(name: str, value: Any, error: Callable[[str], Exception], *,
+                lo: Optional[float] = None,
+                hi: Optional[float] = None, lo_open: bool = False,
+                allow_inf: bool = False) -> float:
+    """Return `value` as a float, or raise `error` saying why it is not an admissible `name`.
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the message.
+    value : object
+        A real number (Python or numpy scalar, 0-d array); not a bool, not a string.
+    error : callable
+        Exception class (or factory) called with the one-line message; the result is raised.
+    lo, hi : float, optional
+        Bounds: ``value >= lo`` (``> lo`` with `lo_open`) and ``value <= hi``.
+    allow_inf : bool
+        Accept an infinite value (NaN is never accepted).
+    """
+    if isinstance(value, (bool, str, bytes)):
+        raise error(f"{name} must be a real number, got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name} must be a real number, got {value!r}") from None
+    if math.isnan(v) or (math.isinf(v) and not allow_inf):
+        raise error(f"{name} must be finite, got {value!r}")
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise error(f"{name} must be {'>' if lo_open else '>='} {lo:g}, got {value!r}")
+    if hi is not None and v > hi:
+        raise error(f"{name} must be <= {hi:g}, got {value!r}")
+    return v

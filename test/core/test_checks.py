@@ -1,0 +1,57 @@
+"""`checks.real_number`: what every core module accepts as a number, and the one-line refusal
+in the caller's own error type."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from steertune_ros.core.checks import real_number
+
+
+class Refused(ValueError):
+    pass
+
+
+@pytest.mark.parametrize("value", [1, 2.5, np.float32(0.5), np.int64(3), np.array(4.0)])
+def test_real_numbers_of_every_kind_are_floats(value):
+    out = real_number("x", value, Refused)
+    assert type(out) is float and out == float(value)
+
+
+@pytest.mark.parametrize("value, says", [
+    (True, "must be a real number"), ("1.5", "must be a real number"),
+    (b"1", "must be a real number"), (None, "must be a real number"),
+    ([1.0, 2.0], "must be a real number"), (math.nan, "must be finite"),
+    (math.inf, "must be finite"), (-math.inf, "must be finite")])
+def test_what_is_not_a_finite_real_number_is_refused_in_one_line(value, says):
+    with pytest.raises(Refused) as err:
+        real_number("gain", value, Refused)
+    assert str(err.value).startswith(f"gain {says}, got ") and "\n" not in str(err.value)
+
+
+def test_bounds_and_infinity_where_allowed():
+    assert real_number("x", 0.0, Refused, lo=0.0) == 0.0
+    with pytest.raises(Refused, match=r"x must be > 0, got 0.0"):
+        real_number("x", 0.0, Refused, lo=0.0, lo_open=True)
+    with pytest.raises(Refused, match=r"x must be >= 1, got 0.5"):
+        real_number("x", 0.5, Refused, lo=1.0)
+    with pytest.raises(Refused, match=r"x must be <= 2, got 3"):
+        real_number("x", 3, Refused, hi=2.0)
+    assert real_number("x", math.inf, Refused, allow_inf=True) == math.inf
+    with pytest.raises(Refused, match="must be finite"):
+        real_number("x", math.nan, Refused, allow_inf=True)
+
+
+def test_the_error_may_be_a_factory():
+    made = []
+
+    def factory(message):
+        made.append(message)
+        return Refused(f"[code] {message}")
+
+    with pytest.raises(Refused, match=r"^\[code\] ts must be > 0"):
+        real_number("ts", -1.0, factory, lo=0.0, lo_open=True)
+    assert made == ["ts must be > 0, got -1.0"]
