@@ -1,4 +1,5 @@
-"""Topic names of the steertune_ros interface (no rclpy: bag tools use them without ROS).
+"""Topic names of the steertune_ros interface and the values it carries (no rclpy: bag tools
+use them without ROS).
 
 `steertune_ros.nodes.interfaces` documents each topic's type and QoS; the recorder writes the
 raw CAN frames under `CAN_RX_TOPIC` and `CAN_TX_TOPIC`.
@@ -8,7 +9,7 @@ __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
     "VALVE_ARM_TOPIC", "CONFIG_TOPIC", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "BRIDGE_CONFIG_TOPIC",
-    "BRIDGE_STATUS_NAME",
+    "BRIDGE_STATUS_NAME", "TunerStatus",
 ]
 
 ANGLE_TOPIC = "/steering/angle"
@@ -25,3 +26,17 @@ BRIDGE_CONFIG_TOPIC = "/can_bridge/config"
 CAN_RX_TOPIC = "/can/rx"                       # bag only: angle-sensor (and unknown) frames
 CAN_TX_TOPIC = "/can/tx"                       # bag only: valve frames
 BRIDGE_STATUS_NAME = "steertune/can_bridge"  # the bridge's DiagnosticStatus on /diagnostics
+
+
+class TunerStatus:
+    """Values of ``status`` in a ``/tuner/summary`` (plain strings: the summary is YAML)."""
+
+    WAITING = "waiting"                      # nothing identified yet
+    OK = "ok"                                # the ramp's deadband identified (stage deadband)
+    REJECTED = "rejected"                    # a stage could not identify the plant (reason)
+    TUNED = "tuned"                          # tuned; being applied
+    APPLIED = "applied"                      # tuned and set on the controller
+    TUNED_NOT_APPLIED = "tuned_not_applied"  # tuned; no controller to apply it to
+    APPLY_FAILED = "apply_failed"            # tuned; the controller refused it (reason)
+    TUNED_ALL = (TUNED, APPLIED, TUNED_NOT_APPLIED, APPLY_FAILED)
+    """Every status of a summary that holds a tuning."""

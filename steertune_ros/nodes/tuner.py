@@ -33,6 +33,7 @@ from ..core.tuning_search import SearchConfig, search_tuning_in_subprocess
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
                          STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC, status_message)
 from .spin import spin_node
+from ..topics import TunerStatus
 
 __all__ = ["Tuner", "TUNING_PARAMETERS", "write_params_file", "main"]
 
@@ -86,7 +87,7 @@ class Tuner(SteertuneNode):
         self._deadband = None
         self._ramp_records = None
         self.report = None      # the last good TuningReport
-        self.summary = {"status": "waiting", "stage": "deadband", "reason": ""}
+        self.summary = {"status": TunerStatus.WAITING, "stage": "deadband", "reason": ""}
         self._computing = False
         self._summary_pub = self.create_publisher(String, TUNER_SUMMARY_TOPIC, LATCHED_QOS,
                                                   event_callbacks=NO_QOS_EVENTS_PUB)
@@ -117,7 +118,7 @@ class Tuner(SteertuneNode):
             self._reject("deadband", f"unexpected error: {exc!r}")
             return
         self._ramp_records, self._deadband = records, deadband
-        self._publish({"status": "ok", "stage": "deadband", "reason": "",
+        self._publish({"status": TunerStatus.OK, "stage": "deadband", "reason": "",
                        "deadband": deadband.as_dict()})
 
     @property
@@ -166,7 +167,7 @@ class Tuner(SteertuneNode):
                 write_params_file(path, "controller", params)
             except OSError as exc:
                 self.get_logger().error(f"cannot write {path}: {exc}")
-        summary = {"status": "tuned", "stage": "tuning", "reason": "", **report.as_dict(),
+        summary = {"status": TunerStatus.TUNED, "stage": "tuning", "reason": "", **report.as_dict(),
                    "tuner_parameters": {k: p(k).value for k in TUNING_PARAMETERS}}
         self._publish(summary)
         self._apply(params, summary)
@@ -176,7 +177,7 @@ class Tuner(SteertuneNode):
         if self._client is None:
             return
         if not self._client.service_is_ready():
-            self._publish({**summary, "status": "tuned_not_applied",
+            self._publish({**summary, "status": TunerStatus.TUNED_NOT_APPLIED,
                            "reason": "controller parameter service not available"})
             return
         request = SetParametersAtomically.Request()
@@ -188,12 +189,13 @@ class Tuner(SteertuneNode):
             try:
                 result = fut.result().result
             except Exception as exc:  # noqa: BLE001 - report any service failure
-                self._publish({**summary, "status": "apply_failed", "reason": str(exc)})
+                self._publish({**summary, "status": TunerStatus.APPLY_FAILED, "reason": str(exc)})
                 return
             if result.successful:
-                self._publish({**summary, "status": "applied"})
+                self._publish({**summary, "status": TunerStatus.APPLIED})
             else:
-                self._publish({**summary, "status": "apply_failed", "reason": result.reason})
+                self._publish({**summary, "status": TunerStatus.APPLY_FAILED,
+                               "reason": result.reason})
         future.add_done_callback(done)
 
     def _run_search(self, *args, **kwargs):
@@ -217,7 +219,7 @@ class Tuner(SteertuneNode):
     def _reject(self, stage: str, reason: str) -> None:
         self.get_logger().error(f"tuning rejected at {stage}: {reason}; keeping the previous "
                                 "tuning")
-        self._publish({"status": "rejected", "stage": stage, "reason": reason,
+        self._publish({"status": TunerStatus.REJECTED, "stage": stage, "reason": reason,
                        "previous": self.report.as_dict() if self.report else None})
 
     def _publish_status(self, phase: str, progress: float, **values) -> None:

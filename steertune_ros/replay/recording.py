@@ -37,7 +37,8 @@ import numpy as np
 from ..bag.reader import BagReader, load_yaml
 from ..bag.writer import CAN_FRAME_TYPE, BagError
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
-from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC
+from ..topics import (BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC,
+                      TunerStatus)
 from .compare import TOLERANCES, summary_value
 
 __all__ = ["ReplayError", "RecordedFrame", "RecordedExperiment", "Recording", "load_recording",
@@ -46,7 +47,7 @@ __all__ = ["ReplayError", "RecordedFrame", "RecordedExperiment", "Recording", "l
            "TUNED_STATUSES", "REQUIRED_TOPICS"]
 
 EXPERIMENTS = ("ramp_experiment", "step_experiment")
-TUNED_STATUSES = ("tuned", "applied", "tuned_not_applied", "apply_failed")
+TUNED_STATUSES = TunerStatus.TUNED_ALL
 FLOAT_ARRAY = "std_msgs/msg/Float64MultiArray"
 STRING = "std_msgs/msg/String"
 

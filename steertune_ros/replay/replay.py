@@ -57,6 +57,7 @@ from ..nodes.spin import ExecutorThreads, destroy_nodes
 from ..nodes.step_experiment import StepExperimentNode
 from ..nodes.tuner import TUNING_PARAMETERS, Tuner
 from ..core.experiments import records_from_array, records_to_array
+from ..topics import TunerStatus
 from .compare import TOLERANCES, Deviation, compare_data, compare_summaries, parse_tolerance
 from .recording import TUNED_STATUSES, Recording, ReplayError, load_recording
 
@@ -211,7 +212,7 @@ class _Session:
         """Wait for the tuner's final word (a tuning or a rejection)."""
         def done():
             s = self.player.summary
-            if s and (s.get("status") in TUNED_STATUSES or s.get("status") == "rejected"):
+            if s and (s.get("status") in TUNED_STATUSES or s.get("status") == TunerStatus.REJECTED):
                 return s
             return None
         return self.wait("the tuner's result", done, busy=lambda: self.tuner.computing)

@@ -35,7 +35,7 @@ from ..replay.recording import (EXPERIMENTS, TUNED_STATUSES, ReplayError, check_
                                 check_validation)
 from ..topics import (BRIDGE_CONFIG_TOPIC, BRIDGE_STATUS_NAME, CONTROLLER_OUTPUT_TOPIC,
                       RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC,
-                      VALIDATION_TOPIC)
+                      VALIDATION_TOPIC, TunerStatus)
 
 __all__ = ["Verdict", "RampSeries", "StepSeries", "SweepSeries", "SearchSeries", "ReportData",
            "load_report_data"]
@@ -327,12 +327,12 @@ def _verdict(summary, validation, run_phases, tuner_message, controlled: bool) -
                 for _, phase, _, why in run_phases.get(name, []):
                     if phase == "aborted" and why:
                         reason = f"{name}: {why}"
-        if not reason and (summary or {}).get("stage") == "deadband" and status == "ok":
+        if not reason and (summary or {}).get("stage") == "deadband" and status == TunerStatus.OK:
             reason = "the run ended after the ramp (deadband identified) before the steps' result"
         if not reason:
             reason = tuner_message or "the run ended before the tuner reported a result"
         return Verdict("not_tuned", "not tuned", reason)
-    applied = status == "applied"
+    applied = status == TunerStatus.APPLIED
     why = "" if applied else (summary.get("reason") or status.replace("_", " "))
     if validation is None:
         if controlled:
