@@ -35,6 +35,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
@@ -56,6 +57,7 @@ from .nodes.spin import ExecutorThreads, destroy_nodes
 from .nodes.step_experiment import StepExperimentNode
 from .nodes.tuner import Tuner
 from .nodes.vehicle import window_of
+from .topics import TunerStatus
 
 __all__ = ["AutotuneError", "ConfigError", "AutotuneResult", "Autotune", "build_parser",
            "main"]
@@ -184,6 +186,8 @@ class Autotune:
     """One standstill auto-tuning run (build with parsed arguments, then `run`)."""
 
     def __init__(self, args: argparse.Namespace, ros_args=None):
+        """`ros_args`: command-line arguments holding ``--ros-args`` sections for rcl (others
+        are ignored), e.g. the whole command line."""
         self.args = args
         # the built-in simulated vehicle; --sim-time: one in a process of its own
         self.simulated = args.interface == "virtual" and not (args.no_sim or args.sim_time)
@@ -198,7 +202,8 @@ class Autotune:
         if params_file and not Path(params_file).is_file():
             raise ConfigError(f"no params file {params_file}")
         self.init_args = ["autotune", "--ros-args", *(["--params-file", params_file]
-                                                      if params_file else []), *(ros_args or [])]
+                                                      if params_file else []), "--",
+                          *(ros_args or [])]
         try:
             rclpy.init(args=self.init_args, context=self.context,
                        signal_handler_options=SignalHandlerOptions.NO)
@@ -404,8 +409,8 @@ class Autotune:
             self._say(f"autotune on {self.args.interface}:{self.channel}"
                       f"{' (simulated vehicle)' if self.simulated else ''}; bag {result.bag}")
             self._experiment("ramp_experiment")
-            deadband = self._summary(("ok", "rejected"))
-            if deadband["status"] != "ok" or deadband.get("stage") != "deadband":
+            deadband = self._summary((TunerStatus.OK, TunerStatus.REJECTED))
+            if deadband["status"] != TunerStatus.OK or deadband.get("stage") != "deadband":
                 raise AutotuneError(f"deadband identification failed: {deadband['reason']}")
             d = deadband["deadband"]
             self._say(f"deadband from the ramp: d+ {d['d_pos']:.4f}  d- {d['d_neg']:.4f} of V_max "
@@ -413,9 +418,10 @@ class Autotune:
             self._set("step_experiment", d_pos=float(d["d_pos"]), d_neg=float(d["d_neg"]))
             self._require_recording()
             self._experiment("step_experiment")
-            summary = self._summary(("applied", "apply_failed", "rejected", "tuned_not_applied"))
+            summary = self._summary((TunerStatus.APPLIED, TunerStatus.APPLY_FAILED,
+                                     TunerStatus.REJECTED, TunerStatus.TUNED_NOT_APPLIED))
             result.summary = summary
-            if summary["status"] != "applied":
+            if summary["status"] != TunerStatus.APPLIED:
                 raise AutotuneError(f"tuning {summary['status']}: {summary['reason']}")
             result.params_file = self.params_file
             self._report_tuning(summary)
@@ -542,18 +548,14 @@ class Autotune:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    ros_args = []
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        argv, ros_args = argv[:i], argv[i + 1:]
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(remove_ros_args(["autotune", *argv])[1:])
     previous = None
     if threading.current_thread() is threading.main_thread():
         def on_term(signum, frame):
             raise KeyboardInterrupt
         previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        result = Autotune(args, ros_args).run()
+        result = Autotune(args, argv).run()
     except ConfigError as exc:                   # refused before anything was built
         print(f"autotune: {exc}", file=sys.stderr)
         return USAGE

@@ -88,3 +88,15 @@ def test_the_thesis_rule_runs_without_the_search_unless_asked(tmp_path):
     assert search("--rule", "thesis") is False
     assert search("--rule", "thesis", "--search") is True
     assert search("--no-search") is False
+
+
+def test_ros_arguments_are_taken_from_anywhere_on_the_command_line(capsys, tmp_path):
+    """A ``--ros-args`` section reaches the nodes (a value out of range is refused by them);
+    what follows its closing ``--`` is autotune's own again, so a bad flag there is a usage
+    error, not something handed to rcl."""
+    assert "out of range" in refused(capsys, tmp_path, "--ros-args", "-p", "v_max_ma:=99999.0",
+                                     "--", "--seed", "3")
+    with pytest.raises(SystemExit) as exited:
+        main(["--ros-args", "-p", "v_max_ma:=400.0", "--", "--bogus"])
+    assert exited.value.code == cli.USAGE
+    assert "unrecognized arguments: --bogus" in capsys.readouterr().err
