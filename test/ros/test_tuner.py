@@ -2,18 +2,22 @@
 failed fit, a malformed message or a broken disk never overwrite the good tuning; a user
 override racing the tuner leaves a consistent parameter set.
 
-The experiment data is the golden fast-plant bag's (test/data/golden_fast).
+The experiment data is the golden fast-plant bag's (test/data/golden_fast). The tuner's
+answers are waited for as long as it shows progress (`TunerRig.wait_tuner`), not for a fixed
+wall time: its fits and search take longer on a busy computer.
 """
 
 from __future__ import annotations
 
 import os
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
@@ -28,6 +32,7 @@ from steertune_ros.nodes.tuner import Tuner, write_params_file
 from steertune_ros.replay.recording import load_recording
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_fast"
+STALL_SECONDS = 60.0   # wall time without any tuner status or summary: the tuner hangs
 TUNED_KEYS = ("order", "b0", "omega_cl", "k_eso", "half_gain", "input_delay", "deadband_pos",
               "deadband_neg", "g")
 
@@ -42,8 +47,11 @@ class TunerRig:
         n = ros.plain_node("tuner_test")
         self.node = n
         self.summaries = []
+        self.statuses = []
         n.create_subscription(String, TUNER_SUMMARY_TOPIC,
                               lambda m: self.summaries.append(yaml.safe_load(m.data)),
+                              LATCHED_QOS)
+        n.create_subscription(DiagnosticStatus, "/tuner/status", self.statuses.append,
                               LATCHED_QOS)
         self.pubs = {RAMP_DATA_TOPIC: n.create_publisher(Float64MultiArray, RAMP_DATA_TOPIC,
                                                          LATCHED_QOS),
@@ -56,6 +64,21 @@ class TunerRig:
         ros.wait_for(lambda: all(p.get_subscription_count() >= 1 for p in self.pubs.values())
                      and self.summaries, "tuner topics to match")
 
+    def wait_tuner(self, predicate, what: str):
+        """Wait until `predicate` returns a truthy value (and return it) while the tuner keeps
+        reporting (a status or a summary within `STALL_SECONDS` of the last)."""
+        seen, since = -1, time.monotonic()
+        while not (value := predicate()):
+            self.ros.check()
+            now = len(self.statuses) + len(self.summaries)
+            if now != seen:
+                seen, since = now, time.monotonic()
+            elif time.monotonic() - since > STALL_SECONDS:
+                raise AssertionError(f"the tuner reported nothing for {STALL_SECONDS:.0f} s "
+                                     f"while waiting for {what}")
+            time.sleep(0.005)
+        return value
+
     def data(self, name: str) -> np.ndarray:
         return self.recording.experiment(name).data.copy()
 
@@ -67,14 +90,14 @@ class TunerRig:
         """Publish a data message as given and wait for the tuner's next summary."""
         n = len(self.summaries)
         self.pubs[topic].publish(msg)
-        return self.ros.wait_for(lambda: len(self.summaries) > n and self.summaries[-1],
-                                 f"the tuner's answer to {topic}", timeout=60.0)
+        return self.wait_tuner(lambda: len(self.summaries) > n and self.summaries[-1],
+                               f"the tuner's answer to {topic}")
 
     def tune(self):
         assert self.publish(RAMP_DATA_TOPIC, self.data("ramp_experiment"))["status"] == "ok"
         self.publish(STEP_DATA_TOPIC, self.data("step_experiment"))
-        return self.ros.wait_for(lambda: self.summaries[-1]["status"] == "applied" and
-                                 self.summaries[-1], "the tuning to be applied")
+        return self.wait_tuner(lambda: self.summaries[-1]["status"] == "applied" and
+                               self.summaries[-1], "the tuning to be applied")
 
     def controller_values(self) -> dict:
         return {k: self.controller.get_parameter(k).value for k in TUNED_KEYS}
@@ -163,8 +186,8 @@ def test_user_override_racing_the_tuner_leaves_a_consistent_set(rig):
         rig.data("step_experiment"))))
     go.set()
     thread.join()
-    summary = rig.ros.wait_for(lambda: rig.summaries[-1]["status"] == "applied" and
-                               rig.summaries[-1], "the tuning to be applied", timeout=60.0)
+    summary = rig.wait_tuner(lambda: rig.summaries[-1]["status"] == "applied" and
+                             rig.summaries[-1], "the tuning to be applied")
     rig.ros.wait_for(lambda: rig.controller.get_parameter("omega_cl").value in
                      (0.7, summary["controller"]["omega_cl"]), "both changes")
     values = rig.controller_values()
