@@ -21,21 +21,27 @@ from steertune_ros.canbus.protocol import SteeringProtocol
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _read_until(proc, text: str, timeout: float) -> str:
-    """Read the child's stdout until a line contains `text` (fails after `timeout` s)."""
+STALL_SECONDS = 60.0   # autotune prints progress at least every 2 s; this much silence: hung
+
+
+def _read_until(proc, text: str) -> str:
+    """Read the child's stdout until a line contains `text`, for as long as it keeps printing
+    (fails after `STALL_SECONDS` without a line, or at its end)."""
     seen = []
     sel = selectors.DefaultSelector()
     sel.register(proc.stdout, selectors.EVENT_READ)
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
+    last = time.monotonic()
+    while time.monotonic() - last < STALL_SECONDS:
         if sel.select(timeout=0.5):
             line = proc.stdout.readline()
             if not line:
                 break
             seen.append(line)
+            last = time.monotonic()
             if text in line:
                 return "".join(seen)
-    pytest.fail(f"{text!r} not seen within {timeout} s; output so far:\n{''.join(seen)}")
+    pytest.fail(f"{text!r} not seen (output stopped or ended); output so far:\n"
+                f"{''.join(seen)}")
 
 
 PHASES = {  # phase -> (progress line that says the valve is being driven, validation length)
@@ -62,8 +68,7 @@ def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
         stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
-        _read_until(proc, line, 600.0)   # the valve is being driven now (wall time: a bound
-        # for a loaded machine, not a measure)
+        _read_until(proc, line)          # the valve is being driven now
         proc.send_signal(signum)
         out, _ = proc.communicate(timeout=60)
     finally:
@@ -160,7 +165,7 @@ def test_kill_9_mid_run_leaves_a_bag_the_documented_command_recovers(tmp_path):
          "--validation-duration", "0", "--clock-every", "1"],
         stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env, cwd=ROOT)
     try:
-        _read_until(proc, "[ramp_experiment] ramp_up", 60.0)
+        _read_until(proc, "[ramp_experiment] ramp_up")
         time.sleep(3.0)                                    # well into the ramp
         proc.kill()
         proc.wait(timeout=30)
