@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from steertune_ros.core.experiments import records_from_array  # noqa: E402
-from steertune_ros.core.pipeline import (identify_deadband, identify_standstill,  # noqa: E402
+from steertune_ros.core.pipeline import (deadband_from_ramp, identify_standstill,  # noqa: E402
                                          tune)
 from steertune_ros.replay.recording import load_recording  # noqa: E402
 from steertune_ros.replay.replay import replay_recording  # noqa: E402
@@ -47,7 +47,7 @@ def _offline(rec) -> float:
     ramp = records_from_array(rec.experiment("ramp_experiment").data)
     step = records_from_array(rec.experiment("step_experiment").data)
     deadband, plant = identify_standstill(ramp, step, fit_delay=bool(p.get("fit_delay", True)),
-                                          Ts=Ts, deadband=identify_deadband(ramp))
+                                          Ts=Ts, deadband=deadband_from_ramp(ramp))
     tune(deadband, plant, rule=p.get("rule", "delay_aware"), g=float(p.get("g", 0.1)), Ts=Ts)
     return time.perf_counter() - t0
 

@@ -40,7 +40,7 @@ __all__ = [
     "PlantResult",
     "TuningReport",
     "RULES",
-    "identify_deadband",
+    "deadband_from_ramp",
     "identify_plant",
     "deadband_from_steps",
     "refine_deadband",
@@ -194,8 +194,8 @@ def _shift(u: np.ndarray, y: np.ndarray, m: int):
     return u[:-m], y[m:]
 
 
-def identify_deadband(records, *, delay_samples: int = 0, lag_samples: float = 0.0,
-                      min_segment: int = 10) -> DeadbandResult:
+def deadband_from_ramp(records, *, delay_samples: int = 0, lag_samples: float = 0.0,
+                       min_segment: int = 10) -> DeadbandResult:
     """Identify start (and stop) half-widths from ramp records (thesis 3.4.2, Appendix B).
 
     Parameters
@@ -640,9 +640,9 @@ def identify_standstill(ramp_records, step_records, *, fit_delay: bool = True,
     plant = identify_plant(step_records, fit_delay=fit_delay, Ts=Ts)
     shift, lag = ramp_response_model(plant, Ts)
     if shift > 0 or lag > 0:
-        deadband = identify_deadband(ramp_records, delay_samples=shift, lag_samples=lag)
+        deadband = deadband_from_ramp(ramp_records, delay_samples=shift, lag_samples=lag)
     elif deadband is None:
-        deadband = identify_deadband(ramp_records)
+        deadband = deadband_from_ramp(ramp_records)
     if not fit_delay:
         return deadband, plant
     return refine_deadband(deadband, plant, deadband_from_steps(step_records, plant))
@@ -874,7 +874,7 @@ def identify_standstill_offline(plant_config: PlantConfig, *, ramp: RampConfig =
         plant.reset(seed=seed)
     Ts = plant_config.Ts
     ramp_records = run_experiment(plant, RampExperiment(ramp), Ts=Ts)
-    deadband = identify_deadband(ramp_records)
+    deadband = deadband_from_ramp(ramp_records)
     step = StepConfig(**{**step.__dict__, "d_pos": deadband.start.d_pos,
                          "d_neg": deadband.start.d_neg})
     step_records = run_experiment(plant, StepExperiment(step), Ts=Ts)

@@ -27,7 +27,7 @@ from std_msgs.msg import Float64MultiArray, String
 
 from .base import SteertuneNode
 from ..core.experiments import ExperimentError, array_from_message, records_from_array
-from ..core.pipeline import (RULES, PipelineError, identify_deadband, identify_standstill,
+from ..core.pipeline import (RULES, PipelineError, deadband_from_ramp, identify_standstill,
                              tune)
 from ..core.tuning_search import SearchConfig, search_tuning_in_subprocess
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
@@ -110,7 +110,7 @@ class Tuner(SteertuneNode):
     def _on_ramp(self, msg: Float64MultiArray) -> None:
         try:
             records = records_from_array(array_from_message(msg))
-            deadband = identify_deadband(records)
+            deadband = deadband_from_ramp(records)
         except (ExperimentError, PipelineError) as exc:
             self._reject("deadband", str(exc))
             return

@@ -22,7 +22,7 @@ from steertune_ros.core.experiments import (RampConfig, RampExperiment, Record, 
 from steertune_ros.core.deadband_id import FlowLineFit
 from steertune_ros.core.pipeline import (RAMP_DEADBAND_SE, RULES, DeadbandResult, PipelineError,
                                          PlantResult, TuningReport, deadband_from_steps,
-                                         identify_deadband, identify_offline, identify_plant,
+                                         deadband_from_ramp, identify_offline, identify_plant,
                                          identify_standstill, refine_deadband, run_experiment,
                                          search_model, tune)
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
@@ -194,9 +194,9 @@ def test_deadband_delay_shift_moves_estimate_by_slope_theta():
         moved = []
         for seed in (0, 1, 2):
             recs = records("thesis", "ramp", seed=seed)
-            base = identify_deadband(recs)
+            base = deadband_from_ramp(recs)
             assert base.delay_shift == 0
-            shifted = identify_deadband(recs, delay_samples=m)
+            shifted = deadband_from_ramp(recs, delay_samples=m)
             assert shifted.delay_shift == m
             moved += [(base.start.d_pos - shifted.start.d_pos) / (slope * TS),
                       (base.start.d_neg - shifted.start.d_neg) / (slope * TS)]
@@ -209,7 +209,7 @@ def test_deadband_delay_shift_moves_estimate_by_slope_theta():
 
 
 def test_deadband_fit_keys_and_dict():
-    db = identify_deadband(records("asym", "ramp"))
+    db = deadband_from_ramp(records("asym", "ramp"))
     assert set(db.fits) == {"start_pos", "start_neg", "stop_pos", "stop_neg"}
     assert db.fits["start_pos"].direction == 1 and db.fits["start_neg"].direction == -1
     assert db.start.d_pos == db.fits["start_pos"].d_hat
@@ -222,7 +222,7 @@ def test_deadband_fit_keys_and_dict():
 
 
 def test_deadband_single_direction_is_symmetric():
-    db = identify_deadband(records("asym", "ramp", directions=(1,), ramp_down=False))
+    db = deadband_from_ramp(records("asym", "ramp", directions=(1,), ramp_down=False))
     assert set(db.fits) == {"start_pos"}
     assert db.start.d_neg == db.start.d_pos and abs(db.start.d_pos - 0.45) <= D_TOL
     assert db.stop is None and not db.hysteresis
@@ -231,7 +231,7 @@ def test_deadband_single_direction_is_symmetric():
 def test_deadband_missing_stop_side_takes_the_other_sides_ratio():
     full = records("hyst", "ramp", **vars(RAMPS["hyst"]))
     recs = [r for r in full if not (r.segment is Segment.RAMP_DOWN and r.direction < 0)]
-    db = identify_deadband(recs)
+    db = deadband_from_ramp(recs)
     assert "stop_neg" not in db.fits and "stop_pos" in db.fits
     ratio = db.stop.d_pos / db.start.d_pos
     assert db.stop.d_neg == pytest.approx(db.start.d_neg * ratio, rel=1e-12)
@@ -242,7 +242,7 @@ def test_deadband_no_ramp_records():
     for recs in ([], records("asym", "step"),
                  [r for r in records("asym", "ramp") if r.segment is Segment.RAMP_DOWN]):
         with pytest.raises(PipelineError, match="no ramp-up record") as info:
-            identify_deadband(recs)
+            deadband_from_ramp(recs)
         assert info.value.stage == "deadband"
 
 
@@ -250,7 +250,7 @@ def test_deadband_ramp_starting_past_the_deadband():
     plant = SteeringPlant(PLANTS["fast"])
     recs = run_experiment(plant, RampExperiment(RampConfig(start=0.6, probe=False)))
     with pytest.raises(PipelineError) as info:
-        identify_deadband(recs)
+        deadband_from_ramp(recs)
     err = info.value
     assert err.stage == "deadband" and "direction +1" in err.reason
     assert "start below the deadband" in err.reason
@@ -267,7 +267,7 @@ def test_probe_lowers_the_ramp_start_below_a_small_deadband():
         plant.reset(seed=seed)
         recs = run_experiment(plant, exp)
         assert exp.ramp_starts[1] < cfg.d_pos and exp.ramp_starts[-1] < cfg.d_neg
-        db = identify_deadband(recs, delay_samples=25)
+        db = deadband_from_ramp(recs, delay_samples=25)
         assert db.start.d_pos == pytest.approx(cfg.d_pos, abs=0.01)
         assert db.start.d_neg == pytest.approx(cfg.d_neg, abs=0.01)
 
@@ -304,7 +304,7 @@ def test_fit_without_standard_error_is_left_out():
 
 def test_deadband_shift_too_large():
     with pytest.raises(PipelineError, match="too few ramp samples") as info:
-        identify_deadband(records("asym", "ramp"), delay_samples=100_000)
+        deadband_from_ramp(records("asym", "ramp"), delay_samples=100_000)
     assert info.value.stage == "deadband"
 
 
@@ -313,7 +313,7 @@ def test_no_hysteresis_reported_for_plant_without_it(name):
     # The lag makes the angle trail the ramp by tau: start reads high and stop low by slope*tau
     # unless the command is shifted by the response lag, as the pipeline does.
     cfg = PLANTS[name]
-    db = identify_deadband(records(name, "ramp"),
+    db = deadband_from_ramp(records(name, "ramp"),
                            delay_samples=int(round((cfg.delay + cfg.tau) / TS)))
     assert not db.hysteresis, (db.start, db.stop)
     assert abs(db.start.d_pos - cfg.d_pos) <= 0.005 and abs(db.stop.d_pos - cfg.d_pos) <= 0.005
