@@ -36,8 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from steertune_ros.config_paths import config_file  # noqa: E402
 from steertune_ros.core import pipeline  # noqa: E402
-from steertune_ros.core.adrc import AdrcParams, ErrorAdrc  # noqa: E402
-from steertune_ros.core.deadband import Deadband, HysteresisInverse  # noqa: E402
+from steertune_ros.core.adrc import ErrorAdrc  # noqa: E402
+from steertune_ros.core.controller_config import controller_from_parameters  # noqa: E402
 from steertune_ros.core.plant import SteeringPlant  # noqa: E402
 from steertune_ros.core.reference import SineSweep  # noqa: E402
 from steertune_ros.core.simulate import simulate_closed_loop  # noqa: E402
@@ -64,13 +64,9 @@ class _CountingPlant(SteeringPlant):
 
 def _sweep_closed_loop(plant_config, report, duration):
     """Run the tuned controller over a validation sweep of `duration` s on a fresh plant."""
-    c = report.controller_parameters()
     Ts = plant_config.Ts
-    params = AdrcParams(order=c["order"], b0=c["b0"], omega_cl=c["omega_cl"], k_eso=c["k_eso"],
-                        Ts=Ts, half_gain=c["half_gain"], input_delay=c["input_delay"])
-    # The compensator the controller node builds from the same parameters.
-    comp = HysteresisInverse(Deadband(c["deadband_pos"], c["deadband_neg"], 1.0),
-                             Deadband(c["deadband_stop_pos"], c["deadband_stop_neg"], 1.0), c["g"])
+    # the controller the node builds from the same parameters
+    params, comp = controller_from_parameters({**report.controller_parameters(), "Ts": Ts})
     sweep = SineSweep(duration=duration)
     n = int(round(duration / Ts))
     r = sweep(np.arange(n) * Ts)

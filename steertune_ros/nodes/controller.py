@@ -29,7 +29,8 @@ from std_srvs.srv import SetBool
 
 from .base import SteertuneNode, float_descriptor
 from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
-from ..core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
+from ..core.controller_config import adrc_params, compensator
+from ..core.deadband import DeadbandError
 from ..core.metrics import MetricsError, validation_metrics
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
@@ -44,7 +45,6 @@ __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "main"]
 OUTPUT_FIELDS = ("t", "reference", "angle", "u_comp", "u_valve")
 """Columns of each /controller/output sample."""
 
-G_MIN = 1e-3     # narrowest practical-inverse window (for a deadband of about zero)
 SWEEP_BLEND = 2.0  # s: the sweep starts from the angle at arming and blends to zero this fast
 TUNING = {
     "b0": (0.145, "ADRC critical gain b0 (rule: K for order 1, K/tau for order 2; the tuning "
@@ -76,20 +76,6 @@ SWEEP = {
     "sweep_rate0_deg": (10.0, "Sweep peak rate at f0 [deg/s]", 0.01, 100.0),
     "sweep_rate1_deg": (1.5, "Sweep peak rate at f1 [deg/s]", 0.01, 100.0),
 }
-
-
-class _ScaledInverse:
-    """The deadband inverse after `direction_gain` (a valve whose gain differs by direction)."""
-
-    def __init__(self, inverse, scale_pos: float, scale_neg: float):
-        self.inverse, self.scales = inverse, (scale_pos, scale_neg)
-
-    def reset(self) -> None:
-        if hasattr(self.inverse, "reset"):
-            self.inverse.reset()
-
-    def __call__(self, u: float) -> float:
-        return float(self.inverse(direction_gain(u, *self.scales)))
 
 
 class Controller(SteertuneNode):
@@ -165,30 +151,16 @@ class Controller(SteertuneNode):
     def _value(self, name, overrides):
         return overrides[name] if name in overrides else self.get_parameter(name).value
 
+    def _values(self, overrides) -> dict:
+        """Every parameter value, `overrides` (a change being validated) in place."""
+        names = self.list_parameters([], 0).names
+        return {n: self._value(n, overrides) for n in names}
+
     def _params_from(self, overrides) -> AdrcParams:
-        v = lambda n: self._value(n, overrides)  # noqa: E731
-        return AdrcParams(order=int(v("order")), b0=float(v("b0")),
-                          omega_cl=float(v("omega_cl")), k_eso=float(v("k_eso")),
-                          Ts=float(v("Ts")), half_gain=bool(v("half_gain")),
-                          u_min=float(v("u_min")), u_max=float(v("u_max")),
-                          input_delay=int(v("input_delay")))
+        return adrc_params(self._values(overrides))
 
     def _compensator_from(self, overrides):
-        v = lambda n: float(self._value(n, overrides))  # noqa: E731
-        start = Deadband(v("deadband_pos"), v("deadband_neg"), 1.0)
-        stop = Deadband(v("deadband_stop_pos") or start.d_pos,
-                        v("deadband_stop_neg") or start.d_neg, 1.0)
-        # (3.5) with a window wider than the deadband adds a deadband of its own (at d = 0 it
-        # maps |u| <= g to zero); narrowing the window to the deadband keeps the map linear.
-        g = min(v("g"), max(min(start.d_pos, start.d_neg), G_MIN))
-        if bool(self._value("hysteresis_compensation", overrides)):
-            inverse = HysteresisInverse(start, stop, g)
-        else:
-            inverse = lambda u: float(start.practical_inverse(u, g))  # noqa: E731
-        scales = v("gain_scale_pos"), v("gain_scale_neg")
-        if scales == (1.0, 1.0):
-            return inverse
-        return _ScaledInverse(inverse, *scales)
+        return compensator(self._values(overrides))
 
     def _validate(self, params) -> SetParametersResult:
         overrides = {}

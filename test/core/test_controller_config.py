@@ -1,0 +1,75 @@
+"""`controller_config`: the controller node's parameter values to the ADRC and compensator it
+runs, checked against the pieces built by hand (thesis (3.5) and the hysteresis inverse)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from steertune_ros.core.adrc import AdrcError, AdrcParams
+from steertune_ros.core.controller_config import (G_MIN, ScaledInverse, adrc_params,
+                                                  compensator, controller_from_parameters)
+from steertune_ros.core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
+
+TUNED = {"order": 1, "b0": 0.29, "omega_cl": 7.05, "k_eso": 2.5, "half_gain": True,
+         "input_delay": 16, "deadband_pos": 0.55, "deadband_neg": 0.5, "deadband_stop_pos": 0.5,
+         "deadband_stop_neg": 0.45, "g": 0.1, "gain_scale_pos": 1.0, "gain_scale_neg": 1.0}
+U = np.linspace(-1.0, 1.0, 401)
+
+
+def _run(inverse, u):
+    return np.array([inverse(x) for x in u])
+
+
+def test_adrc_parameters_with_the_unset_ones_as_adrc_params_defaults():
+    assert adrc_params(TUNED) == AdrcParams(order=1, b0=0.29, omega_cl=7.05, k_eso=2.5,
+                                            half_gain=True, input_delay=16)
+    p = adrc_params({**TUNED, "Ts": 0.005, "u_min": -0.8, "u_max": 0.9})
+    assert (p.Ts, p.u_min, p.u_max) == (0.005, -0.8, 0.9)
+    with pytest.raises(AdrcError):
+        adrc_params({**TUNED, "b0": -1.0})
+
+
+def test_the_compensator_is_the_hysteresis_inverse_of_start_and_stop():
+    expected = HysteresisInverse(Deadband(0.55, 0.5, 1.0), Deadband(0.5, 0.45, 1.0), 0.1)
+    sweep = np.concatenate([U, U[::-1], U])         # up, down, up: both branches of each side
+    np.testing.assert_array_equal(_run(compensator(TUNED), sweep), _run(expected, sweep))
+
+
+def test_no_stop_half_width_or_no_hysteresis_compensation_is_the_practical_inverse():
+    start = Deadband(0.55, 0.5, 1.0)
+    expected = [float(start.practical_inverse(u, 0.1)) for u in U]
+    plain = compensator({**TUNED, "hysteresis_compensation": False})
+    np.testing.assert_array_equal(_run(plain, U), expected)
+    same_stop = compensator({**TUNED, "deadband_stop_pos": 0.0, "deadband_stop_neg": 0.0})
+    np.testing.assert_array_equal(_run(same_stop, U), expected)
+
+
+def test_the_window_narrows_to_a_small_deadband_and_never_below_g_min():
+    """(3.5) with g wider than d would add a deadband of its own: the window is min(g, d)."""
+    narrow = compensator({**TUNED, "deadband_pos": 0.04, "deadband_neg": 0.06,
+                          "deadband_stop_pos": 0.0, "deadband_stop_neg": 0.0})
+    start = Deadband(0.04, 0.06, 1.0)
+    np.testing.assert_array_equal(_run(narrow, U), [float(start.practical_inverse(u, 0.04))
+                                                    for u in U])
+    zero = compensator({**TUNED, "deadband_pos": 0.0, "deadband_neg": 0.0,
+                        "deadband_stop_pos": 0.0, "deadband_stop_neg": 0.0})
+    none = Deadband(0.0, 0.0, 1.0)
+    np.testing.assert_array_equal(_run(zero, U), [float(none.practical_inverse(u, G_MIN))
+                                                  for u in U])
+
+
+def test_direction_gains_scale_the_command_before_the_inverse():
+    scaled = compensator({**TUNED, "gain_scale_pos": 1.2, "gain_scale_neg": 0.9})
+    assert isinstance(scaled, ScaledInverse)
+    inner = HysteresisInverse(Deadband(0.55, 0.5, 1.0), Deadband(0.5, 0.45, 1.0), 0.1)
+    np.testing.assert_array_equal(_run(scaled, U),
+                                  _run(inner, [direction_gain(u, 1.2, 0.9) for u in U]))
+    scaled.reset()                                   # resets the inner inverse's memory
+
+
+def test_both_together_and_a_bad_half_width_is_refused():
+    params, comp = controller_from_parameters(TUNED)
+    assert params == adrc_params(TUNED) and callable(comp)
+    with pytest.raises(DeadbandError):
+        compensator({**TUNED, "deadband_pos": -0.1})
