@@ -36,8 +36,7 @@ import time
 import can
 import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 

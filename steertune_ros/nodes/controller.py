@@ -18,8 +18,7 @@ import math
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rcl_interfaces.msg import (IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 import numpy as np
