@@ -126,6 +126,26 @@ def wait_for(predicate, what: str, timeout: float = 10.0, interval: float = 0.00
         time.sleep(interval)
 
 
+def wait_progressing(predicate, progress, what: str, stall: float, check=None,
+                     interval: float = 0.005):
+    """Poll `predicate` until truthy and return its value, for as long as `progress()` keeps
+    changing: fail once it stayed the same for `stall` wall seconds (a hang), never because
+    the machine runs slowly."""
+    seen, since = progress(), time.monotonic()
+    while True:
+        if check is not None:
+            check()
+        value = predicate()
+        if value:
+            return value
+        now = progress()
+        if now != seen:
+            seen, since = now, time.monotonic()
+        elif time.monotonic() - since > stall:
+            raise AssertionError(f"no progress for {stall:.0f} s while waiting for {what}")
+        time.sleep(interval)
+
+
 @pytest.fixture
 def ros_context():
     """A private rclpy Context, initialised for this test and shut down after it."""

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -35,6 +34,8 @@ from steertune_ros.nodes.interfaces import (LATCHED_QOS, REFERENCE_QOS, REFERENC
 from steertune_ros.nodes.ramp_experiment import RampExperimentNode
 from steertune_ros.nodes.recorder import Recorder
 from steertune_ros.nodes.sim_vehicle import SimVehicle
+
+from .conftest import wait_progressing
 
 TS = 0.01
 CMD_TIMEOUT = 0.05
@@ -165,20 +166,14 @@ class Rig:
         """Poll `predicate` until truthy and return its value; fail once simulated time has
         passed `by` without it, or when simulated time stops advancing for `STALL_SECONDS` of
         wall time (a hang). How fast the machine runs the simulation does not matter."""
-        last, since = self.sim.time, time.monotonic()
-        while True:
-            self.ros.check()
+        def done():
             value = predicate()
-            if value:
-                return value
-            now = self.sim.time
-            if now > by:
-                raise AssertionError(f"{what}: not by simulated t = {by:.2f} s (now {now:.2f} s)")
-            if now != last:
-                last, since = now, time.monotonic()
-            elif time.monotonic() - since > STALL_SECONDS:
-                raise AssertionError(f"{what}: simulated time stalled at {now:.2f} s")
-            time.sleep(0.005)
+            if not value and self.sim.time > by:
+                raise AssertionError(f"{what}: not by simulated t = {by:.2f} s "
+                                     f"(now {self.sim.time:.2f} s)")
+            return value
+        return wait_progressing(done, lambda: self.sim.time, f"{what} (simulated time)",
+                                STALL_SECONDS, check=self.ros.check)
 
     # ----------------------------------------------------------------- controller
     def add_controller(self, params=None):

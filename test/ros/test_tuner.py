@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import os
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +29,8 @@ from steertune_ros.nodes.interfaces import (LATCHED_QOS, RAMP_DATA_TOPIC, STEP_D
                                             TUNER_SUMMARY_TOPIC)
 from steertune_ros.nodes.tuner import Tuner, write_params_file
 from steertune_ros.replay.recording import load_recording
+
+from .conftest import wait_progressing
 
 GOLDEN = Path(__file__).resolve().parents[1] / "data" / "golden_fast"
 STALL_SECONDS = 60.0   # wall time without any tuner status or summary: the tuner hangs
@@ -67,17 +68,8 @@ class TunerRig:
     def wait_tuner(self, predicate, what: str):
         """Wait until `predicate` returns a truthy value (and return it) while the tuner keeps
         reporting (a status or a summary within `STALL_SECONDS` of the last)."""
-        seen, since = -1, time.monotonic()
-        while not (value := predicate()):
-            self.ros.check()
-            now = len(self.statuses) + len(self.summaries)
-            if now != seen:
-                seen, since = now, time.monotonic()
-            elif time.monotonic() - since > STALL_SECONDS:
-                raise AssertionError(f"the tuner reported nothing for {STALL_SECONDS:.0f} s "
-                                     f"while waiting for {what}")
-            time.sleep(0.005)
-        return value
+        return wait_progressing(predicate, lambda: len(self.statuses) + len(self.summaries),
+                                f"{what} (from the tuner)", STALL_SECONDS, check=self.ros.check)
 
     def data(self, name: str) -> np.ndarray:
         return self.recording.experiment(name).data.copy()
