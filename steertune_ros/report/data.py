@@ -31,8 +31,8 @@ from ..core.pipeline import keyed_step_records
 from ..core.plant_id import step_response
 from ..core.reference import SineSweep
 from ..replay.inspect_bag import last_message, phases
-from ..replay.recording import (EXPERIMENTS, TUNED_STATUSES, ReplayError, check_summary,
-                                check_validation)
+from ..replay.recording import (EXPERIMENTS, TUNED_STATUSES, ReplayError, check_config,
+                                check_summary, check_validation)
 from ..topics import (BRIDGE_CONFIG_TOPIC, BRIDGE_STATUS_NAME, CONTROLLER_OUTPUT_TOPIC,
                       RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC,
                       VALIDATION_TOPIC, TunerStatus)
@@ -283,15 +283,15 @@ def _bridge_parameters(reader: BagReader, notes: list) -> Optional[dict]:
     if msg is None:
         return None
     try:
-        config = load_yaml(msg.data, BRIDGE_CONFIG_TOPIC)
-    except BagError as exc:
+        config = check_config(load_yaml(msg.data, BRIDGE_CONFIG_TOPIC), BRIDGE_CONFIG_TOPIC,
+                              started=False)
+    except (BagError, ReplayError) as exc:
         notes.append(str(exc))
         return None
-    params = config.get("parameters") if isinstance(config, dict) else None
-    if not isinstance(params, dict):
-        notes.append(f"{BRIDGE_CONFIG_TOPIC}: not the bridge's configuration")
+    if config.get("parameters") is None:
+        notes.append(f"{BRIDGE_CONFIG_TOPIC} has no parameters")
         return None
-    return params
+    return dict(config["parameters"])
 
 
 def _vehicle(bridge: Optional[dict]) -> str:

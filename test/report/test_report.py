@@ -313,3 +313,17 @@ def test_report_refuses_a_malformed_validation_result_in_one_line(tmp_path, caps
     err = capsys.readouterr().err.strip()
     assert err.startswith("inspect: /controller/validation") and expected in err
     assert "\n" not in err and not (tmp_path / "r.html").exists()
+
+
+@pytest.mark.parametrize("config", [[1, 2], {"node": "can_bridge"},
+                                    {"node": "can_bridge", "parameters": {"x": {"y": 1}}}])
+def test_a_malformed_bridge_configuration_is_a_note_and_no_vehicle(tmp_path, config):
+    """The bridge's recorded configuration is checked as replay checks it
+    (`recording.check_config`): anything else is a note, not a vehicle name or a crash."""
+    bag = tmp_path / "bad"
+    with BagWriter(bag) as w:
+        w.add_topic("/can_bridge/config", "std_msgs/msg/String")
+        w.write("/can_bridge/config", _string_cdr(yaml.safe_dump(config)), 10**9)
+    data = load_report_data(bag)
+    assert data.vehicle.startswith("not recorded") and data.bridge == {}
+    assert len(data.notes) == 1 and data.notes[0].startswith("/can_bridge/config")
