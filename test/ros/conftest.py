@@ -114,16 +114,8 @@ class RosHarness:
 
 def wait_for(predicate, what: str, timeout: float = 10.0, interval: float = 0.005, check=None):
     """Poll `predicate` (wall clock, generous timeout) until truthy and return its value."""
-    deadline = time.monotonic() + timeout
-    while True:
-        if check is not None:
-            check()
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-        time.sleep(interval)
+    return _poll(predicate, lambda: None, what, timeout, check, interval,
+                 f"timed out after {timeout:.0f} s")
 
 
 def wait_progressing(predicate, progress, what: str, stall: float, check=None,
@@ -131,6 +123,11 @@ def wait_progressing(predicate, progress, what: str, stall: float, check=None,
     """Poll `predicate` until truthy and return its value, for as long as `progress()` keeps
     changing: fail once it stayed the same for `stall` wall seconds (a hang), never because
     the machine runs slowly."""
+    return _poll(predicate, progress, what, stall, check, interval,
+                 f"no progress for {stall:.0f} s")
+
+
+def _poll(predicate, progress, what, stall, check, interval, failure):
     seen, since = progress(), time.monotonic()
     while True:
         if check is not None:
@@ -142,7 +139,7 @@ def wait_progressing(predicate, progress, what: str, stall: float, check=None,
         if now != seen:
             seen, since = now, time.monotonic()
         elif time.monotonic() - since > stall:
-            raise AssertionError(f"no progress for {stall:.0f} s while waiting for {what}")
+            raise AssertionError(f"{failure} waiting for {what}")
         time.sleep(interval)
 
 
