@@ -110,6 +110,14 @@ class Record:
         return (np.asarray(self.t, float), np.asarray(self.u_valve, float),
                 np.asarray(self.angle, float))
 
+    def close_time(self) -> float:
+        """Time [s] of a step's first zero valve command after its onset: the valve closed
+        there and the samples after it are the coast. ``inf`` if the record ends with the valve
+        open."""
+        t, u, _ = self.arrays()
+        closed = np.flatnonzero((t > 0.0) & (u == 0.0))
+        return float(t[closed[0]]) if closed.size else math.inf
+
 
 def records_to_array(records) -> np.ndarray:
     """Stack records into an ``(N, 6)`` array with columns `RECORD_FIELDS`."""
@@ -425,7 +433,9 @@ class StepConfig:
     pre_time : float
         Zero-valve samples kept before the onset for the initial angle [s].
     post_time : float
-        Zero-valve hold after the step, before the return (not part of the record) [s].
+        Shortest zero-valve hold after the step [s]; the hold lasts until the rate has fallen to
+        a tenth of the rate at the close. Its samples end the step's record (the coast, with a
+        zero valve command, `Record.close_time`).
     d_pos, d_neg : float
         Identified deadband half-widths in normalised valve units.
     travel_limit : float
@@ -1064,6 +1074,7 @@ class StepExperiment(_Experiment):
                 self._close = (travel, rate, factor)
                 self._peak = travel
                 self._hold_samples.clear()
+                self._record.append(elapsed, 0.0, angle)
                 self._enter(Phase.HOLD, t)
                 return 0.0
             u = self.valve_for(sign)
@@ -1071,6 +1082,9 @@ class StepExperiment(_Experiment):
                 self._record.append(elapsed, u, angle)
             return u
         if self.phase is Phase.HOLD:
+            # The coast after the close shows the delay and the lag once more (the fit uses it).
+            if t > self._t_phase:
+                self._record.append(t - self._onset, 0.0, angle)
             travel = sign * (angle - self._start_angle)
             self._peak = max(self._peak, travel)
             self._hold_samples.append((t, angle))
@@ -1140,6 +1154,9 @@ class StepExperiment(_Experiment):
             self._slowest = rate if self._slowest is None else min(self._slowest, rate)
             seen = 1.2 * (self._peak - travel) / rate
             self._coast_time[sign] = max(self._coast_time.get(sign, 0.0), seen)
+
+    def _recording(self):
+        return self._record if self.phase in (Phase.STEP, Phase.HOLD) else None
 
     def _on_window(self, t, angle) -> float:
         if self.phase is Phase.STEP:

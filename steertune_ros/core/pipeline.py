@@ -423,8 +423,9 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
     """Fit ``K``, ``tau`` (and ``theta``) to the step records.
 
     With the delay (the default), one lag and one delay are fitted to all steps together, a
-    gain per step (`plant_id.fit_steps`), and ``K`` is the steps' gains combined. Without it,
-    each step is fitted alone by the thesis's (3.16)-(3.18) and the fits are combined by
+    gain per step (`plant_id.fit_steps`), each step with the coast after its valve closed
+    (`Record.close_time`), and ``K`` is the steps' gains combined. Without it, each step up to
+    its close is fitted alone by the thesis's (3.16)-(3.18) and the fits are combined by
     inverse variance.
 
     Parameters
@@ -449,10 +450,10 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
     PipelineError
         With stage ``"plant"``.
     """
-    steps = {}                          # key -> (label, t, y, u_lti)
+    steps = {}                          # key -> (label, t, y, u_lti, close time)
     for key, label, rec in keyed_step_records(records):
         t, _, y = rec.arrays()
-        steps[key] = (label, t, y, rec.u_lti)
+        steps[key] = (label, t, y, rec.u_lti, rec.close_time())
     if not steps:
         raise PipelineError("plant", "no step record in the experiment data")
 
@@ -466,9 +467,10 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
 
     if not fit_delay:
         fits, failed = {}, {}
-        for key, (label, t, y, u) in steps.items():
+        for key, (label, t, y, u, t_close) in steps.items():
             try:
-                fits[key] = fit_step(t, y, u, fit_delay=False, theta_max=theta_max, Ts=Ts)
+                fits[key] = fit_step(t, y, u, fit_delay=False, theta_max=theta_max, Ts=Ts,
+                                     t_close=t_close)
             except PlantIdentificationError as exc:
                 failed[key] = f"{label} ({exc.reason}): {exc}"
         notes = check_sides(fits, failed)
@@ -483,7 +485,7 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
 
     def fit_shared(with_delay):
         try:
-            joint = fit_steps([(t, y, u) for _, t, y, u in steps.values()],
+            joint = fit_steps([step[1:] for step in steps.values()],
                               fit_delay=with_delay, theta_max=theta_max, Ts=Ts)
         except PlantIdentificationError as exc:
             what = "the steps' fit" if exc.step is None else steps[keys[exc.step]][0]
@@ -546,11 +548,12 @@ def deadband_from_steps(records, plant: PlantResult) -> dict:
         if fit is None or not (math.isfinite(fit.K_se) and fit.K_se > 0):
             continue
         t, u, _ = rec.arrays()
-        if not np.any(t > 0):
+        on = (t > 0) & (t < rec.close_time())
+        if not np.any(on):
             continue
         u_lti = abs(rec.u_lti)
         rows.setdefault(_side(key), []).append(
-            (float(np.median(np.abs(u[t > 0]))), fit.K * u_lti, fit.K_se * u_lti))
+            (float(np.median(np.abs(u[on]))), fit.K * u_lti, fit.K_se * u_lti))
     lines = {}
     for side, values in rows.items():
         try:

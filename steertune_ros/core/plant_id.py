@@ -165,7 +165,18 @@ def _shape(ts: np.ndarray, tau: float) -> np.ndarray:
     return ts + tau * np.expm1(-ts / tau)
 
 
-def step_response(t, K: float, tau: float, u_step: float, theta: float = 0.0) -> np.ndarray:
+def _pulse(t: np.ndarray, tau, theta: float, t_close) -> np.ndarray:
+    """Unit response to an input on over ``[0, t_close)`` through the delay `theta`: the step's
+    `_shape` less the same step `t_close` later (the plant is linear past the deadband, and the
+    valve closes to zero, inside it). ``t_close = inf`` is the step alone; `tau` and `t_close`
+    broadcast against `t`."""
+    on = np.maximum(t - theta, 0.0)
+    off = np.maximum(t - theta - t_close, 0.0)
+    return (on - off) + tau * (np.expm1(-on / tau) - np.expm1(-off / tau))
+
+
+def step_response(t, K: float, tau: float, u_step: float, theta: float = 0.0,
+                  t_close: float = math.inf) -> np.ndarray:
     """Evaluate the step response of ``K e^{-theta s} / (s (tau s + 1))``.
 
     .. math::
@@ -173,7 +184,9 @@ def step_response(t, K: float, tau: float, u_step: float, theta: float = 0.0) ->
         y(t) = K u_{step} \\left[t_\\theta - \\tau \\left(1 - e^{-t_\\theta/\\tau}\\right)\\right],
         \\qquad t_\\theta = \\max(t - \\theta, 0),
 
-    which is thesis (3.16) for ``theta = 0``.
+    which is thesis (3.16) for ``theta = 0``. With a finite `t_close` the input returns to zero
+    there, and the same response delayed by `t_close` is subtracted (the coast after the valve
+    closes: the delay, then the lag's decay).
 
     Parameters
     ----------
@@ -185,6 +198,8 @@ def step_response(t, K: float, tau: float, u_step: float, theta: float = 0.0) ->
         Step amplitude (sign allowed).
     theta : float
         Transport delay [s], >= 0.
+    t_close : float
+        Time [s] the input returns to zero, > 0; ``inf`` (default): the step stays on.
 
     Returns
     -------
@@ -199,18 +214,24 @@ def step_response(t, K: float, tau: float, u_step: float, theta: float = 0.0) ->
         raise ValueError(f"tau must be > 0, got {tau}")
     if theta < 0:
         raise ValueError(f"theta must be >= 0, got {theta}")
+    if not t_close > 0:
+        raise ValueError(f"t_close must be > 0, got {t_close}")
     if not np.all(np.isfinite(t)):
         raise ValueError("t contains NaN or inf")
-    return K * u_step * _shape(np.maximum(t - theta, 0.0), tau)
+    return K * u_step * _pulse(t, tau, theta, t_close)
 
 
-def _jacobian(ts_raw, K, tau, theta, u, with_theta):
+def _jacobian(ts_raw, K, tau, theta, u, with_theta, t_close=math.inf):
     """Jacobian of ``step_response`` with respect to ``(K, tau[, theta])``."""
-    ts = np.maximum(ts_raw - theta, 0.0)
-    e = np.exp(-ts / tau)
-    cols = [u * _shape(ts, tau), K * u * (-(1.0 - e) + (ts / tau) * e)]
+    def parts(x):
+        e = np.exp(-x / tau)
+        return -(1.0 - e) + (x / tau) * e, -(1.0 - e)
+
+    d_tau_on, d_theta_on = parts(np.maximum(ts_raw - theta, 0.0))
+    d_tau_off, d_theta_off = parts(np.maximum(ts_raw - theta - t_close, 0.0))
+    cols = [u * _pulse(ts_raw, tau, theta, t_close), K * u * (d_tau_on - d_tau_off)]
     if with_theta:
-        cols.append(-K * u * (1.0 - e))
+        cols.append(K * u * (d_theta_on - d_theta_off))
     return np.column_stack(cols)
 
 
@@ -294,7 +315,8 @@ def _asymptote_guess(ts, y, u):
 
 
 def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float = THETA_MAX,
-             Ts: float | None = None, y0: float | None = None) -> StepFit:
+             Ts: float | None = None, y0: float | None = None,
+             t_close: float = math.inf) -> StepFit:
     """Identify ``K`` and ``tau`` (and optionally the delay) from a step experiment.
 
     Minimises thesis (3.17),
@@ -303,7 +325,9 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
 
         J = \\sum_{i=1}^{N} \\left[\\varphi(t_i) - y_0 - y(t_i; K, \\tau, \\theta)\\right]^2,
 
-    over the samples with ``t_i >= 0``, with ``y`` from `step_response`.
+    over the samples with ``t_i >= 0``, with ``y`` from `step_response`. Where the input
+    returned to zero within the data (`t_close`), the delay fit also fits the coast after it,
+    which shows the delay and lag a second time; the thesis fit uses the samples before it.
 
     ``fit_delay=False`` (model ``"lag"``, the thesis method (3.18)): ``theta = 0``; the start
     point is read from the asymptote of (3.16): a line fitted to the last third of the data has
@@ -338,6 +362,8 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
         Delay grid spacing [s]; default the median sample interval.
     y0 : float, optional
         Angle before the step; default the mean of the samples at ``t <= 0``, else ``y[0]``.
+    t_close : float
+        Time [s] the input returned to zero (> 0); ``inf`` (default): on to the end.
 
     Returns
     -------
@@ -347,15 +373,16 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
     ------
     PlantIdentificationError
         ``bad_input`` (NaN/inf, shape or length mismatch, non-increasing ``t``, ``u_step = 0``),
-        ``too_short`` (fewer than 20 samples at ``t >= 0``, or an active part after the delay
-        shorter than one fitted ``tau``), ``no_motion`` (final angle change within the noise),
-        ``saturated`` (the rate falls to about zero at the end: a stop was hit),
+        ``too_short`` (fewer than 20 samples in ``0 <= t < t_close``, or an active part after the
+        delay shorter than one fitted ``tau``), ``no_motion`` (angle change at the close
+        within the noise), ``saturated`` (the rate falls to about zero before the close: a stop
+        was hit),
         ``not_converged`` (solver failure, or ``K <= 0`` / ``tau <= 0``).
     """
-    d = _step_data(t, y, u_step, Ts, theta_max, y0)
+    d = _step_data(t, y, u_step, Ts, theta_max, y0, t_close)
     if fit_delay:
-        fit = _fit_lag_delay(d.t, d.y, d.u, d.Ts, d.theta_max, True) if d.n_y0 else \
-            _fit_lag_delay(d.t, d.y - d.y0, d.u, d.Ts, d.theta_max, False)
+        fit = _fit_lag_delay(d.t, d.y, d.u, d.Ts, d.theta_max, True, d.t_close) if d.n_y0 \
+            else _fit_lag_delay(d.t, d.y - d.y0, d.u, d.Ts, d.theta_max, False, d.t_close)
     else:
         fit = _fit_lag(d.ts, d.ya, d.u, d.n_y0)
     _check_span(float(d.ts[-1]), fit)
@@ -382,7 +409,7 @@ def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
 
     Parameters
     ----------
-    steps : sequence of (t, y, u_step)
+    steps : sequence of (t, y, u_step) or (t, y, u_step, t_close)
         Each as `fit_step` takes it.
     fit_delay, theta_max, Ts
         As in `fit_step`; ``Ts`` defaults to the first step's median sample interval.
@@ -398,22 +425,26 @@ def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
         The first step's error if no step can be used, else the shared fit's
         (``not_converged``, ``too_short`` if even the longest step is shorter than one lag).
     """
-    parts, excluded = [], []
-    for i, (t, y, u_step) in enumerate(steps):
+    parts, spans, excluded = [], [], []
+    for i, step in enumerate(steps):
         try:
-            d = _step_data(t, y, u_step, Ts, theta_max, None)
+            if len(step) not in (3, 4):
+                raise PlantIdentificationError(
+                    "bad_input", f"a step is (t, y, u_step[, t_close]), got {len(step)} items")
+            d = _step_data(*step[:3], Ts, theta_max, None, *step[3:])
         except PlantIdentificationError as exc:
             exc.step = i
             excluded.append((i, exc))
             continue
         Ts, theta_max = d.Ts, d.theta_max
-        parts.append((d.t, d.y, d.u, True))
+        parts.append((d.t, d.y, d.u, True, d.t_close))
+        spans.append(float(d.ts[-1]))
     if not parts:
         if excluded:
             raise excluded[0][1]
         raise PlantIdentificationError("bad_input", "no step to fit")
     joint = _fit_creep_if_significant(parts, Ts, theta_max, fit_delay)
-    _check_span(max(float(ts[-1]) for ts, _, _, _ in parts), joint.fits[0])
+    _check_span(max(spans), joint.fits[0])
     return dataclasses.replace(joint, excluded=tuple(excluded))
 
 
@@ -428,7 +459,8 @@ def _check_span(span: float, fit) -> None:
 class _StepData(NamedTuple):
     """One step's checked data: all samples ``t, y``, the initial angle ``y0`` (the mean of
     ``n_y0`` samples at ``t <= 0``, or as the caller gave it with ``n_y0 = 0``), and the active
-    part ``ts, ya = y - y0`` at ``t >= 0``; ``u``, ``Ts`` and ``theta_max`` as floats."""
+    part ``ts, ya = y - y0`` at ``0 <= t < t_close``; ``u``, ``Ts``, ``theta_max`` and
+    ``t_close`` as floats."""
 
     t: np.ndarray
     y: np.ndarray
@@ -439,14 +471,18 @@ class _StepData(NamedTuple):
     u: float
     Ts: float
     theta_max: float
+    t_close: float
 
 
-def _step_data(t, y, u_step, Ts, theta_max, y0) -> _StepData:
+def _step_data(t, y, u_step, Ts, theta_max, y0, t_close=math.inf) -> _StepData:
     """Check one step's data; raise the `PlantIdentificationError` of `fit_step` for data no
     fit can use."""
     t, y, u, Ts, theta_max, y0, n_y0 = _check_inputs(t, y, u_step, Ts, theta_max, y0)
+    t_close = real_number("t_close", t_close,
+                          lambda msg: PlantIdentificationError("bad_input", msg),
+                          lo=0.0, lo_open=True, allow_inf=True)
     sigma = _noise_sigma(y)
-    active = t >= 0.0
+    active = (t >= 0.0) & (t < t_close)
     ts, ya = t[active], y[active] - y0
     n = ts.size
     if n < MIN_SAMPLES:
@@ -466,7 +502,7 @@ def _step_data(t, y, u_step, Ts, theta_max, y0) -> _StepData:
             f"u_step={u:g}: the fit would need K < 0 (swapped valve or sensor sign?)")
     dt = float(np.median(np.diff(ts)))
     _check_saturated(ts, ya, math.copysign(1.0, u), sigma, dt)
-    return _StepData(t, y, y0, n_y0, ts, ya, u, Ts, theta_max)
+    return _StepData(t, y, y0, n_y0, ts, ya, u, Ts, theta_max, t_close)
 
 
 def _check_inputs(t, y, u_step, Ts, theta_max, y0):
@@ -554,8 +590,8 @@ def _fit_lag(ts, y, u, n_y0):
     return _finish(ts, y, u, K, tau, 0.0, jac(res.x), res.nfev, "lag", n_y0)
 
 
-def _fit_lag_delay(t, y, u, Ts, theta_max, offset):
-    return _fit_creep_if_significant([(t, y, u, offset)], Ts, theta_max, True).fits[0]
+def _fit_lag_delay(t, y, u, Ts, theta_max, offset, t_close):
+    return _fit_creep_if_significant([(t, y, u, offset, t_close)], Ts, theta_max, True).fits[0]
 
 
 def _profile_reach(thetas: np.ndarray, profile: np.ndarray, theta: float, rss: float,
@@ -595,9 +631,10 @@ def _creep_dtau(t: np.ndarray, tau: float) -> np.ndarray:
 
 
 def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
-    """Least squares of the steps `parts` (``(t, y, u, offset)`` each: every sample, the
-    initial angle free where `offset`, else already subtracted) with one lag (and delay)
-    shared by all and, per step, a gain, an initial rate and the initial angle.
+    """Least squares of the steps `parts` (``(t, y, u, offset, t_close)`` each: every sample,
+    the initial angle free where `offset`, else already subtracted, the input on until
+    `t_close`) with one lag (and delay) shared by all and, per step, a gain, an initial rate
+    and the initial angle.
 
     A vehicle still creeping at the onset (a long lag decays slowly after the return) would
     otherwise read as an early response: the delay biased low by about the creep's fraction
@@ -606,10 +643,10 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
     grid profile of `fit_step` over the sum of the steps' residual sums of squares, the linear
     ones projected out at each grid point, then refined jointly.
     """
-    spans = [float(t[-1]) for t, _, _, _ in parts]
+    spans = [min(float(t[-1]), t_close) for t, _, _, _, t_close in parts]
     if with_theta:
         theta_hi = max(0.0, min(min(theta_max, span - 10.0 * float(np.median(np.diff(t))))
-                                for (t, _, _, _), span in zip(parts, spans)))
+                                for (t, _, _, _, _), span in zip(parts, spans)))
         thetas = np.arange(0.0, theta_hi + 0.5 * Ts, Ts)
         thetas = thetas[thetas <= theta_hi + 1e-12]
     else:
@@ -618,12 +655,13 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
     log_taus = np.linspace(math.log(tau_lo), math.log(tau_hi), 48)
 
     # Every step's samples in one array; per-step sums by reduceat.
-    T = np.concatenate([t for t, _, _, _ in parts])
-    Y = np.concatenate([y for _, y, _, _ in parts])
-    U = np.concatenate([np.full(t.size, u) for t, _, u, _ in parts])
-    starts = np.cumsum([0] + [t.size for t, _, _, _ in parts[:-1]])
-    free = np.array([off for _, _, _, off in parts], bool)
-    counts = np.array([t.size for t, _, _, _ in parts], float)
+    T = np.concatenate([t for t, _, _, _, _ in parts])
+    Y = np.concatenate([y for _, y, _, _, _ in parts])
+    U = np.concatenate([np.full(t.size, u) for t, _, u, _, _ in parts])
+    T_close = np.concatenate([np.full(t.size, t_close) for t, _, _, _, t_close in parts])
+    starts = np.cumsum([0] + [t.size for t, _, _, _, _ in parts[:-1]])
+    free = np.array([off for _, _, _, off, _ in parts], bool)
+    counts = np.array([t.size for t, _, _, _, _ in parts], float)
     sum_y = np.add.reduceat(Y, starts)
     sum_yy = np.add.reduceat(Y * Y, starts)
 
@@ -672,15 +710,15 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
     best = (np.inf, 0.0, 0.0)
     profile = []                        # least RSS over tau at each grid delay
     for theta in thetas:
-        Td = np.maximum(T - theta, 0.0)
-        cost, _ = linear_fit(C_grid, U * (Td[None, :] + taus[:, None]
-                                          * np.expm1(-Td[None, :] / taus[:, None])))
+        cost, _ = linear_fit(C_grid, U * _pulse(T[None, :], taus[:, None], theta,
+                                                T_close[None, :]))
         i = int(np.argmin(cost))
         lo, hi = log_taus[max(i - 1, 0)], log_taus[min(i + 1, log_taus.size - 1)]
 
-        def prof(lt, Td=Td):
+        def prof(lt, theta=theta):
             tau = math.exp(lt)
-            return float(linear_fit(creep_columns([tau]), U * _shape(Td, tau)[None, :])[0][0])
+            return float(linear_fit(creep_columns([tau]),
+                                    U * _pulse(T, tau, theta, T_close)[None, :])[0][0])
 
         lt, c = log_taus[i], float(cost[i])
         if hi > lo:
@@ -692,8 +730,7 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
         if c < best[0]:
             best = (c, math.exp(lt), float(theta))
     _, tau0, theta0 = best
-    _, coef0 = linear_fit(creep_columns([tau0]),
-                          U * _shape(np.maximum(T - theta0, 0.0), tau0)[None, :])
+    _, coef0 = linear_fit(creep_columns([tau0]), U * _pulse(T, tau0, theta0, T_close)[None, :])
     coef0 = coef0[0]
     # Parameters: per step [y0 (where free), v0 (with the creep), K], then tau[, theta].
     layout, n_lin = [], 0
@@ -706,7 +743,7 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
     lin0 = [float(c[k]) for c, cols in zip(coef0, layout)
             for k, name in enumerate(("y0", "v0", "K")) if name in cols]
     rows, start = [], 0
-    for t, _, _, _ in parts:
+    for t, _, _, _, _ in parts:
         rows.append(slice(start, start + t.size))
         start += t.size
 
@@ -716,8 +753,8 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
     def resid(p):
         tau, theta = split(p)
         out = []
-        for (t, y, u, _), cols in zip(parts, layout):
-            model = p[cols["K"]] * u * _shape(np.maximum(t - theta, 0.0), tau) - y
+        for (t, y, u, _, t_close), cols in zip(parts, layout):
+            model = p[cols["K"]] * u * _pulse(t, tau, theta, t_close) - y
             if "v0" in cols:
                 model = model + p[cols["v0"]] * _creep(t, tau)
             out.append(model + p[cols["y0"]] if "y0" in cols else model)
@@ -726,8 +763,8 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
     def jac(p):
         tau, theta = split(p)
         J = np.zeros((start, p.size))
-        for (t, _, u, _), cols, rw in zip(parts, layout, rows):
-            d = _jacobian(t, p[cols["K"]], tau, theta, u, with_theta)
+        for (t, _, u, _, t_close), cols, rw in zip(parts, layout, rows):
+            d = _jacobian(t, p[cols["K"]], tau, theta, u, with_theta, t_close)
             J[rw, cols["K"]] = d[:, 0]
             J[rw, n_lin] = d[:, 1]
             if with_theta:
@@ -790,7 +827,7 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
             tau_se = reach
     gain_index = [cols["K"] for cols in layout]
     fits = []
-    for i, ((t, y, _, _), rw) in enumerate(zip(parts, rows)):
+    for i, ((t, y, _, _, _), rw) in enumerate(zip(parts, rows)):
         rss_i = float(r[rw] @ r[rw])
         tss = float(np.sum((y - y.mean()) ** 2))
         fits.append(StepFit(K=gains[i], tau=float(tau), theta=float(theta),

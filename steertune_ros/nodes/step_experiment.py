@@ -25,7 +25,8 @@ class StepExperimentNode(ExperimentNode):
         "duration": (2.5, "Step length [s]", 0.1, 60.0),
         "duration_max": (10.0, "Longest step, for a slow response [s]", 0.1, 120.0),
         "pre_time": (0.5, "Zero-valve samples kept before the onset [s]", 0.0, 10.0),
-        "post_time": (0.5, "Zero-valve hold recorded after the step [s]", 0.0, 10.0),
+        "post_time": (0.5, "Shortest zero-valve hold after the step, recorded as its coast "
+                      "[s]", 0.0, 10.0),
         "d_pos": (0.0, "Identified deadband half-width, positive side [normalised]", 0.0, 0.99),
         "d_neg": (0.0, "Identified deadband half-width, negative side [normalised]", 0.0, 0.99),
         "travel_limit": (0.3, "Largest angle travel of a step [rad]", 0.01, 2.0),

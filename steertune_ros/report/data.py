@@ -206,7 +206,7 @@ def _steps(records, summary: Optional[dict], notes: list) -> tuple:
             y0 = float(np.mean(y[t <= 0])) if np.any(t <= 0) else float(y[0])
             try:
                 model = y0 + step_response(t, values["K"], values["tau"], rec.u_lti,
-                                           max(values["theta"] or 0.0, 0.0))
+                                           max(values["theta"] or 0.0, 0.0), rec.close_time())
             except ValueError as exc:
                 notes.append(f"step {key}: no model curve ({exc})")
         out.append(StepSeries(key, rec.direction, float(rec.u_lti), t, u, y,

@@ -518,7 +518,14 @@ def test_step_valve_is_ideal_inverse(step_run):
         (Segment.STEP, 1, 0.8), (Segment.STEP, -1, -0.8)] * 3
     for rec in exp.records:
         t, u, _ = rec.arrays()
-        np.testing.assert_array_equal(u[t > 0], exp.valve_for(rec.direction, abs(rec.u_lti)))
+        close = rec.close_time()
+        on = (t > 0) & (t < close)
+        np.testing.assert_array_equal(u[on], exp.valve_for(rec.direction, abs(rec.u_lti)))
+        # The hold after the close ends the record: zero command, at least post_time long,
+        # one sample per period with no gap.
+        coast = t >= close
+        assert np.all(u[coast] == 0.0) and t[-1] - close >= cfg.post_time - 1e-9
+        np.testing.assert_allclose(np.diff(t[t > 0]), np.median(np.diff(t)), atol=1e-9)
     # Outside the returns every command sent is 0 or one of the four valve values.
     sent = [u for u, ph in zip(log["u"], log["phase"]) if ph is not Phase.RETURN]
     assert set(sent) == {0.0} | {exp.valve_for(d, a) for d in (1, -1)
@@ -539,8 +546,8 @@ def test_step_low_amplitude_lasts_for_the_same_travel():
     exp = StepExperiment(cfg)
     drive(exp, make_plant(**dict(ASYM, K=0.1)))
     assert exp.done, exp.reason
-    ends = [rec.arrays()[0][-1] for rec in exp.records]
-    assert ends == pytest.approx([cfg.duration * 0.8 / 0.4 - TS, cfg.duration - TS])
+    closes = [rec.close_time() for rec in exp.records]
+    assert closes == pytest.approx([cfg.duration * 0.8 / 0.4, cfg.duration])
 
 
 def test_step_repeats_start_each_step_from_the_start_angle(step_run):
@@ -583,14 +590,18 @@ def test_step_stops_at_travel_limit(step_run):
     for i0, i, rec in zip(onsets, holds, exp.records):
         t, _, y = rec.arrays()
         y0 = np.mean(y[t <= 0])
-        assert np.all(rec.direction * (y - y0) < cfg.travel_limit) and t[-1] < cfg.duration
+        close = rec.close_time()
+        on = t < close
+        assert np.all(rec.direction * (y[on] - y0) < cfg.travel_limit) and close < cfg.duration
         if abs(rec.u_lti) < cfg.u_step:
             # the first step of a direction closes early: its coast is still unknown (the
             # prior brake_time of 1 s at its rate would pass the window)
             continue
-        # The sample after the last recorded one reached the limit and began the zero hold.
-        assert log["t"][i] - log["t"][i0] == pytest.approx(t[-1] + TS)
+        # The sample after the last one with the valve open reached the limit and began the
+        # zero hold; the record goes on with it (the coast).
+        assert log["t"][i] - log["t"][i0] == pytest.approx(close) == t[on][-1] + TS
         assert rec.direction * (log["y"][i] - y0) >= cfg.travel_limit
+        assert y[np.flatnonzero(~on)[0]] == log["y"][i]
         assert log["u"][i] == 0.0
         n_hold = int(round(cfg.post_time / TS))
         assert np.all(log["u"][i:i + n_hold] == 0.0)
@@ -604,8 +615,9 @@ def test_step_stops_at_duration():
     assert exp.done, exp.reason
     for rec in exp.records:
         t, _, y = rec.arrays()
-        assert t[-1] == pytest.approx(cfg.duration * cfg.u_step / abs(rec.u_lti) - TS)
-        assert rec.direction * (y[-1] - y[0]) < cfg.travel_limit
+        close = rec.close_time()
+        assert close == pytest.approx(cfg.duration * cfg.u_step / abs(rec.u_lti))
+        assert rec.direction * (y[t < close][-1] - y[0]) < cfg.travel_limit
 
 
 def test_step_no_motion_abort_on_dead_plant():

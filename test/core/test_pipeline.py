@@ -321,13 +321,13 @@ def test_no_hysteresis_reported_for_plant_without_it(name):
 
 # ------------------------------------------------------------------------------------- plant
 def test_plant_unresolved_short_split_uses_the_lag_only_fit():
-    """K = 0.145, tau = 0.03 s, no delay, noisy: even the steps together cannot split 0.03 s
+    """K = 0.145, tau = 0.025 s, no delay, noisy: even the steps together cannot split 0.025 s
     into lag and delay; the pipeline describes the response by the lag alone."""
-    rep = identify_offline(PlantConfig(K=0.145, tau=0.03, d_pos=0.54, d_neg=0.54,
-                                       noise_sigma=3 * SIGMA, seed=1), seed=1, rule="thesis")
+    rep = identify_offline(PlantConfig(K=0.145, tau=0.025, d_pos=0.54, d_neg=0.54,
+                                       noise_sigma=4 * SIGMA, seed=1), seed=1, rule="thesis")
     assert rep.plant.notes and all("not separable" in n for n in rep.plant.notes)
     assert {f.model for f in rep.plant.fits.values()} == {"lag"}
-    assert rep.plant.theta == 0.0 and abs(rep.plant.tau - 0.03) < 0.01
+    assert rep.plant.theta == 0.0 and abs(rep.plant.tau - 0.025) < 0.01
     assert abs(rep.plant.K - 0.145) < 0.003
     assert set(rep.plant.notes) <= set(rep.warnings)
 
@@ -380,12 +380,12 @@ def test_plant_unresolved_split_is_reported_and_its_range_checked(seed, unresolv
 
 def test_plant_unresolved_sum_is_rejected_by_name():
     """A plant whose delay plus lag is not resolved either is rejected, naming the sum: the
-    same steps read by a sensor ten times as noisy."""
+    same steps read by a sensor seventeen times as noisy."""
     _, recs = split_unresolved_steps(0)
     rng = np.random.default_rng(0)
     for rec in recs:
-        rec.angle[:] = list(np.asarray(rec.angle) + rng.normal(0.0, 0.06, len(rec.angle)))
-    with pytest.raises(PipelineError, match=r"theta \+ tau = .* too uncertain over 8 steps"):
+        rec.angle[:] = list(np.asarray(rec.angle) + rng.normal(0.0, 0.1, len(rec.angle)))
+    with pytest.raises(PipelineError, match=r"theta \+ tau = .* too uncertain over \d steps"):
         identify_plant(recs)
 
 
@@ -490,7 +490,8 @@ def test_plant_split_no_step_resolves_alone_is_resolved_by_all():
     plant = SteeringPlant(pc)
     plant.reset(seed=2)
     recs = run_experiment(plant, StepExperiment(StepConfig(d_pos=0.54, d_neg=0.54)))
-    alone = [fit_step(*rec.arrays()[::2], rec.u_lti, fit_delay=True, Ts=TS) for rec in recs]
+    alone = [fit_step(*rec.arrays()[::2], rec.u_lti, fit_delay=True, Ts=TS,
+                      t_close=rec.close_time()) for rec in recs]
     resolved = [f.tau_se <= max(0.25 * f.tau, 2 * TS) for f in alone]
     assert 0 < resolved.count(False) < len(resolved)   # this seed: some steps do not split
     res = identify_plant(recs)

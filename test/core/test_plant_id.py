@@ -70,6 +70,73 @@ def test_step_response_rejects_bad_parameters():
         step_response([0.0, 1.0], 1.0, 0.0, 1.0)
     with pytest.raises(ValueError, match="theta"):
         step_response([0.0, 1.0], 1.0, 0.1, 1.0, theta=-0.1)
+    for t_close in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="t_close"):
+            step_response([0.0, 1.0], 1.0, 0.1, 1.0, t_close=t_close)
+
+
+def pulse_experiment(K, tau, sigma, seed, u_step, T_on, T_off, delay=0.0, n_pre=20):
+    """`step_experiment`, then the input back to zero after `T_on` for `T_off` more seconds:
+    ``(t, y, t_close)``."""
+    plant = SteeringPlant(PlantConfig(K=K, tau=tau, delay=delay, noise_sigma=sigma, seed=seed,
+                                      Ts=TS, gamma_min=-10.0, gamma_max=10.0))
+    n_on, n_off = int(round(T_on / TS)), int(round(T_off / TS))
+    y = plant.simulate(np.r_[np.zeros(n_pre), np.full(n_on, u_step), np.zeros(n_off)])
+    # Sample k is read before input k is applied: the step starts at the last pre-step sample.
+    t = np.arange(-n_pre + 1, n_on + n_off + 1) * TS
+    return t, y, n_on * TS
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.17, 0.0437])
+def test_pulse_response_equals_exact_zoh_plant_samples(delay):
+    """With the input back at zero from `t_close`, the coast (the delay, then the lag's decay
+    to a standstill at ``K u t_close``) matches the exactly discretised plant."""
+    K, tau, u = 0.145, 0.118, 0.5
+    t, y, t_close = pulse_experiment(K, tau, 0.0, 0, u, 1.0, 1.5, delay=delay)
+    np.testing.assert_allclose(y, step_response(t, K, tau, u, delay, t_close), rtol=1e-10,
+                               atol=1e-14)
+    assert y[-1] == pytest.approx(K * u * t_close, rel=1e-4)
+
+
+def test_pulse_jacobian_matches_finite_differences():
+    ts = np.linspace(0.0, 3.0, 301)
+    p = np.array([0.7, 0.2, 0.1337])
+    J = _jacobian(ts, *p, -0.4, True, 1.23)
+    h = 1e-6
+    for j in range(3):
+        dp = np.zeros(3)
+        dp[j] = h
+        fd = (step_response(ts, *(p + dp)[:2], -0.4, (p + dp)[2], 1.23)
+              - step_response(ts, *(p - dp)[:2], -0.4, (p - dp)[2], 1.23)) / (2 * h)
+        np.testing.assert_allclose(J[:, j], fd, rtol=1e-5, atol=1e-8)
+
+
+def test_the_coast_after_the_close_narrows_delay_and_lag():
+    """A slow noisy plant: fitting the coast as well as the step gives smaller standard errors
+    of the delay and the lag (the close shows them a second time), and the errors stay within
+    their standard errors."""
+    K, tau, delay, sigma, u = 0.06, 0.4, 0.12, 0.004, 0.8
+    ratios, z = [], []
+    for seed in range(12):
+        t, y, t_close = pulse_experiment(K, tau, sigma, seed, u, 2.5, 1.5, delay=delay)
+        both = fit_step(t, y, u, fit_delay=True, Ts=TS, t_close=t_close)
+        step = fit_step(t[t < t_close], y[t < t_close], u, fit_delay=True, Ts=TS)
+        ratios.append((both.theta_se / step.theta_se, both.tau_se / step.tau_se))
+        z += [(both.theta - delay) / both.theta_se, (both.tau - tau) / both.tau_se]
+    assert np.all(np.median(ratios, axis=0) < 0.8), np.median(ratios, axis=0)
+    assert max(map(abs, z)) < 3.5 and np.sqrt(np.mean(np.square(z))) < 1.6, z
+
+
+def test_thesis_fit_uses_the_samples_before_the_close():
+    """(3.16)-(3.18) model a step that stays on: the lag-only fit with `t_close` is the fit of
+    the samples before it, bit for bit."""
+    t, y, t_close = pulse_experiment(0.5, 0.2, 1e-3, 3, 0.5, 2.0, 1.0)
+    assert reason(t, y, 0.5) == "saturated"           # switched off, and not told
+    on = t < t_close
+    np.testing.assert_equal(fit_step(t, y, 0.5, t_close=t_close).as_dict(),
+                            fit_step(t[on], y[on], 0.5).as_dict())
+    fit = fit_step(t, y, 0.5, fit_delay=True, t_close=t_close)
+    assert fit.K == pytest.approx(0.5, rel=0.01) and fit.n_samples == np.count_nonzero(t >= 0)
 
 
 @pytest.mark.parametrize("fit_delay", [False, True])
@@ -263,6 +330,9 @@ def test_bad_input(mutate):
 def test_bad_options():
     t, y = step_experiment(0.5, 0.2, 1e-3, 0, 0.5, 1.0)
     assert reason(t, y, 0.5, Ts=0.0) == "bad_input"
+    for t_close in (0.0, float("nan"), "1", True):
+        assert reason(t, y, 0.5, t_close=t_close) == "bad_input"
+    assert reason(t, y, 0.5, t_close=0.1) == "too_short"
     assert reason(t, y, 0.5, theta_max=-1.0, fit_delay=True) == "bad_input"
     assert reason(t, y, 0.5, y0=float("nan")) == "bad_input"
 
