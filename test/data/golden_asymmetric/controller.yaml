@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.9507067634174737
-    deadband_neg: 0.4195580415786703
-    deadband_pos: 0.5412118589917952
-    deadband_stop_neg: 0.4195580415786703
-    deadband_stop_pos: 0.5412118589917952
+    b0: 0.9511801187500448
+    deadband_neg: 0.4198909474161721
+    deadband_pos: 0.5411275211464451
+    deadband_stop_neg: 0.4198909474161721
+    deadband_stop_pos: 0.5411275211464451
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

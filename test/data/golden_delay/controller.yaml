@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.290447958949313
+    b0: 0.2905990180535525
     deadband_neg: 0.594165
     deadband_pos: 0.5941649999999999
-    deadband_stop_neg: 0.5504780991570718
-    deadband_stop_pos: 0.5497915464224976
+    deadband_stop_neg: 0.550896534173353
+    deadband_stop_pos: 0.5499758357336176
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0

@@ -1,15 +1,15 @@
 controller:
   ros__parameters:
-    b0: 0.41320384021065537
-    deadband_neg: 0.4726667005164119
-    deadband_pos: 0.4733788435776141
-    deadband_stop_neg: 0.4726667005164119
-    deadband_stop_pos: 0.4733788435776141
+    b0: 0.49189624449912844
+    deadband_neg: 0.4730631633387836
+    deadband_pos: 0.4740398496439377
+    deadband_stop_neg: 0.4730631633387836
+    deadband_stop_pos: 0.4740398496439377
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
     half_gain: true
     input_delay: 0
     k_eso: 2.5
-    omega_cl: 7.050429332435452
+    omega_cl: 7.965793368643143
     order: 1

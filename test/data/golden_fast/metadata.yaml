@@ -2,9 +2,9 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 169880000000
+    nanoseconds: 170880000000
   starting_time:
-    nanoseconds_since_epoch: 1000000000
+    nanoseconds_since_epoch: 0
   message_count: 69222
   topics_with_message_count:
   - topic_metadata:
@@ -365,9 +365,9 @@ rosbag2_bagfile_information:
   files:
   - path: golden_fast_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1000000000
+      nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 169880000000
+      nanoseconds: 170880000000
     message_count: 69222
   custom_data: {}
   ros_distro: ''
