@@ -407,12 +407,11 @@ class StepConfig:
     repeats : int
         Steps per direction, run in turn (``+ - + - ...`` for the default directions). The
         split of the response into delay and lag is read off the first few tenths of a second
-        after each onset, so each further step adds an onset and narrows that split: its
-        standard error falls as ``1/sqrt(steps)``. On the 4.5.2 plant, 1 -> 3 steps per
-        direction: standard error 8.9 -> 5.1 ms, spread over 12 seeds 6.7 -> 3.8 ms
-        (``bench/bench_delay_oracle.py``, section 3a). The tuning search checks its tuning
-        against delays three standard errors away, so a tighter delay buys bandwidth. The
-        default 4 is the first step at `u_step_low` and three at `u_step`.
+        after each onset and after each close (the coast), so each further step adds both and
+        narrows that split: its standard error falls as ``1/sqrt(steps)``
+        (``bench/bench_delay_oracle.py``, section 3a, on the 4.5.2 plant). The tuning search
+        checks its tuning against delays three standard errors away, so a tighter delay buys
+        bandwidth. The default 4 is the first step at `u_step_low` and three at `u_step`.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     u_step_low : float

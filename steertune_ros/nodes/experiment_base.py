@@ -45,35 +45,39 @@ def records_message(records) -> Float64MultiArray:
     return msg
 
 
+#: name -> (description, min, max) of the safety parameters; the defaults are `SafetyConfig`'s.
 SAFETY_PARAMS = {
-    "max_duration": (SafetyConfig.max_duration, "Hard time limit of the experiment [s]", 1.0,
-                     3600.0),
-    "settle_time": (1.0, "Zero-valve standstill check before each direction [s]", 0.1, 30.0),
-    "standstill_rate": (0.002, "Largest drift rate that counts as standstill [rad/s]",
-                        1e-5, 0.1),
-    "standstill_timeout": (10.0, "Longest wait for standstill [s]", 0.1, 120.0),
-    "return_tol": (0.01, "Return to the start angle ends within this distance [rad]",
-                   0.001, 0.2),
-    "return_timeout": (30.0, "Longest return to the start angle [s]", 1.0, 300.0),
-    "brake_time": (1.0, "Coast time allowed for lag and delay during a return [s]", 0.0, 5.0),
-    "max_rate": (1.0, "Largest physical angle rate [rad/s]", 0.01, 100.0),
-    "jump_margin": (0.05, "Noise allowance on max_rate*dt; a larger jump between two samples is "
-                    "a sensor fault [rad]", 0.0, 1.0),
+    "max_duration": ("Hard time limit of the experiment [s]", 1.0, 3600.0),
+    "settle_time": ("Zero-valve standstill check before each direction [s]", 0.1, 30.0),
+    "standstill_rate": ("Largest drift rate that counts as standstill [rad/s]", 1e-5, 0.1),
+    "standstill_timeout": ("Longest wait for standstill [s]", 0.1, 120.0),
+    "return_tol": ("Return to the start angle ends within this distance [rad]", 0.001, 0.2),
+    "return_timeout": ("Longest return to the start angle [s]", 1.0, 300.0),
+    "brake_time": ("Coast time allowed for lag and delay during a return [s]", 0.0, 5.0),
+    "max_rate": ("Largest physical angle rate [rad/s]", 0.01, 100.0),
+    "jump_margin": ("Noise allowance on max_rate*dt; a larger jump between two samples is a "
+                    "sensor fault [rad]", 0.0, 1.0),
 }
 
 
 class ExperimentNode(SteertuneNode):
     """Base class of the ramp and step experiment nodes."""
 
-    #: name -> (default, description, min, max) of the experiment-specific float parameters
+    #: name -> (description, min, max) of the experiment-specific float parameters, fields of
+    #: `CONFIG`, whose defaults they take
     EXPERIMENT_PARAMS: dict = {}
+    #: The core experiment's configuration dataclass
+    CONFIG: type = SafetyConfig
     DATA_TOPIC = ""
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name, **kwargs)
         declare_window(self)
-        for pname, (default, desc, lo, hi) in {**SAFETY_PARAMS, **self.EXPERIMENT_PARAMS}.items():
-            self.declare_parameter(pname, default, float_descriptor(desc, lo, hi))
+        for config, table in ((SafetyConfig, SAFETY_PARAMS),
+                              (self.CONFIG, self.EXPERIMENT_PARAMS)):
+            for pname, (desc, lo, hi) in table.items():
+                self.declare_parameter(pname, float(getattr(config, pname)),
+                                       float_descriptor(desc, lo, hi))
         self.declare_parameter("directions", [1, -1], ParameterDescriptor(
             description="Directions run in order, each 1 or -1"))
         self.declare_parameter("angle_timeout", 0.1, float_descriptor(

@@ -18,21 +18,22 @@ class RampExperimentNode(ExperimentNode):
     """Run `RampExperiment` on the live angle; publish its records on /ramp_experiment/data."""
 
     DATA_TOPIC = RAMP_DATA_TOPIC
+    CONFIG = RampConfig
     EXPERIMENT_PARAMS = {
-        "start": (0.3, "Highest normalised valve command the slow ramp starts from (the probe "
+        "start": ("Highest normalised valve command the slow ramp starts from (the probe "
                   "lowers it below the deadband)", 0.0, 0.95),
-        "probe_slope": (0.1, "Slope of the probe for motion onset [1/s]", 1e-3, 1.0),
-        "probe_backoff": (0.3, "The slow ramp starts at most this far below the probe's onset "
+        "probe_slope": ("Slope of the probe for motion onset [1/s]", 1e-3, 1.0),
+        "probe_backoff": ("The slow ramp starts at most this far below the probe's onset "
                           "[normalised]", 0.01, 1.0),
-        "min_rest": (2.0, "Ramp time needed at rest below the deadband [s]", 0.0, 60.0),
-        "slope": (0.015, "Ramp slope alpha [1/s, normalised valve]", 1e-4, 1.0),
-        "u_end": (1.0, "Largest normalised command; reaching it without motion aborts",
+        "min_rest": ("Ramp time needed at rest below the deadband [s]", 0.0, 60.0),
+        "slope": ("Ramp slope alpha [1/s, normalised valve]", 1e-4, 1.0),
+        "u_end": ("Largest normalised command; reaching it without motion aborts",
                   0.01, 1.0),
-        "motion_threshold": (0.01, "Angle change that counts as motion [rad]", 1e-4, 0.2),
-        "active_travel": (0.05, "Travel recorded past the motion threshold [rad]", 1e-3, 1.0),
-        "rest_rate": (0.003, "Rate below which the vehicle counts as stopped on the way "
+        "motion_threshold": ("Angle change that counts as motion [rad]", 1e-4, 0.2),
+        "active_travel": ("Travel recorded past the motion threshold [rad]", 1e-3, 1.0),
+        "rest_rate": ("Rate below which the vehicle counts as stopped on the way "
                       "down [rad/s]", 1e-5, 0.5),
-        "rest_window": (1.0, "Shortest window of the stop-rate estimate [s] (longer where "
+        "rest_window": ("Shortest window of the stop-rate estimate [s] (longer where "
                         "the measured noise needs it)", 0.06, 10.0),
     }
 

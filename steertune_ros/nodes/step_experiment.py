@@ -18,19 +18,20 @@ class StepExperimentNode(ExperimentNode):
     """Run `StepExperiment` on the live angle; publish its records on /step_experiment/data."""
 
     DATA_TOPIC = STEP_DATA_TOPIC
+    CONFIG = StepConfig
     EXPERIMENT_PARAMS = {
-        "u_step": (0.8, "Step amplitude in normalised useful actuation", 0.01, 1.0),
-        "u_step_low": (0.4, "Amplitude of the first repeat, for the valve flow line (0: all at "
+        "u_step": ("Step amplitude in normalised useful actuation", 0.01, 1.0),
+        "u_step_low": ("Amplitude of the first repeat, for the valve flow line (0: all at "
                        "u_step; else below u_step)", 0.0, 1.0),
-        "duration": (2.5, "Step length [s]", 0.1, 60.0),
-        "duration_max": (10.0, "Longest step, for a slow response [s]", 0.1, 120.0),
-        "pre_time": (0.5, "Zero-valve samples kept before the onset [s]", 0.0, 10.0),
-        "post_time": (0.5, "Shortest zero-valve hold after the step, recorded as its coast "
+        "duration": ("Step length [s]", 0.1, 60.0),
+        "duration_max": ("Longest step, for a slow response [s]", 0.1, 120.0),
+        "pre_time": ("Zero-valve samples kept before the onset [s]", 0.0, 10.0),
+        "post_time": ("Shortest zero-valve hold after the step, recorded as its coast "
                       "[s]", 0.0, 10.0),
-        "d_pos": (0.0, "Identified deadband half-width, positive side [normalised]", 0.0, 0.99),
-        "d_neg": (0.0, "Identified deadband half-width, negative side [normalised]", 0.0, 0.99),
-        "travel_limit": (0.3, "Largest angle travel of a step [rad]", 0.01, 2.0),
-        "motion_threshold": (0.01, "A step moving less than this aborts with no motion [rad]",
+        "d_pos": ("Identified deadband half-width, positive side [normalised]", 0.0, 0.99),
+        "d_neg": ("Identified deadband half-width, negative side [normalised]", 0.0, 0.99),
+        "travel_limit": ("Largest angle travel of a step [rad]", 0.01, 2.0),
+        "motion_threshold": ("A step moving less than this aborts with no motion [rad]",
                              1e-4, 0.5),
     }
 
@@ -39,8 +40,8 @@ class StepExperimentNode(ExperimentNode):
 
     def _declare_extra(self) -> None:
         self.declare_parameter("repeats", StepConfig.repeats, ParameterDescriptor(
-            description="Steps per direction, run in turn; each adds an onset to the fit of "
-                        "delay and lag",
+            description="Steps per direction, run in turn; each adds an onset and a close to "
+                        "the fit of delay and lag",
             integer_range=[IntegerRange(from_value=1, to_value=MAX_STEP_REPEATS, step=1)]))
 
     def _make_experiment(self) -> StepExperiment:

@@ -135,6 +135,53 @@ def test_every_node_module_runs_with_python_m(module, tmp_path):
     assert "Traceback" not in done.stderr
 
 
+def test_params_file_restates_the_defaults_within_their_ranges(tmp_path):
+    """config/steertune.yaml is a copy of defaults for users to edit: every value it gives is
+    the default the node declares (the experiments' come from the core dataclasses, e.g.
+    `StepConfig`) and lies in the range its descriptor states."""
+    from steertune_ros.core.experiments import RampConfig, SafetyConfig, StepConfig
+    from steertune_ros.nodes.experiment_base import SAFETY_PARAMS, ExperimentNode
+
+    ctx = Context()
+    rclpy.init(args=[], context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    blocks = yaml.safe_load(PARAMS.read_text())
+    scripts = {module.rsplit(".", 1)[-1]: module for module in console_scripts().values()}
+    checked = 0
+    try:
+        for name, block in blocks.items():
+            names = NODE_MODULES if name == "/**" else (name,)
+            for node_name in names:
+                module = importlib.import_module(scripts[node_name])
+                cls = next(v for v in vars(module).values() if isinstance(v, type)
+                           and issubclass(v, SteertuneNode) and v.__module__ == module.__name__)
+                node = cls(context=ctx, parameter_overrides=[
+                    Parameter("interface", value="virtual"), Parameter("channel", value="yaml"),
+                    Parameter("output_dir", value=str(tmp_path))] if node_name in (
+                    "can_bridge", "recorder") else [])
+                try:
+                    for param, value in block["ros__parameters"].items():
+                        if not node.has_parameter(param):
+                            assert name == "/**", (node_name, param)
+                            continue
+                        assert node.get_parameter(param).value == value, (node_name, param)
+                        descriptor = node.describe_parameters([param])[0]
+                        for r in [*descriptor.floating_point_range,
+                                  *descriptor.integer_range]:
+                            assert r.from_value <= value <= r.to_value, (node_name, param)
+                        checked += 1
+                    if isinstance(node, ExperimentNode):
+                        for config, table in ((SafetyConfig, SAFETY_PARAMS),
+                                              (node.CONFIG, node.EXPERIMENT_PARAMS)):
+                            for param in table:
+                                assert node.get_parameter(param).value == getattr(config, param)
+                        assert node.CONFIG in (RampConfig, StepConfig)
+                finally:
+                    node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    assert checked >= 20
+
+
 def test_double_parameters_take_integers(context, tmp_path):
     from steertune_ros.nodes.controller import Controller
 
