@@ -9,7 +9,7 @@ __all__ = [
     "ANGLE_TOPIC", "VALVE_CMD_TOPIC", "REFERENCE_TOPIC", "CONTROLLER_OUTPUT_TOPIC",
     "RAMP_DATA_TOPIC", "STEP_DATA_TOPIC", "TUNER_SUMMARY_TOPIC", "VALIDATION_TOPIC",
     "VALVE_ARM_TOPIC", "CONFIG_TOPIC", "CAN_RX_TOPIC", "CAN_TX_TOPIC", "BRIDGE_CONFIG_TOPIC",
-    "BRIDGE_STATUS_NAME", "TunerStatus",
+    "BRIDGE_STATUS_NAME", "STATUS_TOPIC", "TUNER_STATUS_TOPIC", "node_topic", "TunerStatus",
 ]
 
 ANGLE_TOPIC = "/steering/angle"
@@ -22,10 +22,22 @@ STEP_DATA_TOPIC = "/step_experiment/data"
 TUNER_SUMMARY_TOPIC = "/tuner/summary"
 VALIDATION_TOPIC = "/controller/validation"
 CONFIG_TOPIC = "~/config"                      # relative: /<node>/config
+STATUS_TOPIC = "~/status"                      # relative: /<node>/status (DiagnosticStatus)
 BRIDGE_CONFIG_TOPIC = "/can_bridge/config"
 CAN_RX_TOPIC = "/can/rx"                       # bag only: angle-sensor (and unknown) frames
 CAN_TX_TOPIC = "/can/tx"                       # bag only: valve frames
 BRIDGE_STATUS_NAME = "steertune/can_bridge"  # the bridge's DiagnosticStatus on /diagnostics
+
+
+def node_topic(node: str, relative: str) -> str:
+    """The absolute name of the private topic `relative` (``~/...``) of the node `node` in the
+    root namespace: ``node_topic("tuner", STATUS_TOPIC) == "/tuner/status"``."""
+    if not relative.startswith("~/"):
+        raise ValueError(f"not a private topic name: {relative!r}")
+    return f"/{node}/{relative[2:]}"
+
+
+TUNER_STATUS_TOPIC = node_topic("tuner", STATUS_TOPIC)
 
 
 class TunerStatus:

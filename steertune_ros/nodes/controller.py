@@ -37,6 +37,7 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
                          VALIDATION_TOPIC, VALVE_ARM_TOPIC, VALVE_CMD_TOPIC, LatestAngle,
                          ValveArm, diagnostics_message, status_message, valve_command_message)
 from .spin import spin_node
+from ..topics import STATUS_TOPIC
 from .vehicle import declare_window, loosened, window_of
 
 __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "main"]
@@ -127,7 +128,7 @@ class Controller(SteertuneNode):
                                               event_callbacks=NO_QOS_EVENTS_PUB)
         self._out_pub = self.create_publisher(Float64MultiArray, CONTROLLER_OUTPUT_TOPIC,
                                               CONTROL_QOS, event_callbacks=NO_QOS_EVENTS_PUB)
-        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS,
+        self._status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, LATCHED_QOS,
                                                  event_callbacks=NO_QOS_EVENTS_PUB)
         self._validation_pub = self.create_publisher(String, VALIDATION_TOPIC, LATCHED_QOS,
                                                      event_callbacks=NO_QOS_EVENTS_PUB)

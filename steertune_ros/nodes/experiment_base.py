@@ -28,6 +28,7 @@ from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO
                          ValveArm, config_message, diagnostics_message, status_message,
                          valve_command_message)
 from .vehicle import WINDOW_PARAMS, declare_window, loosened
+from ..topics import STATUS_TOPIC
 
 __all__ = ["ExperimentNode", "records_message"]
 
@@ -92,7 +93,7 @@ class ExperimentNode(SteertuneNode):
                                               event_callbacks=NO_QOS_EVENTS_PUB)
         self._data_pub = self.create_publisher(Float64MultiArray, self.DATA_TOPIC, LATCHED_QOS,
                                                event_callbacks=NO_QOS_EVENTS_PUB)
-        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS,
+        self._status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, LATCHED_QOS,
                                                  event_callbacks=NO_QOS_EVENTS_PUB)
         self._config_pub = self.create_publisher(String, CONFIG_TOPIC, LATCHED_QOS,
                                                  event_callbacks=NO_QOS_EVENTS_PUB)

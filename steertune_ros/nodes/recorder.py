@@ -34,7 +34,8 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
                          RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
                          NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, TUNER_SUMMARY_TOPIC,
                          VALIDATION_TOPIC, VALVE_CMD_TOPIC, diagnostics_message, status_message)
-from ..topics import BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, CAN_TX_TOPIC
+from ..topics import (BRIDGE_CONFIG_TOPIC, CAN_RX_TOPIC, CAN_TX_TOPIC, CONFIG_TOPIC, STATUS_TOPIC,
+                      TUNER_STATUS_TOPIC, node_topic)
 from .spin import spin_node
 
 __all__ = ["Recorder", "RECORDED_TOPICS", "default_bag_name", "CAN_RX_TOPIC", "CAN_TX_TOPIC",
@@ -52,13 +53,13 @@ RECORDED_TOPICS = (
     (STEP_DATA_TOPIC, Float64MultiArray, LATCHED_QOS),
     (TUNER_SUMMARY_TOPIC, String, LATCHED_QOS),
     (VALIDATION_TOPIC, String, LATCHED_QOS),
-    ("/ramp_experiment/status", DiagnosticStatus, LATCHED_QOS),
-    ("/step_experiment/status", DiagnosticStatus, LATCHED_QOS),
-    ("/controller/status", DiagnosticStatus, LATCHED_QOS),
-    ("/tuner/status", DiagnosticStatus, LATCHED_QOS),
+    (node_topic("ramp_experiment", STATUS_TOPIC), DiagnosticStatus, LATCHED_QOS),
+    (node_topic("step_experiment", STATUS_TOPIC), DiagnosticStatus, LATCHED_QOS),
+    (node_topic("controller", STATUS_TOPIC), DiagnosticStatus, LATCHED_QOS),
+    (TUNER_STATUS_TOPIC, DiagnosticStatus, LATCHED_QOS),
     (BRIDGE_CONFIG_TOPIC, String, LATCHED_QOS),
-    ("/ramp_experiment/config", String, LATCHED_QOS),
-    ("/step_experiment/config", String, LATCHED_QOS),
+    (node_topic("ramp_experiment", CONFIG_TOPIC), String, LATCHED_QOS),
+    (node_topic("step_experiment", CONFIG_TOPIC), String, LATCHED_QOS),
     ("/diagnostics", DiagnosticArray, 10),
 )
 """(topic, type, QoS) of every ROS topic the recorder writes."""

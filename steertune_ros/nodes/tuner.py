@@ -33,7 +33,7 @@ from ..core.tuning_search import SearchConfig, search_tuning_in_subprocess
 from .interfaces import (LATCHED_QOS, NO_QOS_EVENTS_PUB, NO_QOS_EVENTS_SUB, RAMP_DATA_TOPIC,
                          STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC, status_message)
 from .spin import spin_node
-from ..topics import TunerStatus
+from ..topics import STATUS_TOPIC, TunerStatus
 
 __all__ = ["Tuner", "TUNING_PARAMETERS", "write_params_file", "main"]
 
@@ -91,7 +91,7 @@ class Tuner(SteertuneNode):
         self._computing = False
         self._summary_pub = self.create_publisher(String, TUNER_SUMMARY_TOPIC, LATCHED_QOS,
                                                   event_callbacks=NO_QOS_EVENTS_PUB)
-        self._status_pub = self.create_publisher(DiagnosticStatus, "~/status", LATCHED_QOS,
+        self._status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, LATCHED_QOS,
                                                  event_callbacks=NO_QOS_EVENTS_PUB)
         self._search_started = None
         self.create_subscription(Float64MultiArray, RAMP_DATA_TOPIC, self._on_ramp, LATCHED_QOS,

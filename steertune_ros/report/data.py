@@ -34,14 +34,13 @@ from ..replay.inspect_bag import last_message, phases
 from ..replay.recording import (EXPERIMENTS, TUNED_STATUSES, ReplayError, check_config,
                                 check_summary, check_validation)
 from ..topics import (BRIDGE_CONFIG_TOPIC, BRIDGE_STATUS_NAME, CONTROLLER_OUTPUT_TOPIC,
-                      RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_SUMMARY_TOPIC,
-                      VALIDATION_TOPIC, TunerStatus)
+                      RAMP_DATA_TOPIC, STEP_DATA_TOPIC, TUNER_STATUS_TOPIC,
+                      TUNER_SUMMARY_TOPIC, VALIDATION_TOPIC, TunerStatus)
 
 __all__ = ["Verdict", "RampSeries", "StepSeries", "SweepSeries", "SearchSeries", "ReportData",
            "load_report_data"]
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
-TUNER_STATUS_TOPIC = "/tuner/status"
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from steertune_ros.nodes.interfaces import (LATCHED_QOS, RAMP_DATA_TOPIC, STEP_D
                                             TUNER_SUMMARY_TOPIC)
 from steertune_ros.nodes.tuner import Tuner, write_params_file
 from steertune_ros.replay.recording import load_recording
+from steertune_ros.topics import TUNER_STATUS_TOPIC
 
 from .conftest import wait_progressing
 
@@ -52,7 +53,7 @@ class TunerRig:
         n.create_subscription(String, TUNER_SUMMARY_TOPIC,
                               lambda m: self.summaries.append(yaml.safe_load(m.data)),
                               LATCHED_QOS)
-        n.create_subscription(DiagnosticStatus, "/tuner/status", self.statuses.append,
+        n.create_subscription(DiagnosticStatus, TUNER_STATUS_TOPIC, self.statuses.append,
                               LATCHED_QOS)
         self.pubs = {RAMP_DATA_TOPIC: n.create_publisher(Float64MultiArray, RAMP_DATA_TOPIC,
                                                          LATCHED_QOS),
