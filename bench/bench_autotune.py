@@ -91,14 +91,9 @@ def offline_once(plant_config, duration, search):
 
 
 def offline_samples(plant_config) -> int:
-    """Count the plant steps identify_offline takes (untimed; patches the module global)."""
-    original = pipeline.SteeringPlant
+    """Count the plant steps identify_offline takes (untimed)."""
     _CountingPlant.steps = 0
-    pipeline.SteeringPlant = _CountingPlant
-    try:
-        pipeline.identify_offline(plant_config, seed=SEED)
-    finally:
-        pipeline.SteeringPlant = original
+    pipeline.identify_offline(_CountingPlant(plant_config), seed=SEED)
     return _CountingPlant.steps
 
 

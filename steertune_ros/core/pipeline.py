@@ -848,34 +848,43 @@ def run_experiment(plant: SteeringPlant, experiment, *, Ts: float = 0.01, t0: fl
     return experiment.records
 
 
-def identify_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig(),
+def identify_offline(plant, *, ramp: RampConfig = RampConfig(),
                      step: StepConfig = StepConfig(), rule: str = "delay_aware",
                      fit_delay: bool = True, seed: Optional[int] = None,
                      g: float = 0.1, search: Optional[SearchConfig] = None) -> TuningReport:
     """Run the whole standstill pipeline against a synthetic plant (valve normalised to 1):
     `identify_standstill_offline`, then the rule (and the `search`) gives the controller
-    settings."""
-    deadband, plant_result = identify_standstill_offline(plant_config, ramp=ramp, step=step,
+    settings. `plant` as there."""
+    plant = _simulated(plant)
+    deadband, plant_result = identify_standstill_offline(plant, ramp=ramp, step=step,
                                                          fit_delay=fit_delay, seed=seed)
-    return tune(deadband, plant_result, rule=rule, g=g, Ts=plant_config.Ts, search=search)
+    return tune(deadband, plant_result, rule=rule, g=g, Ts=plant.config.Ts, search=search)
 
 
-def identify_standstill_offline(plant_config: PlantConfig, *, ramp: RampConfig = RampConfig(),
+def _simulated(plant) -> SteeringPlant:
+    """`plant`, or a `SteeringPlant` of it if it is a `PlantConfig`."""
+    return SteeringPlant(plant) if isinstance(plant, PlantConfig) else plant
+
+
+def identify_standstill_offline(plant, *, ramp: RampConfig = RampConfig(),
                                 step: StepConfig = StepConfig(), fit_delay: bool = True,
                                 seed: Optional[int] = None):
     """Run the experiments against a synthetic plant and identify it, as the tuner does.
 
     The ramp identifies the deadband, the steps (compensated with it) identify the plant, the
     ramp is re-fitted with the identified delay, the steps' flow lines refine the half-widths
-    (`identify_standstill`). Returns ``(DeadbandResult, PlantResult)``.
+    (`identify_standstill`). `plant` is a `PlantConfig` (a `SteeringPlant` of it is built) or a
+    plant object like `SteeringPlant` (``config``, ``reset(seed=)``, ``measure()``,
+    ``step(u)``), which the experiments then drive; `seed` resets it first. Returns
+    ``(DeadbandResult, PlantResult)``.
     """
-    if plant_config.v_max != 1.0:
+    plant = _simulated(plant)
+    if plant.config.v_max != 1.0:
         raise PipelineError("experiment", "identify_offline expects a normalised valve "
-                            f"(v_max = 1), got {plant_config.v_max}")
-    plant = SteeringPlant(plant_config)
+                            f"(v_max = 1), got {plant.config.v_max}")
     if seed is not None:
         plant.reset(seed=seed)
-    Ts = plant_config.Ts
+    Ts = plant.config.Ts
     ramp_records = run_experiment(plant, RampExperiment(ramp), Ts=Ts)
     deadband = deadband_from_ramp(ramp_records)
     step = StepConfig(**{**step.__dict__, "d_pos": deadband.start.d_pos,

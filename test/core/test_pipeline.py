@@ -181,6 +181,22 @@ def test_identify_offline_deterministic():
     assert again.as_dict() == offline("fast").as_dict()
 
 
+def test_identify_offline_drives_a_plant_object_it_is_given():
+    """A plant object is driven as it is (here one that counts its steps), with the same result
+    as its configuration gives."""
+    class Counting(SteeringPlant):
+        steps = 0
+
+        def step(self, u):
+            self.steps += 1
+            return super().step(u)
+
+    plant = Counting(PLANTS["fast"])
+    rep = identify_offline(plant, rule="thesis", seed=SEED)
+    assert rep.as_dict() == offline("fast").as_dict()
+    assert plant.steps > 1000
+
+
 def test_identify_offline_rejects_unnormalised_valve():
     with pytest.raises(PipelineError, match="v_max") as info:
         identify_offline(PlantConfig(v_max=550.0, d_pos=270.0, d_neg=270.0), rule="thesis")
