@@ -27,7 +27,7 @@ import numpy as np
 from . import tuning_rule, tuning_search
 from .deadband import Deadband
 from .deadband_id import DeadbandIdentificationError, identify_apos, identify_flow_line
-from .experiments import (RampConfig, RampExperiment, Segment, StepConfig,
+from .experiments import (MAX_STEP_REPEATS, RampConfig, RampExperiment, Segment, StepConfig,
                           StepExperiment)
 from .plant import PlantConfig, SteeringPlant
 from .plant_id import THETA_MAX, PlantIdentificationError, fit_step, fit_steps
@@ -525,12 +525,32 @@ def _accepted(result: PlantResult, steps: dict, max_rel_se: float, Ts: float) ->
     for name, val, se in uncertain:
         n = len(result.fits)
         over = f" over {n} steps" if n > 1 else f" ({steps[next(iter(result.fits))][0]})"
+        floor = 2 * Ts if name == "tau" else 0.0
         if name == "tau" and math.isfinite(result.theta_se):
             name, val, se = "theta + tau", result.theta + result.tau, result.lag_sum_se
+        limit = max(max_rel_se * abs(val), floor)
         raise PipelineError("plant", f"{name} = {val:.4g} is too uncertain{over} (standard "
-                            f"error {se:.3g}): more steps (step_experiment repeats) or a "
-                            "larger u_step give the fit more signal against the noise")
+                            f"error {se:.3g}, at most {limit:.3g} accepted): "
+                            + _more_signal(se, limit, result.fits))
     return result
+
+
+def _more_signal(se: float, limit: float, fits: dict) -> str:
+    """What would bring a standard error `se` from the steps `fits` down to `limit`: it falls
+    as one over the square root of the steps, so the repeats that would do it, where
+    `StepConfig` allows them, else a larger step or a quieter sensor."""
+    sides = max(1, len({_side(k) for k in fits}))
+    per_side = len(fits) / sides
+    if not (math.isfinite(se) and limit > 0):
+        needed = math.inf
+    else:
+        needed = math.ceil(per_side * (se / limit) ** 2)
+    if needed <= MAX_STEP_REPEATS:
+        return (f"step_experiment repeats {needed} (steps per direction, now "
+                f"{per_side:g}) would bring it within that")
+    return (f"more than the {MAX_STEP_REPEATS} steps per direction step_experiment repeats "
+            "allows would be needed: a larger u_step (the signal grows with it) or a quieter "
+            "sensor")
 
 
 def deadband_from_steps(records, plant: PlantResult) -> dict:

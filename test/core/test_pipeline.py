@@ -409,8 +409,21 @@ def test_plant_rejects_uncertain_fit():
     with pytest.raises(PipelineError, match="too uncertain") as info:
         identify_plant(records("thesis", "step"), max_rel_se=1e-4)
     assert info.value.stage == "plant"
+    assert "more than the 10 steps per direction" in info.value.reason
     # The default limit accepts the same data.
     identify_plant(records("thesis", "step"))
+
+
+def test_an_uncertain_plant_is_told_the_repeats_that_resolve_it():
+    """A limit a little below the gain's standard error of four steps per direction: the
+    reason names the repeats that would meet it, and with them the same plant passes."""
+    res = identify_plant(records("thesis", "step"))
+    limit = res.K_se / res.K / math.sqrt(1.4)
+    with pytest.raises(PipelineError, match=r"K = .* too uncertain over 8 steps") as info:
+        identify_plant(records("thesis", "step"), max_rel_se=limit)
+    assert "step_experiment repeats 6 (steps per direction, now 4)" in info.value.reason
+    more = identify_plant(records("thesis", "step", repeats=6), max_rel_se=limit)
+    assert more.K_se / more.K <= limit
 
 
 def test_plant_no_step_records():
