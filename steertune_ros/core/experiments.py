@@ -748,6 +748,7 @@ class RampExperiment(_Experiment):
         self._u_motion = None
         self._record = None
         self._down = None
+        self._down_start = 0.0           # the command the ramp back down starts from
         self._recent = collections.deque(maxlen=detection.MOTION_WINDOW)
         self._ramp_start = config.start
         self._retries = 0
