@@ -20,10 +20,11 @@ sensor noise sigma        0.0005-0.01 rad, log-uniform
 ========================  ====================================================
 
 It prints the success rate, the reasons of every failure, the error percentiles of K (per
-side), tau, theta and each half-width against the truth, how often hysteresis was reported on
-plants without one, and, for the first ``--nrmse-runs`` successful runs, the cost of the
-identification error: the tuning the search chose on the identified plant and the one the same
-search chooses on the true plant, both validated on the true plant (NRMSE over the thesis sweep).
+side), tau, theta and each half-width against the truth, the runs with the largest errors,
+how often hysteresis was reported on plants without one, and, for the first ``--nrmse-runs``
+successful runs, the cost of the identification error: the tuning the search chose on the
+identified plant and the one the same search chooses on the true plant, both validated on the
+true plant (NRMSE over the thesis sweep).
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ from steertune_ros.core.simulate import batch_closed_loop  # noqa: E402
 from steertune_ros.core.tuning_search import SearchConfig  # noqa: E402
 
 FAMILY_SEED = 20261217
+WORST_SHOWN = 3   # runs listed per error, largest first
 TS = 0.01
 
 
@@ -198,6 +200,14 @@ def main(argv=None) -> int:
                               ("d_neg", "d- [V_max]", 1), ("stop_pos", "stop+ [V_max]", 1),
                               ("stop_neg", "stop- [V_max]", 1)):
         print(f"| {label} | {percentiles([r[key] for r in ok if key in r], scale)} |")
+    print("\nlargest errors (rerun a plant with --first PLANT --plants 1):")
+    for key, label, scale in (("K_pos", "K+ %", 100), ("K_neg", "K- %", 100),
+                              ("tau", "tau %", 100), ("theta", "theta ms", 1000),
+                              ("tau_z", "tau / SE", 1), ("theta_z", "theta / SE", 1)):
+        worst = sorted((r for r in ok if math.isfinite(r.get(key, math.nan))),
+                       key=lambda r: -abs(r[key]))[:WORST_SHOWN]
+        print(f"  {label}: " + "; ".join(f"plant {r['index']} seed {r['seed']} "
+                                         f"{scale * r[key]:+.3g}" for r in worst))
     resolved = [r for r in ok if r["split_resolved"]]
     print(f"\ndelay/lag split unresolved (sum resolved; tuned by the search over the split) on "
           f"{len(ok) - len(resolved)} of {len(ok)} runs; among the {len(resolved)} others: "
