@@ -27,8 +27,8 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool
 
 from .base import SteertuneNode, float_descriptor
-from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
-from ..core.controller_config import adrc_params, compensator
+from ..core.adrc import AdrcError, ErrorAdrc
+from ..core.controller_config import controller_from_parameters
 from ..core.deadband import DeadbandError
 from ..core.metrics import MetricsError, validation_metrics
 from ..core.reference import ReferenceSignalError, SineSweep
@@ -122,8 +122,8 @@ class Controller(SteertuneNode):
         self._sweep_samples = []
         self.validation = None
         self._status = ("disarmed", "")
-        self._adrc = ErrorAdrc(self._params_from({}))
-        self._compensator = self._compensator_from({})
+        params, self._compensator = self._controller_from({})
+        self._adrc = ErrorAdrc(params)
         self._cmd_pub = self.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS,
                                               event_callbacks=NO_QOS_EVENTS_PUB)
         self._out_pub = self.create_publisher(Float64MultiArray, CONTROLLER_OUTPUT_TOPIC,
@@ -156,11 +156,9 @@ class Controller(SteertuneNode):
         names = self.list_parameters([], 0).names
         return {n: self._value(n, overrides) for n in names}
 
-    def _params_from(self, overrides) -> AdrcParams:
-        return adrc_params(self._values(overrides))
-
-    def _compensator_from(self, overrides):
-        return compensator(self._values(overrides))
+    def _controller_from(self, overrides):
+        """``(AdrcParams, compensator)`` of the parameters with `overrides` in place."""
+        return controller_from_parameters(self._values(overrides))
 
     def _validate(self, params) -> SetParametersResult:
         overrides = {}
@@ -184,8 +182,7 @@ class Controller(SteertuneNode):
                 return SetParametersResult(successful=False,
                                            reason=f"{a} must not exceed {b}")
         try:
-            self._params_from(overrides)
-            self._compensator_from(overrides)
+            self._controller_from(overrides)
             if any(k.startswith("sweep_") for k in overrides):
                 self._sweep_from(overrides)
         except (AdrcError, DeadbandError, ReferenceSignalError, ValueError) as exc:
@@ -209,8 +206,8 @@ class Controller(SteertuneNode):
     def _apply_pending(self) -> None:
         if self._pending:
             self._pending = False
-            self._adrc.retune(self._params_from({}))
-            self._compensator = self._compensator_from({})
+            params, self._compensator = self._controller_from({})
+            self._adrc.retune(params)
 
     def _sweep_from(self, overrides) -> SineSweep:
         v = lambda n: float(self._value(n, overrides))  # noqa: E731

@@ -109,7 +109,7 @@ def test_good_fit_is_applied_and_persisted(rig):
     assert {k: persisted[k] for k in TUNED_KEYS} == {k: applied[k] for k in TUNED_KEYS}
     # the ADRC takes them at the next sample boundary (bumpless retune)
     assert rig.controller._pending
-    pending = rig.controller._params_from({})
+    pending = rig.controller._controller_from({})[0]
     assert (pending.order, pending.b0, pending.omega_cl, pending.k_eso, pending.input_delay) \
         == tuple(applied[k] for k in ("order", "b0", "omega_cl", "k_eso", "input_delay"))
 
@@ -188,6 +188,6 @@ def test_user_override_racing_the_tuner_leaves_a_consistent_set(rig):
     assert {k: v for k, v in values.items() if k != "omega_cl"} == \
         {k: tuned[k] for k in TUNED_KEYS if k != "omega_cl"}
     assert values["omega_cl"] in (0.7, tuned["omega_cl"])
-    pending = rig.controller._params_from({})      # what the next sample boundary applies
+    pending = rig.controller._controller_from({})[0]      # what the next sample boundary applies
     assert (pending.omega_cl, pending.b0, pending.k_eso) == \
         (values["omega_cl"], values["b0"], values["k_eso"])
