@@ -393,19 +393,28 @@ SPLIT_FALLBACK_MAX = 0.1
 """Largest delay + lag [s] whose unresolved split falls back to the lag-only fit."""
 
 
+LAG_SE_FLOOR_SAMPLES = 2
+"""A lag (or delay plus lag) is resolved with a standard error of this many samples, whatever
+its relative error: below a few samples it cannot be resolved better than about a sample, and
+only matters there through the order split."""
+
+
+def _se_limit(value: float, max_rel_se: float, floor: float) -> float:
+    """Largest standard error of `value` accepted: `max_rel_se` of it, or `floor` if larger."""
+    return max(max_rel_se * abs(value), floor)
+
+
 def _known(value: float, se: float, max_rel_se: float, floor: float) -> bool:
-    """True if `se` is finite and at most `max_rel_se` of `value`, or `floor` if larger."""
-    return math.isfinite(se) and se <= max(max_rel_se * abs(value), floor)
+    """True if `se` is finite and within `_se_limit`."""
+    return math.isfinite(se) and se <= _se_limit(value, max_rel_se, floor)
 
 
 def _uncertain(fit, max_rel_se: float, Ts: float) -> list:
-    """``(name, value, se)`` of the estimates of `fit` whose standard error is too large.
-
-    tau below a few samples cannot be resolved better than about a sample, and only matters
-    there through the order split; its error is judged against a 2-sample floor.
-    """
-    return [(name, val, se) for name, val, se, floor in (("K", fit.K, fit.K_se, 0.0),
-                                                         ("tau", fit.tau, fit.tau_se, 2 * Ts))
+    """``(name, value, se, floor)`` of the estimates of `fit` whose standard error is too
+    large (`floor` as `_se_limit` takes it: `LAG_SE_FLOOR_SAMPLES` for tau)."""
+    return [(name, val, se, floor)
+            for name, val, se, floor in (("K", fit.K, fit.K_se, 0.0),
+                                         ("tau", fit.tau, fit.tau_se, LAG_SE_FLOOR_SAMPLES * Ts))
             if not _known(val, se, max_rel_se, floor)]
 
 
@@ -414,8 +423,10 @@ def _resolved(fit, max_rel_se: float, Ts: float) -> bool:
 
 
 def _sum_resolved(plant, max_rel_se: float, Ts: float) -> bool:
-    """True if the delay plus lag ``theta + tau`` is known to `max_rel_se` (or two samples)."""
-    return _known(plant.theta + plant.tau, plant.lag_sum_se, max_rel_se, 2 * Ts)
+    """True if the delay plus lag ``theta + tau`` is known to `max_rel_se` (or
+    `LAG_SE_FLOOR_SAMPLES`)."""
+    return _known(plant.theta + plant.tau, plant.lag_sum_se, max_rel_se,
+                  LAG_SE_FLOOR_SAMPLES * Ts)
 
 
 def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
@@ -515,20 +526,19 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
 def _accepted(result: PlantResult, steps: dict, max_rel_se: float, Ts: float) -> PlantResult:
     """`result` if its estimates are resolved (`identify_plant`), else PipelineError."""
     uncertain = _uncertain(result, max_rel_se, Ts)
-    if [name for name, _, _ in uncertain] == ["tau"] and math.isfinite(result.theta_se) \
+    if [name for name, *_ in uncertain] == ["tau"] and math.isfinite(result.theta_se) \
             and _sum_resolved(result, max_rel_se, Ts):
         return replace(result, split_resolved=False, notes=result.notes + (
             f"delay and lag not separated: theta {result.theta:.3f} s (standard error "
             f"{result.theta_se:.3f} s) and tau {result.tau:.3f} s (standard error "
             f"{result.tau_se:.3g} s) trade off; their sum {result.theta + result.tau:.3f} s "
             f"(standard error {result.lag_sum_se:.3f} s) is resolved",))
-    for name, val, se in uncertain:
+    for name, val, se, floor in uncertain:
         n = len(result.fits)
         over = f" over {n} steps" if n > 1 else f" ({steps[next(iter(result.fits))][0]})"
-        floor = 2 * Ts if name == "tau" else 0.0
         if name == "tau" and math.isfinite(result.theta_se):
             name, val, se = "theta + tau", result.theta + result.tau, result.lag_sum_se
-        limit = max(max_rel_se * abs(val), floor)
+        limit = _se_limit(val, max_rel_se, floor)
         raise PipelineError("plant", f"{name} = {val:.4g} is too uncertain{over} (standard "
                             f"error {se:.3g}, at most {limit:.3g} accepted): "
                             + _more_signal(se, limit, result.fits))
