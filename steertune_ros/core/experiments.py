@@ -1083,8 +1083,7 @@ class StepExperiment(_Experiment):
             return u
         if self.phase is Phase.HOLD:
             # The coast after the close shows the delay and the lag once more (the fit uses it).
-            if t > self._t_phase:
-                self._record.append(t - self._onset, 0.0, angle)
+            self._record.append(t - self._onset, 0.0, angle)
             travel = sign * (angle - self._start_angle)
             self._peak = max(self._peak, travel)
             self._hold_samples.append((t, angle))
