@@ -16,15 +16,8 @@ TS = 0.01
 
 def step_experiment(K, tau, sigma, seed, u_step, T, delay=0.0, n_pre=20, **cfg):
     """Hold zero for n_pre samples, then step; t = 0 is the step instant."""
-    cfg.setdefault("gamma_min", -10.0)
-    cfg.setdefault("gamma_max", 10.0)
-    plant = SteeringPlant(PlantConfig(K=K, tau=tau, delay=delay, noise_sigma=sigma, seed=seed,
-                                      Ts=TS, **cfg))
-    n = int(round(T / TS))
-    y_pre = plant.simulate(np.zeros(n_pre))
-    y = plant.simulate(np.full(n, u_step))
-    t = np.r_[np.arange(-n_pre + 1, 1) * TS, np.arange(1, n + 1) * TS]
-    return t, np.r_[y_pre, y]
+    t, y, _ = pulse_experiment(K, tau, sigma, seed, u_step, T, 0.0, delay, n_pre, **cfg)
+    return t, y
 
 
 @pytest.mark.parametrize("K, tau, u, theta", [(1.0, 0.1, 1.0, 0.0), (0.145, 0.118, 0.5, 0.17),
@@ -75,11 +68,13 @@ def test_step_response_rejects_bad_parameters():
             step_response([0.0, 1.0], 1.0, 0.1, 1.0, t_close=t_close)
 
 
-def pulse_experiment(K, tau, sigma, seed, u_step, T_on, T_off, delay=0.0, n_pre=20):
-    """`step_experiment`, then the input back to zero after `T_on` for `T_off` more seconds:
-    ``(t, y, t_close)``."""
+def pulse_experiment(K, tau, sigma, seed, u_step, T_on, T_off, delay=0.0, n_pre=20, **cfg):
+    """Hold zero for n_pre samples, step for `T_on`, then zero again for `T_off` more seconds:
+    ``(t, y, t_close)``; t = 0 is the step instant."""
+    cfg.setdefault("gamma_min", -10.0)
+    cfg.setdefault("gamma_max", 10.0)
     plant = SteeringPlant(PlantConfig(K=K, tau=tau, delay=delay, noise_sigma=sigma, seed=seed,
-                                      Ts=TS, gamma_min=-10.0, gamma_max=10.0))
+                                      Ts=TS, **cfg))
     n_on, n_off = int(round(T_on / TS)), int(round(T_off / TS))
     y = plant.simulate(np.r_[np.zeros(n_pre), np.full(n_on, u_step), np.zeros(n_off)])
     # Sample k is read before input k is applied: the step starts at the last pre-step sample.

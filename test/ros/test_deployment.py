@@ -69,6 +69,18 @@ def launch_description():
                 sys.modules[name] = module
 
 
+def build_node(module_name: str, name: str, context, tmp_path, channel: str):
+    """The SteertuneNode class the module `module_name` defines, built in `context` (the bus
+    nodes on a virtual bus, the recorder into `tmp_path`)."""
+    module = importlib.import_module(module_name)
+    cls = next(v for v in vars(module).values() if isinstance(v, type)
+               and issubclass(v, SteertuneNode) and v.__module__ == module.__name__)
+    return cls(context=context, parameter_overrides=[
+        Parameter("interface", value="virtual"), Parameter("channel", value=channel),
+        Parameter("output_dir", value=str(tmp_path))] if name in (
+        "can_bridge", "recorder") else [])
+
+
 @pytest.fixture
 def context():
     ctx = Context()
@@ -92,17 +104,12 @@ def test_launch_file_starts_every_node_of_the_stack_with_the_params_file(context
     blocks = yaml.safe_load(PARAMS.read_text())
     for spec in nodes:
         assert spec["package"] == "steertune_ros"
-        module = importlib.import_module(scripts[spec["executable"]])
         params, *extra = spec["parameters"]
         assert isinstance(params, Config) and params.args == ("params_file",)
         # the node the executable builds carries the launch name, and declares every
         # parameter the launch file and the params file give it
-        cls = next(v for v in vars(module).values() if isinstance(v, type)
-                   and issubclass(v, SteertuneNode) and v.__module__ == module.__name__)
-        node = cls(context=context, parameter_overrides=[
-            Parameter("interface", value="virtual"), Parameter("channel", value="launch"),
-            Parameter("output_dir", value=str(tmp_path))] if spec["name"] in (
-            "can_bridge", "recorder") else [])
+        node = build_node(scripts[spec["executable"]], spec["name"], context, tmp_path,
+                          "launch")
         try:
             assert node.get_name() == spec["name"]
             given = set((blocks.get(spec["name"]) or {}).get("ros__parameters", {}))
@@ -151,13 +158,7 @@ def test_params_file_restates_the_defaults_within_their_ranges(tmp_path):
         for name, block in blocks.items():
             names = NODE_MODULES if name == "/**" else (name,)
             for node_name in names:
-                module = importlib.import_module(scripts[node_name])
-                cls = next(v for v in vars(module).values() if isinstance(v, type)
-                           and issubclass(v, SteertuneNode) and v.__module__ == module.__name__)
-                node = cls(context=ctx, parameter_overrides=[
-                    Parameter("interface", value="virtual"), Parameter("channel", value="yaml"),
-                    Parameter("output_dir", value=str(tmp_path))] if node_name in (
-                    "can_bridge", "recorder") else [])
+                node = build_node(scripts[node_name], node_name, ctx, tmp_path, "yaml")
                 try:
                     for param, value in block["ros__parameters"].items():
                         if not node.has_parameter(param):
