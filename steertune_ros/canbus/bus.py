@@ -20,9 +20,11 @@ __all__ = [
     "BoundedReceiver",
     "BusConfigError",
     "BusError",
+    "BUS_RELEASE_TIMEOUT",
     "RX_QUEUE_FRAMES",
     "bus_state_name",
     "open_bus",
+    "release_bus",
     "FrameListener",
 ]
 
@@ -137,6 +139,34 @@ def bus_state_name(bus: can.BusABC) -> str:
     if isinstance(state, can.BusState) and state.name in ("ACTIVE", "PASSIVE", "ERROR"):
         return state.name
     return "UNKNOWN"
+
+
+BUS_RELEASE_TIMEOUT = 2.0
+"""Longest wait [s] for a bus to close: a network bus (python-can-remote) waits for its
+server's answer to the close, which a server that is gone or stopped never sends."""
+
+
+def release_bus(bus, timeout: float = BUS_RELEASE_TIMEOUT) -> bool:
+    """Shut `bus` down, waiting at most `timeout` for it; True if it closed cleanly.
+
+    A failing shutdown (a bus already broken) counts as released; one still waiting after
+    `timeout` is left to the process's exit, which closes its sockets, so stopping a node never
+    hangs on its peer.
+    """
+    def shut():
+        try:
+            bus.shutdown()
+        except Exception as exc:  # noqa: BLE001 - any bus library's failure; it is released
+            _LOG.debug("bus shutdown failed: %s: %s", type(exc).__name__, exc)
+
+    closer = threading.Thread(target=shut, name="can-bus-release", daemon=True)
+    closer.start()
+    closer.join(timeout)
+    if closer.is_alive():
+        _LOG.warning("the CAN bus did not close within %g s; the process exit releases it",
+                     timeout)
+        return False
+    return True
 
 
 RX_QUEUE_FRAMES = 64   # received frames waiting for their handler; older ones are dropped

@@ -41,7 +41,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from .base import SteertuneNode, float_descriptor
-from ..canbus.bus import BoundedReceiver, bus_state_name, open_bus
+from ..canbus.bus import BoundedReceiver, bus_state_name, open_bus, release_bus
 from ..canbus.latency import LatencyHistogram
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..canbus.supervisor import ValveSupervisor
@@ -195,10 +195,7 @@ class CanBridge(SteertuneNode):
             receiver.stop(timeout=0.2)
             self._rx_dropped_before += receiver.dropped
         if bus is not None:
-            try:
-                bus.shutdown()
-            except Exception:  # noqa: BLE001 - a broken bus may fail to shut down too
-                pass
+            release_bus(bus)
 
     def _bus_failed(self, reason: str) -> None:
         """Mark the bus as down (any thread); the watchdog re-opens it."""

@@ -28,7 +28,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 
 from .base import SteertuneNode
 from ..bag.writer import BagError, BagWriter
-from ..canbus.bus import BusError, FrameListener, open_bus
+from ..canbus.bus import BusError, FrameListener, open_bus, release_bus
 from ..canbus.protocol import SteeringProtocol
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
                          RAMP_DATA_TOPIC, REFERENCE_QOS, REFERENCE_TOPIC, STEP_DATA_TOPIC,
@@ -229,10 +229,7 @@ class Recorder(SteertuneNode):
                 except (can.CanError, OSError) as exc:   # a failed bus: keep what was written
                     self._fail(f"cannot sniff CAN frames: {exc}")
                 finally:
-                    try:
-                        bus.shutdown()
-                    except (can.CanError, OSError):
-                        pass
+                    release_bus(bus)
         finally:
             with self._lock:
                 try:

@@ -29,7 +29,7 @@ from std_srvs.srv import Trigger
 
 from .base import SteertuneNode, float_descriptor
 from ..cli import one_line
-from ..canbus.bus import open_bus
+from ..canbus.bus import open_bus, release_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..core.plant import PlantConfig, PlantError, SteeringPlant
 from .spin import spin_node
@@ -221,10 +221,9 @@ class SimVehicle(SteertuneNode):
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=10.0)
-        try:
-            self._bus.shutdown()
-        except Exception:  # noqa: BLE001 - a bus already gone (its server ended) is released
-            pass
+        bus, self._bus = self._bus, None
+        if bus is not None:
+            release_bus(bus)
 
     def teardown(self) -> None:
         self.stop()

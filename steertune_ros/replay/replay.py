@@ -44,7 +44,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from ..canbus.bus import open_bus
+from ..canbus.bus import open_bus, release_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..cli import DATA, NO_RESULT, OK, USAGE, ArgumentParser
 from ..nodes.can_bridge import CanBridge
@@ -219,7 +219,7 @@ class _Session:
 
     def close(self) -> None:
         if self.bus is not None:
-            self.bus.shutdown()
+            release_bus(self.bus)
         bridge = getattr(self, "bridge", None)
         if bridge is not None:
             bridge.close()

@@ -8,7 +8,8 @@ import uuid
 import can
 import pytest
 
-from steertune_ros.canbus.bus import BusConfigError, BusError, bus_state_name, open_bus
+from steertune_ros.canbus.bus import (BusConfigError, BusError, bus_state_name, open_bus,
+                                      release_bus)
 from steertune_ros.canbus.protocol import SteeringProtocol
 
 
@@ -173,3 +174,33 @@ def test_bounded_receiver_reports_receive_errors_and_keeps_reading():
     finally:
         receiver.stop()
     assert [type(e).__name__ for e in errors] == ["CanOperationError"] and len(handled) == 1
+
+
+class _StuckBus:
+    """A network bus whose close waits for a server answer that never comes."""
+
+    def __init__(self):
+        self.released = threading.Event()
+        self.calls = 0
+
+    def shutdown(self):
+        self.calls += 1
+        self.released.wait()
+
+
+class _BrokenBus:
+    def shutdown(self):
+        raise can.CanError("the server is gone")
+
+
+def test_release_bus_does_not_wait_for_a_peer_that_never_answers(channel, caplog):
+    stuck = _StuckBus()
+    with caplog.at_level(logging.WARNING, logger="steertune_ros.canbus.bus"):
+        assert release_bus(stuck, timeout=0.05) is False
+    assert stuck.calls == 1 and "did not close" in caplog.text
+    stuck.released.set()
+    assert release_bus(_BrokenBus()) is True            # a broken bus is released all the same
+    bus = open_bus("virtual", channel)
+    assert release_bus(bus) is True
+    with pytest.raises(can.CanOperationError):
+        bus.send(can.Message(arbitration_id=1, data=b""))
