@@ -15,11 +15,9 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from scipy import stats
 from scipy.optimize import least_squares, minimize_scalar
 
 from .checks import real_number
-from .detection import FALSE_ALARM
 
 __all__ = [
     "PlantIdentificationError",
@@ -341,8 +339,8 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
     trust-region-reflective refinement (``least_squares(method="trf")``, ``theta`` in
     ``[0, theta_max]``, ``tau >= 0.05 Ts``). The global grid keeps the fit off the local minima a
     noisy or slightly tilted trace can create. This is `fit_steps` of one step: the samples at
-    ``t <= 0`` enter the fit, with the initial angle (unless `y0` is given) and, where
-    significant, the initial rate as further linear parameters.
+    ``t <= 0`` enter the fit, with the initial angle (unless `y0` is given) and, where that
+    makes the lag's error smaller, the initial rate as further linear parameters.
 
     Parameters
     ----------
@@ -443,7 +441,7 @@ def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
         if excluded:
             raise excluded[0][1]
         raise PlantIdentificationError("bad_input", "no step to fit")
-    joint = _fit_creep_if_significant(parts, Ts, theta_max, fit_delay)
+    joint = _fit_creep_if_it_pays(parts, Ts, theta_max, fit_delay)
     _check_span(max(spans), joint.fits[0])
     return dataclasses.replace(joint, excluded=tuple(excluded))
 
@@ -591,7 +589,7 @@ def _fit_lag(ts, y, u, n_y0):
 
 
 def _fit_lag_delay(t, y, u, Ts, theta_max, offset, t_close):
-    return _fit_creep_if_significant([(t, y, u, offset, t_close)], Ts, theta_max, True).fits[0]
+    return _fit_creep_if_it_pays([(t, y, u, offset, t_close)], Ts, theta_max, True).fits[0]
 
 
 def _profile_reach(thetas: np.ndarray, profile: np.ndarray, theta: float, rss: float,
@@ -841,17 +839,35 @@ def _fit_shared(parts, Ts, theta_max, with_theta, creep=True) -> "JointStepFit":
                         int(start - res.x.size), creep)
 
 
-def _fit_creep_if_significant(parts, Ts, theta_max, with_theta) -> "JointStepFit":
-    """`_fit_shared` without the initial rates, or with them where they reduce the residuals
-    more than noise would (F test at `FALSE_ALARM`): a free rate per step costs precision on a
-    noisy record that no creep biases."""
+def _fit_creep_if_it_pays(parts, Ts, theta_max, with_theta) -> "JointStepFit":
+    """`_fit_shared` with or without the initial rates, whichever has the smaller estimated
+    mean squared error of the lag (and delay).
+
+    A free rate per step costs precision on a record that no creep biases; left out where a
+    creep remains, it biases the delay low (`_fit_shared`) by more than the noise the rates
+    would add. The plain fit is the more precise and the fit with the rates the unbiased one,
+    so the difference ``d`` of their lag estimates estimates the plain fit's bias, with the
+    variance ``V`` the rates add (nested least squares: ``cov(crept) - cov(plain)``). The
+    plain fit's squared bias is then ``|d|^2 - tr V`` on average, and it is kept where that is
+    below the ``tr V`` the rates would cost: the rates are fitted where ``|d|^2 > 2 tr V``
+    (the mean-squared-error test of Toro-Vizcarrondo and Wallace, 1968)."""
     plain = _fit_shared(parts, Ts, theta_max, with_theta, creep=False)
     try:
         crept = _fit_shared(parts, Ts, theta_max, with_theta, creep=True)
     except PlantIdentificationError:
         return plain
-    q = plain.dof - crept.dof
-    if not (q > 0 and crept.dof > 0 and crept.rss > 0):
-        return plain
-    F = (plain.rss - crept.rss) / q / (crept.rss / crept.dof)
-    return crept if F > stats.f.isf(FALSE_ALARM, q, crept.dof) else plain
+    return crept if _creep_pays(plain, crept) else plain
+
+
+def _creep_pays(plain: "JointStepFit", crept: "JointStepFit") -> bool:
+    """True if `crept`'s lag (and delay) has the smaller estimated mean squared error
+    (`_fit_creep_if_it_pays`); False if either fit's covariance is not usable."""
+    lag = slice(len(plain.fits), None)      # tau[, theta] follow the gains in `cov`
+    if len(crept.fits) != len(plain.fits):
+        return False
+    d = np.array([crept.fits[0].tau - plain.fits[0].tau,
+                  crept.fits[0].theta - plain.fits[0].theta])[:plain.cov[lag, lag].shape[0]]
+    added = float(np.trace(crept.cov[lag, lag]) - np.trace(plain.cov[lag, lag]))
+    if not (np.all(np.isfinite(d)) and math.isfinite(added)):
+        return False
+    return float(d @ d) > 2.0 * max(added, 0.0)

@@ -442,3 +442,22 @@ def test_fit_steps_takes_in_a_creep_at_the_onset():
     assert abs(f.K - 0.1) < 3 * f.K_se
     still = fit_steps([creeping_step(0.0, seed) for seed in range(4)], Ts=TS)
     assert not still.creep and abs(still.fits[0].theta - 0.1) < 3 * still.fits[0].theta_se
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fit_steps_takes_in_a_creep_too_small_to_detect_that_biases_the_delay(seed):
+    """A long delay and lag on a noisy sensor: a creep of 0.75 % of the step rate reduces the
+    residuals by less than a significance test would notice (F about 1.4), yet left out it
+    biases the delay about two of its standard errors low. The fit takes the rates in where
+    the two fits' difference says the bias outweighs the variance they add, and leaves them
+    out on the same steps without a creep."""
+    def steps(v0):
+        return [creeping_step(v0, 10 * seed + k, tau=0.9, theta=0.3, sigma=0.002)
+                for k in range(4)]
+
+    crept = fit_steps(steps(0.0006), Ts=TS)
+    f = crept.fits[0]
+    assert crept.creep and abs(f.theta - 0.3) < 1.5 * f.theta_se, (f.theta, f.theta_se)
+    still = fit_steps(steps(0.0), Ts=TS)
+    assert not still.creep and abs(still.fits[0].theta - 0.3) < 2 * still.fits[0].theta_se
+
