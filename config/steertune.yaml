@@ -19,7 +19,9 @@ ramp_experiment:
     slope: 0.015
 step_experiment:
   ros__parameters:
-    repeats: 4          # steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
+    repeats: 4          # fewest steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
+    repeats_max: 10     # more rounds of steps, up to this, while the predicted delay error
+    delay_se: 0.005     # exceeds this standard error [s] (a noisy sensor, a small gain)
     u_step: 0.8
     u_step_low: 0.4     # the first repeat: a second valve current for the flow line (deadband)
     duration: 2.5

@@ -24,6 +24,7 @@ import numpy as np
 
 from . import detection
 from .checks import real_number
+from .plant_id import lag_standard_errors
 
 __all__ = [
     "ExperimentError",
@@ -385,6 +386,15 @@ COAST_LAG_FACTOR = 1.7
 fraction short of the truth while the rate still builds up (``theta + 0.58 tau`` one lag after
 the delay): the coast it predicts is scaled up by it."""
 
+DELAY_SHARES = (0.25, 0.5, 0.75)
+"""Shares of the delay plus lag taken as delay where a step experiment predicts the delay's
+standard error before any fit has split them; the least favourable one counts (the error grows
+with the share, steeply only beyond these, where the split is unresolved anyway)."""
+
+ROUND_TIME_MARGIN = 1.5
+"""A step experiment adds a round only if this many times the mean round so far still ends
+within `SafetyConfig.max_duration` (the limit aborts the whole experiment)."""
+
 STEP_REST_FRACTION = 0.01
 """Before a step, the drift must be below this fraction of the slowest step rate seen."""
 
@@ -411,7 +421,22 @@ class StepConfig:
         narrows that split: its standard error falls as ``1/sqrt(steps)``
         (``bench/bench_delay_oracle.py``, section 3a, on the 4.5.2 plant). The tuning search
         checks its tuning against delays three standard errors away, so a tighter delay buys
-        bandwidth. The default 4 is the first step at `u_step_low` and three at `u_step`.
+        bandwidth. The default 4 is the first step at `u_step_low` and three at `u_step`. These
+        are the fewest steps: more follow, a round at a time, while the delay's standard error
+        the steps so far predict exceeds `delay_se` (up to `repeats_max`).
+    repeats_max : int
+        Most steps per direction, in ``[repeats, MAX_STEP_REPEATS]``; `repeats` runs exactly
+        that many.
+    delay_se : float
+        Standard error of the transport delay the steps aim for [s], > 0. After each round
+        (one step per direction) beyond `repeats`, the experiment predicts it for the steps
+        so far (`plant_id.lag_standard_errors`: the Cramer-Rao bound at the noise measured at
+        standstill, each step's gain from its rate and the delay plus lag its tangent showed,
+        the least favourable of `DELAY_SHARES` of it as delay), and runs one more round while
+        the prediction exceeds `delay_se`, `repeats_max` allows and the rounds so far say
+        another ends within `SafetyConfig.max_duration` (`ROUND_TIME_MARGIN`); where it stops
+        short of `delay_se`,
+        it says so in `warnings`. A quiet sensor never runs more than `repeats`.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     u_step_low : float
@@ -447,6 +472,8 @@ class StepConfig:
 
     directions: tuple = (1, -1)
     repeats: int = 4
+    repeats_max: int = MAX_STEP_REPEATS
+    delay_se: float = 0.005
     u_step: float = 0.8
     u_step_low: float = 0.4
     duration: float = 2.5
@@ -465,6 +492,12 @@ class StepConfig:
                 or not 1 <= self.repeats <= MAX_STEP_REPEATS:
             raise ExperimentError(f"repeats must be an integer in [1, {MAX_STEP_REPEATS}], "
                                   f"got {self.repeats!r}")
+        if isinstance(self.repeats_max, bool) or \
+                not isinstance(self.repeats_max, (int, np.integer)) \
+                or not self.repeats <= self.repeats_max <= MAX_STEP_REPEATS:
+            raise ExperimentError(f"repeats_max must be an integer in [repeats={self.repeats}, "
+                                  f"{MAX_STEP_REPEATS}], got {self.repeats_max!r}")
+        _check("delay_se", self.delay_se, 0.0, lo_open=True)
         _check("u_step", self.u_step, 0.0, 1.0, lo_open=True)
         if not 0.0 <= _check("u_step_low", self.u_step_low, 0.0, 1.0) < self.u_step:
             raise ExperimentError(f"u_step_low must be 0 or below u_step={self.u_step}, got "
@@ -995,6 +1028,7 @@ class StepExperiment(_Experiment):
         self._scale: dict = {}           # direction -> amplitude factor learnt from the steps
         self._hold_samples = collections.deque(maxlen=50)
         self._slowest = None             # slowest rate a step closed at [rad/s]
+        self._shapes: list = []          # (rate [rad/s], delay plus lag [s]) at each close
 
     def amplitudes(self) -> list:
         """Planned useful-actuation amplitude of each step, in the order the steps run.
@@ -1072,6 +1106,7 @@ class StepExperiment(_Experiment):
                 short = elapsed < SPAN_LAGS * lag and elapsed < duration - 1e-9
                 factor = (elapsed - lag) / ((SPAN_LAGS - 1.0) * lag) if short else 1.0
                 self._close = (travel, rate, factor)
+                self._shapes.append((rate, lag))
                 self._peak = travel
                 self._hold_samples.clear()
                 self._record.append(elapsed, 0.0, angle)
@@ -1098,6 +1133,55 @@ class StepExperiment(_Experiment):
         if self.phase is Phase.RETURN:
             return self._return_step(t, angle)
         return 0.0
+
+    def _next_direction(self, t) -> float:
+        if self._dir_index + 1 >= len(self._directions) and self._another_round(t):
+            n = len(tuple(self.config.directions))
+            self._directions.extend(self._directions[-n:])
+            self._amps.extend([self.config.u_step] * n)
+        return super()._next_direction(t)
+
+    def _another_round(self, t: float) -> bool:
+        """True if one more round of steps is due (`StepConfig.delay_se`); a warning where the
+        delay's error stays above it."""
+        c = self.config
+        rounds = len(self._directions) // len(tuple(c.directions))
+        if rounds < c.repeats:
+            return False
+        se = self.predicted_delay_se()
+        if not se > c.delay_se:
+            return False
+        round_time = (t - self._t0) / rounds
+        if rounds >= c.repeats_max:
+            why = f"repeats_max = {c.repeats_max} steps per direction"
+        elif t - self._t0 + ROUND_TIME_MARGIN * round_time > self._safety.max_duration:
+            why = (f"max_duration = {self._safety.max_duration:g} s leaves no time for another "
+                   f"round ({round_time:.0f} s each)")
+        else:
+            return True
+        self.warnings.append(f"the delay's standard error is about {1e3 * se:.1f} ms after "
+                             f"{rounds} steps per direction, above delay_se = "
+                             f"{1e3 * c.delay_se:g} ms: {why}")
+        return False
+
+    def predicted_delay_se(self) -> float:
+        """Standard error [s] of the delay the steps recorded so far let the fit reach
+        (`StepConfig.delay_se`); 0 on a noiseless sensor, ``inf`` before a step closed."""
+        sigma = self.noise_sigma
+        if sigma <= 0.0:
+            return 0.0
+        steps, lags = [], []
+        for rec, (rate, lag) in zip(self.records, self._shapes):
+            if rate <= 0.0 or lag <= 0.0:
+                continue
+            t = np.asarray(rec.t)
+            steps.append((t, rate / abs(rec.u_lti), rec.u_lti, rec.close_time()))
+            lags.append(lag)
+        if not steps:
+            return math.inf
+        total = float(np.median(lags))
+        return max(lag_standard_errors(steps, (1.0 - share) * total, share * total,
+                                       sigma)[1] for share in DELAY_SHARES)
 
     def _standstill_rate(self, sigma: float, dt: float) -> float:
         """`SafetyConfig.standstill_rate`, and at most `STEP_REST_FRACTION` of the slowest
@@ -1160,6 +1244,7 @@ class StepExperiment(_Experiment):
     def _on_window(self, t, angle) -> float:
         if self.phase is Phase.STEP:
             self._close, self._peak = (0.0, 0.0, 1.0), 0.0
+            self._shapes.append((0.0, 0.0))         # no rate to plan with
             self._hold_samples.clear()
         self._enter(Phase.HOLD, t)
         return 0.0

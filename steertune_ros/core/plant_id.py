@@ -26,6 +26,7 @@ __all__ = [
     "step_response",
     "fit_step",
     "fit_steps",
+    "lag_standard_errors",
 ]
 
 _REASONS = ("no_motion", "saturated", "too_short", "not_converged", "bad_input")
@@ -231,6 +232,53 @@ def _jacobian(ts_raw, K, tau, theta, u, with_theta, t_close=math.inf):
     if with_theta:
         cols.append(K * u * (d_theta_on - d_theta_off))
     return np.column_stack(cols)
+
+
+def lag_standard_errors(steps, tau: float, theta: float, sigma: float) -> tuple:
+    """Standard errors ``(tau_se, theta_se)`` that `fit_steps` reaches on `steps` at best.
+
+    The Cramer-Rao bound of the shared lag and delay for white sensor noise `sigma` [rad],
+    with each step's initial angle and gain free (the fit's linear parameters): the Fisher
+    information of ``(tau, theta)`` is the sum over the steps of what is left of it once the
+    step's own parameters are projected out (its Schur complement), and the bound the inverse.
+    An experiment uses it to plan its steps before it fits them.
+
+    Parameters
+    ----------
+    steps : sequence of (t, K, u, t_close)
+        Each step's sample times since its onset [s] (array), gain [rad/s per unit of `u`],
+        amplitude and close time [s] (``inf``: the step stays on).
+    tau, theta : float
+        Lag [s] (> 0) and delay [s] (>= 0) at which the bound is evaluated.
+    sigma : float
+        Standard deviation of the sensor noise [rad], > 0.
+
+    Returns
+    -------
+    tuple of float
+        ``(tau_se, theta_se)``; ``inf`` where the steps do not identify them.
+    """
+    if not (math.isfinite(tau) and tau > 0 and math.isfinite(theta) and theta >= 0
+            and math.isfinite(sigma) and sigma > 0):
+        raise ValueError(f"need tau > 0, theta >= 0, sigma > 0; got {tau}, {theta}, {sigma}")
+    info = np.zeros((2, 2))
+    for t, K, u, t_close in steps:
+        t = np.asarray(t, dtype=float)
+        J = _jacobian(t, K, tau, theta, u, True, t_close)      # columns K, tau, theta
+        own = np.column_stack([np.ones(t.size), J[:, 0]])       # initial angle, gain
+        shared = J[:, 1:]
+        A, B = own.T @ own, own.T @ shared
+        try:
+            info += shared.T @ shared - B.T @ np.linalg.solve(A, B)
+        except np.linalg.LinAlgError:
+            continue                                            # a step with no response
+    try:
+        cov = np.linalg.inv(info) * sigma ** 2
+    except np.linalg.LinAlgError:
+        return math.inf, math.inf
+    var = np.diag(cov)
+    return tuple(float(math.sqrt(v)) if v > 0 and math.isfinite(v) else math.inf
+                 for v in var)
 
 
 def _noise_sigma(y: np.ndarray) -> float:

@@ -33,6 +33,9 @@ class StepExperimentNode(ExperimentNode):
         "travel_limit": ("Largest angle travel of a step [rad]", 0.01, 2.0),
         "motion_threshold": ("A step moving less than this aborts with no motion [rad]",
                              1e-4, 0.5),
+        "delay_se": ("Standard error of the transport delay the steps aim for: rounds of steps "
+                     "are added beyond repeats (up to repeats_max) while the steps so far "
+                     "predict a larger one [s]", 1e-4, 1.0),
     }
 
     def __init__(self, **kwargs):
@@ -43,11 +46,16 @@ class StepExperimentNode(ExperimentNode):
             description="Steps per direction, run in turn; each adds an onset and a close to "
                         "the fit of delay and lag",
             integer_range=[IntegerRange(from_value=1, to_value=MAX_STEP_REPEATS, step=1)]))
+        self.declare_parameter("repeats_max", StepConfig.repeats_max, ParameterDescriptor(
+            description="Most steps per direction, at least repeats: further rounds run while "
+                        "the delay's predicted standard error exceeds delay_se",
+            integer_range=[IntegerRange(from_value=1, to_value=MAX_STEP_REPEATS, step=1)]))
 
     def _make_experiment(self) -> StepExperiment:
         p = self.get_parameter
         config = StepConfig(directions=self._directions(), safety=self._safety(),
                             repeats=int(p("repeats").value),
+                            repeats_max=int(p("repeats_max").value),
                             **{k: float(p(k).value) for k in self.EXPERIMENT_PARAMS})
         return StepExperiment(config)
 

@@ -10,6 +10,7 @@ from steertune_ros.core.experiments import (RECORD_FIELDS, ExperimentError, Phas
                                             RampExperiment, Record, SafetyConfig, Segment,
                                             StepConfig, StepExperiment, records_from_array,
                                             records_to_array)
+from steertune_ros.core.pipeline import identify_plant
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
 
 TS = 0.01
@@ -542,7 +543,7 @@ def test_step_amplitude_schedule(repeats, low, expected):
 
 def test_step_low_amplitude_lasts_for_the_same_travel():
     """K = 0.1 keeps every step inside the travel limit: each lasts duration * u_step / u."""
-    cfg = StepConfig(directions=(1,), repeats=2, d_pos=0.45, d_neg=0.35)
+    cfg = StepConfig(directions=(1,), repeats=2, repeats_max=2, d_pos=0.45, d_neg=0.35)
     exp = StepExperiment(cfg)
     drive(exp, make_plant(**dict(ASYM, K=0.1)))
     assert exp.done, exp.reason
@@ -561,7 +562,7 @@ def test_step_repeats_start_each_step_from_the_start_angle(step_run):
 
 @pytest.mark.parametrize("repeats", [1, 2])
 def test_step_repeats_count(repeats):
-    cfg = StepConfig(d_pos=0.45, d_neg=0.35, repeats=repeats)
+    cfg = StepConfig(d_pos=0.45, d_neg=0.35, repeats=repeats, repeats_max=repeats)
     exp = StepExperiment(cfg)
     drive(exp, make_plant(**ASYM))
     assert exp.done, exp.reason
@@ -760,3 +761,57 @@ def test_a_slow_vehicle_coasts_no_step_or_return_past_the_window():
     onsets = [i for i, old, new in transitions(log) if new is Phase.STEP]
     assert len(onsets) == 8
     assert np.all(np.abs(log["true"][onsets]) <= 0.05), log["true"][onsets]
+
+
+NOISY = dict(K=0.08, tau=0.3, delay=0.12, d_pos=0.3, d_neg=0.3, noise_sigma=0.005)
+
+
+def test_step_rounds_are_added_until_the_predicted_delay_error_is_reached():
+    """A small gain on a noisy sensor: the first rounds leave the delay's standard error
+    above `delay_se`; rounds follow until the steps predict it, and the fit of them gets
+    there (the prediction is the fit's own bound)."""
+    cfg = StepConfig(d_pos=0.3, d_neg=0.3, repeats=2, delay_se=0.012)
+    exp = StepExperiment(cfg)
+    drive(exp, make_plant(**NOISY))
+    assert exp.done and not exp.warnings, (exp.reason, exp.warnings)
+    rounds = len(exp.records) // 2
+    assert [r.direction for r in exp.records] == [1, -1] * rounds
+    assert cfg.repeats < rounds < cfg.repeats_max
+    assert [abs(r.u_lti) for r in exp.records[2:]] == [cfg.u_step] * (2 * rounds - 2)
+    assert exp.predicted_delay_se() <= cfg.delay_se
+    fit = identify_plant(exp.records)
+    assert fit.theta_se <= 1.25 * cfg.delay_se
+    assert abs(fit.theta - NOISY["delay"]) < 3 * fit.theta_se
+
+
+def test_step_rounds_on_a_quiet_sensor_are_the_fewest():
+    exp = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3, repeats=2))
+    drive(exp, make_plant(**dict(NOISY, K=0.3, noise_sigma=0.0005)))
+    assert exp.done and len(exp.records) == 4 and not exp.warnings
+    assert 0 < exp.predicted_delay_se() < exp.config.delay_se
+
+
+@pytest.mark.parametrize("limit, why", [
+    (dict(repeats_max=3), "repeats_max = 3"),
+    (dict(safety=SafetyConfig(max_duration=150.0)), "max_duration = 150 s leaves no time")])
+def test_step_rounds_stop_at_their_bounds_and_say_so(limit, why):
+    """A delay error out of reach: the rounds end at `repeats_max`, or where another would not
+    end within `max_duration` (the experiment completes, it does not hit the limit)."""
+    exp = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3, repeats=2, delay_se=0.002, **limit))
+    log = drive(exp, make_plant(**NOISY))
+    assert exp.done, exp.reason
+    assert log["t"][-1] < exp.config.safety.max_duration
+    if "repeats_max" in limit:
+        assert len(exp.records) == 6
+    (warning,) = exp.warnings
+    assert why in warning and "above delay_se = 2 ms" in warning
+
+
+@pytest.mark.parametrize("bad, match", [
+    (dict(repeats=4, repeats_max=3), "repeats_max must be an integer in"),
+    (dict(repeats_max=11), "repeats_max must be an integer in"),
+    (dict(repeats_max=2.0), "repeats_max must be an integer in"),
+    (dict(delay_se=0.0), "delay_se"), (dict(delay_se=math.nan), "delay_se")])
+def test_step_rounds_config_is_checked(bad, match):
+    with pytest.raises(ExperimentError, match=match):
+        StepExperiment(StepConfig(**bad))

@@ -337,10 +337,12 @@ def test_no_hysteresis_reported_for_plant_without_it(name):
 
 # ------------------------------------------------------------------------------------- plant
 def test_plant_unresolved_short_split_uses_the_lag_only_fit():
-    """K = 0.145, tau = 0.025 s, no delay, noisy: even the steps together cannot split 0.025 s
-    into lag and delay; the pipeline describes the response by the lag alone."""
+    """K = 0.145, tau = 0.025 s, no delay, noisy: even four steps per direction together
+    cannot split 0.025 s into lag and delay; the pipeline describes the response by the lag
+    alone. (More rounds of steps would resolve it: `repeats_max` keeps them to four.)"""
     rep = identify_offline(PlantConfig(K=0.145, tau=0.025, d_pos=0.54, d_neg=0.54,
-                                       noise_sigma=4 * SIGMA, seed=1), seed=1, rule="thesis")
+                                       noise_sigma=4 * SIGMA, seed=1), seed=1, rule="thesis",
+                           step=StepConfig(repeats_max=StepConfig.repeats))
     assert rep.plant.notes and all("not separable" in n for n in rep.plant.notes)
     assert {f.model for f in rep.plant.fits.values()} == {"lag"}
     assert rep.plant.theta == 0.0 and abs(rep.plant.tau - 0.025) < 0.01
@@ -396,12 +398,12 @@ def test_plant_unresolved_split_is_reported_and_its_range_checked(seed, unresolv
 
 def test_plant_unresolved_sum_is_rejected_by_name():
     """A plant whose delay plus lag is not resolved either is rejected, naming the sum: the
-    same steps read by a sensor seventeen times as noisy."""
+    same steps read by a sensor twenty times as noisy."""
     _, recs = split_unresolved_steps(0)
     rng = np.random.default_rng(0)
     for rec in recs:
-        rec.angle[:] = list(np.asarray(rec.angle) + rng.normal(0.0, 0.1, len(rec.angle)))
-    with pytest.raises(PipelineError, match=r"theta \+ tau = .* too uncertain over \d steps"):
+        rec.angle[:] = list(np.asarray(rec.angle) + rng.normal(0.0, 0.12, len(rec.angle)))
+    with pytest.raises(PipelineError, match=r"theta \+ tau = .* too uncertain over \d+ steps"):
         identify_plant(recs)
 
 
@@ -449,8 +451,8 @@ def two_noise_levels():
     for direction, sigma in ((1, 0.001), (-1, 0.004)):
         pc = PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54,
                          noise_sigma=sigma, seed=5)
-        exp = StepExperiment(StepConfig(directions=(direction,), repeats=1, d_pos=0.54,
-                                        d_neg=0.54))
+        exp = StepExperiment(StepConfig(directions=(direction,), repeats=1, repeats_max=1,
+                                        d_pos=0.54, d_neg=0.54))
         out += run_experiment(SteeringPlant(pc), exp)
     return out
 
@@ -489,7 +491,7 @@ def test_plant_combined_gain_error_counts_the_shared_lag():
 
 
 def test_plant_single_direction_is_that_fit():
-    recs = [r for r in records("thesis", "step", repeats=1) if r.direction < 0]
+    recs = [r for r in records("thesis", "step", repeats=1, repeats_max=1) if r.direction < 0]
     res = identify_plant(recs)
     (fit,) = res.fits.values()
     assert set(res.fits) == {"neg"}
@@ -503,7 +505,7 @@ def test_plant_repeated_steps_combine_every_step():
     res = identify_plant(records("thesis", "step"))
     assert list(res.fits) == ["pos", "neg", "pos_2", "neg_2", "pos_3", "neg_3", "pos_4", "neg_4"]
     assert_shared_fit(res)
-    single = identify_plant(records("thesis", "step", repeats=1))
+    single = identify_plant(records("thesis", "step", repeats=1, repeats_max=1))
     assert res.theta_se < 0.7 * single.theta_se
 
 

@@ -8,8 +8,7 @@ from scipy.integrate import solve_ivp
 
 from steertune_ros.core.plant import PlantConfig, SteeringPlant
 from steertune_ros.core.plant_id import (PlantIdentificationError, StepFit, _jacobian, fit_step,
-                                         fit_steps,
-                                         step_response)
+                                         fit_steps, lag_standard_errors, step_response)
 
 TS = 0.01
 
@@ -461,3 +460,57 @@ def test_fit_steps_takes_in_a_creep_too_small_to_detect_that_biases_the_delay(se
     still = fit_steps(steps(0.0), Ts=TS)
     assert not still.creep and abs(still.fits[0].theta - 0.3) < 2 * still.fits[0].theta_se
 
+
+def _bound_by_finite_differences(steps, tau, theta, sigma):
+    """The Cramer-Rao bound of (tau, theta) from the whole Jacobian of every step's angle in
+    all parameters (per step the initial angle and gain, then tau and theta), by central
+    differences of `step_response`: an independent derivation of `lag_standard_errors`."""
+    n, h = len(steps), 1e-6
+    blocks = []
+    for i, (t, K, u, t_close) in enumerate(steps):
+        def y(tau_, theta_):
+            return step_response(t, 1.0, tau_, u, theta_, t_close)
+        J = np.zeros((t.size, 2 * n + 2))
+        J[:, 2 * i] = 1.0
+        J[:, 2 * i + 1] = y(tau, theta)
+        J[:, -2] = K * (y(tau + h, theta) - y(tau - h, theta)) / (2 * h)
+        J[:, -1] = K * (y(tau, theta + h) - y(tau, theta - h)) / (2 * h)
+        blocks.append(J)
+    J = np.vstack(blocks)
+    cov = np.linalg.inv(J.T @ J) * sigma ** 2
+    return math.sqrt(cov[-2, -2]), math.sqrt(cov[-1, -1])
+
+
+BOUND_STEPS = [(np.arange(-50, 450) * TS, 0.1, 0.8, 2.5),
+               (np.arange(-50, 450) * TS, 0.12, -0.8, 2.5),
+               (np.arange(-50, 500) * TS, 0.1, 0.4, 3.0)]
+
+
+def test_lag_standard_errors_is_the_cramer_rao_bound():
+    got = lag_standard_errors(BOUND_STEPS, 0.3, 0.12, 0.004)
+    np.testing.assert_allclose(got, _bound_by_finite_differences(BOUND_STEPS, 0.3, 0.12, 0.004),
+                               rtol=1e-6)
+    # twice the steps: the errors fall by sqrt(2); twice the noise doubles them
+    np.testing.assert_allclose(lag_standard_errors(BOUND_STEPS * 2, 0.3, 0.12, 0.004),
+                               np.array(got) / math.sqrt(2.0), rtol=1e-9)
+    np.testing.assert_allclose(lag_standard_errors(BOUND_STEPS, 0.3, 0.12, 0.008),
+                               2.0 * np.array(got), rtol=1e-9)
+    with pytest.raises(ValueError):
+        lag_standard_errors(BOUND_STEPS, 0.0, 0.12, 0.004)
+
+
+def test_lag_standard_errors_predicts_the_spread_of_the_fit():
+    """Over noise seeds, the fitted delay and lag scatter as the bound says (within the
+    precision of a 30-seed spread, about 13 %, and what the rates' selection adds)."""
+    tau, theta, sigma = 0.3, 0.12, 0.004
+    rng = np.random.default_rng(5)
+    fits = []
+    for _ in range(30):
+        steps = [(t, 0.3 + step_response(t, K, tau, u, theta, t_close)
+                  + rng.normal(0.0, sigma, t.size), u, t_close)
+                 for t, K, u, t_close in BOUND_STEPS]
+        f = fit_steps(steps, Ts=TS).fits[0]
+        fits.append((f.tau, f.theta))
+    spread = np.std(np.array(fits), axis=0, ddof=1)
+    bound = np.array(lag_standard_errors(BOUND_STEPS, tau, theta, sigma))
+    assert np.all(spread > 0.7 * bound) and np.all(spread < 1.4 * bound), (spread, bound)

@@ -6,7 +6,7 @@ import pytest
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.parameter import Parameter, parameter_value_to_python
 
-from steertune_ros.core.experiments import MAX_STEP_REPEATS, StepConfig
+from steertune_ros.core.experiments import MAX_STEP_REPEATS, ExperimentError, StepConfig
 from steertune_ros.nodes.step_experiment import StepExperimentNode
 
 
@@ -51,3 +51,17 @@ def test_repeats_sets_the_step_sequence(step_node):
     exp = node._make_experiment()
     assert exp.config.repeats == 2
     assert exp._directions == [1, -1, 1, -1]
+
+
+def test_rounds_parameters_reach_the_experiment(step_node):
+    node, set_, get = step_node
+    assert get("repeats_max") == StepConfig.repeats_max
+    assert get("delay_se") == StepConfig.delay_se
+    assert not set_("delay_se", 0.0).successful                # below its range
+    assert set_("repeats_max", 6).successful and set_("delay_se", 0.002).successful
+    exp = node._make_experiment()
+    assert (exp.config.repeats_max, exp.config.delay_se) == (6, 0.002)
+    # repeats above repeats_max: the experiment is refused (`start` says why)
+    assert set_("repeats", 8).successful
+    with pytest.raises(ExperimentError, match="repeats_max"):
+        node._make_experiment()
