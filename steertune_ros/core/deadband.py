@@ -25,8 +25,13 @@ __all__ = [
     "DeadbandError",
     "Deadband",
     "HysteresisInverse",
+    "PRACTICAL_G",
     "direction_gain",
 ]
+
+PRACTICAL_G = 0.1
+"""Half-width ``g`` of the window around zero where the practical inverse (3.5) blends the two
+sides linearly, unless a tuning sets another."""
 
 
 class DeadbandError(ValueError):
@@ -172,7 +177,7 @@ class Deadband:
         y = np.where(u > 0.0, pos, np.where(u < 0.0, neg, 0.0))
         return _out(np.clip(y, -self.v_max, self.v_max))
 
-    def practical_inverse(self, u_comp: Any, g: float = 0.1) -> float | np.ndarray:
+    def practical_inverse(self, u_comp: Any, g: float = PRACTICAL_G) -> float | np.ndarray:
         """Map a normalised command to valve current with the continuous inverse (eq. 3.5).
 
         .. math::
@@ -258,7 +263,7 @@ class HysteresisInverse:
         its start half-width.
     """
 
-    def __init__(self, start: Deadband, stop: Deadband, g: float = 0.1) -> None:
+    def __init__(self, start: Deadband, stop: Deadband, g: float = PRACTICAL_G) -> None:
         if not isinstance(start, Deadband) or not isinstance(stop, Deadband):
             raise DeadbandError("start and stop must be Deadband instances")
         if start.v_max != stop.v_max:

@@ -25,7 +25,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import tuning_rule, tuning_search
-from .deadband import Deadband
+from .deadband import PRACTICAL_G, Deadband
 from .deadband_id import DeadbandIdentificationError, identify_apos, identify_flow_line
 from .experiments import (MAX_STEP_REPEATS, RampConfig, RampExperiment, Segment, StepConfig,
                           StepExperiment)
@@ -690,7 +690,7 @@ class TuningReport:
     plant: PlantResult
     tuning: AdrcTuning
     rule: str
-    g: float = 0.1
+    g: float = PRACTICAL_G
     Ts: float = 0.01
     warnings: tuple = ()
     search: Optional[SearchResult] = None
@@ -737,7 +737,7 @@ class TuningReport:
 
 
 def tune(deadband: DeadbandResult, plant: PlantResult, *, rule: str = "delay_aware",
-         g: float = 0.1, Ts: float = 0.01, search: Optional[SearchConfig] = None,
+         g: float = PRACTICAL_G, Ts: float = 0.01, search: Optional[SearchConfig] = None,
          noise_sigma: Optional[float] = None,
          search_runner: Optional[Callable[..., SearchResult]] = None) -> TuningReport:
     """Apply a tuning rule to the identified plant, and optionally refine it by search.
@@ -881,7 +881,7 @@ def run_experiment(plant: SteeringPlant, experiment, *, Ts: float = 0.01, t0: fl
 def identify_offline(plant, *, ramp: RampConfig = RampConfig(),
                      step: StepConfig = StepConfig(), rule: str = "delay_aware",
                      fit_delay: bool = True, seed: Optional[int] = None,
-                     g: float = 0.1, search: Optional[SearchConfig] = None) -> TuningReport:
+                     g: float = PRACTICAL_G, search: Optional[SearchConfig] = None) -> TuningReport:
     """Run the whole standstill pipeline against a synthetic plant (valve normalised to 1):
     `identify_standstill_offline`, then the rule (and the `search`) gives the controller
     settings. `plant` as there."""

@@ -33,6 +33,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from .deadband import PRACTICAL_G
 from .plant import PlantConfig
 from .plant_id import THETA_MAX
 from .reference import sine_sweep
@@ -393,7 +394,7 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
 
 
 def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 0,
-                  g: float = 0.1, uncertainty: Optional[Uncertainty] = None,
+                  g: float = PRACTICAL_G, uncertainty: Optional[Uncertainty] = None,
                   config: SearchConfig = SearchConfig(),
                   reference: Optional[np.ndarray] = None,
                   gain_scales: tuple = (1.0, 1.0),

@@ -51,7 +51,7 @@ from .interfaces import (ANGLE_TOPIC, CLAIM, CONFIG_TOPIC, CONTROL_QOS, LATCHED_
                          VALVE_CMD_TOPIC, angle_message, config_message, diagnostics_message,
                          sec_to_stamp, status_message)
 from ..topics import BRIDGE_STATUS_NAME
-from .vehicle import declare_window, loosened, window_of
+from .vehicle import V_MAX_MA, declare_window, loosened, window_of
 
 __all__ = ["CanBridge", "SAFETY_EVENTS", "main"]
 
@@ -93,7 +93,7 @@ class CanBridge(SteertuneNode):
             integer_range=[IntegerRange(from_value=0, to_value=8_000_000)], **ro))
         self.declare_parameter("dbc_file", "", ParameterDescriptor(
             description="DBC file with the frame layout ('' = the package's steering.dbc)", **ro))
-        self.declare_parameter("v_max_ma", 550.0, float_descriptor(
+        self.declare_parameter("v_max_ma", V_MAX_MA, float_descriptor(
             "Valve current at a normalised command of 1 [mA]", 1.0, 3000.0, **ro))
         self.declare_parameter("cmd_timeout", 0.1, float_descriptor(
             "A command older than this is stale and zero current is sent [s]; may only be "

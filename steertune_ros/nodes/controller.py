@@ -27,9 +27,9 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import SetBool
 
 from .base import SteertuneNode, float_descriptor
-from ..core.adrc import AdrcError, ErrorAdrc
+from ..core.adrc import AdrcError, AdrcParams, ErrorAdrc
 from ..core.controller_config import controller_from_parameters
-from ..core.deadband import DeadbandError
+from ..core.deadband import PRACTICAL_G, DeadbandError
 from ..core.metrics import MetricsError, validation_metrics
 from ..core.reference import ReferenceSignalError, SineSweep
 from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATCHED_QOS,
@@ -58,23 +58,23 @@ TUNING = {
                           "same as the start half-width", 0.0, 0.99),
     "deadband_stop_neg": (0.0, "Deadband stop half-width, negative side [normalised]; 0 = "
                           "same as the start half-width", 0.0, 0.99),
-    "g": (0.1, "Window half-width of the practical inverse (3.5)", 0.001, 0.99),
+    "g": (PRACTICAL_G, "Window half-width of the practical inverse (3.5)", 0.001, 0.99),
     "gain_scale_pos": (1.0, "Command scale on the positive side before the inverse (K / K+ "
                        "of a valve whose gain differs by direction)", 0.25, 4.0),
     "gain_scale_neg": (1.0, "Command scale on the negative side before the inverse (K / K-)",
                        0.25, 4.0),
-    "u_min": (-1.0, "Lower limit of the controller output", -1.0, 0.0),
-    "u_max": (1.0, "Upper limit of the controller output", 0.0, 1.0),
+    "u_min": (AdrcParams.u_min, "Lower limit of the controller output", -1.0, 0.0),
+    "u_max": (AdrcParams.u_max, "Upper limit of the controller output", 0.0, 1.0),
     "reference_min": (-0.45, "Lowest reference passed to the controller [rad]", -3.2, 0.0),
     "reference_max": (0.45, "Highest reference passed to the controller [rad]", 0.0, 3.2),
 }
-SWEEP = {
-    "sweep_duration": (200.0, "Validation sweep length [s]", 1.0, 3600.0),
-    "sweep_f0": (0.02, "Sweep start frequency [Hz]", 1e-3, 10.0),
-    "sweep_f1": (0.3, "Sweep end frequency [Hz]", 1e-3, 10.0),
-    "sweep_amp_max": (0.45, "Sweep amplitude cap [rad]", 1e-3, 1.5),
-    "sweep_rate0_deg": (10.0, "Sweep peak rate at f0 [deg/s]", 0.01, 100.0),
-    "sweep_rate1_deg": (1.5, "Sweep peak rate at f1 [deg/s]", 0.01, 100.0),
+SWEEP = {   # sweep_<field> of `SineSweep`, whose defaults they take
+    "sweep_duration": (SineSweep.duration, "Validation sweep length [s]", 1.0, 3600.0),
+    "sweep_f0": (SineSweep.f0, "Sweep start frequency [Hz]", 1e-3, 10.0),
+    "sweep_f1": (SineSweep.f1, "Sweep end frequency [Hz]", 1e-3, 10.0),
+    "sweep_amp_max": (SineSweep.amp_max, "Sweep amplitude cap [rad]", 1e-3, 1.5),
+    "sweep_rate0_deg": (SineSweep.rate0_deg, "Sweep peak rate at f0 [deg/s]", 0.01, 100.0),
+    "sweep_rate1_deg": (SineSweep.rate1_deg, "Sweep peak rate at f1 [deg/s]", 0.01, 100.0),
 }
 
 
@@ -86,15 +86,15 @@ class Controller(SteertuneNode):
         self.declare_parameter("order", 1, ParameterDescriptor(
             description="ADRC order N (1 or 2)",
             integer_range=[IntegerRange(from_value=1, to_value=2, step=1)]))
-        self.declare_parameter("half_gain", True, ParameterDescriptor(
+        self.declare_parameter("half_gain", AdrcParams.half_gain, ParameterDescriptor(
             description="Halve the discrete controller and observer gains (2.20)"))
-        self.declare_parameter("input_delay", 0, ParameterDescriptor(
+        self.declare_parameter("input_delay", AdrcParams.input_delay, ParameterDescriptor(
             description="Samples by which the ESO input is delayed (transport delay)",
             integer_range=[IntegerRange(from_value=0, to_value=200, step=1)]))
         self.declare_parameter("hysteresis_compensation", True, ParameterDescriptor(
             description="Use the stop deadband while the command shrinks (direction-aware "
                         "inverse); false: the thesis's single deadband"))
-        self.declare_parameter("Ts", 0.01, float_descriptor(
+        self.declare_parameter("Ts", AdrcParams.Ts, float_descriptor(
             "Controller sample time [s] (the sensor frame period)", 1e-4, 0.1, read_only=True))
         self.declare_parameter("angle_timeout", 0.1, float_descriptor(
             "Angle older than this: stop commanding and disarm [s]; may only be lowered at run "
@@ -210,10 +210,8 @@ class Controller(SteertuneNode):
             self._adrc.retune(params)
 
     def _sweep_from(self, overrides) -> SineSweep:
-        v = lambda n: float(self._value(n, overrides))  # noqa: E731
-        return SineSweep(f0=v("sweep_f0"), f1=v("sweep_f1"), duration=v("sweep_duration"),
-                         rate0_deg=v("sweep_rate0_deg"), rate1_deg=v("sweep_rate1_deg"),
-                         amp_max=v("sweep_amp_max"))
+        return SineSweep(**{name[len("sweep_"):]: float(self._value(name, overrides))
+                            for name in SWEEP})
 
     # ---------------------------------------------------------------------------------- arming
     @property

@@ -34,6 +34,7 @@ from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..core.plant import PlantConfig, PlantError, SteeringPlant
 from .spin import spin_node
 from .interfaces import NO_QOS_EVENTS_PUB, sec_to_stamp
+from .vehicle import V_MAX_MA
 
 __all__ = ["SimVehicle", "REQUIRED_VEHICLE_KEYS", "load_plant_config", "main"]
 
@@ -91,7 +92,7 @@ class SimVehicle(SteertuneNode):
         self.declare_parameter("vehicle_config", "", ParameterDescriptor(
             description="YAML with the plant parameters (plant: K, tau, delay, d_pos, ...) in "
                         "normalised valve units; '' keeps the built-in default", **ro))
-        self.declare_parameter("v_max_ma", 550.0, float_descriptor(
+        self.declare_parameter("v_max_ma", V_MAX_MA, float_descriptor(
             "Valve current of a normalised command of 1 [mA]", 1.0, 3000.0, **ro))
         self.declare_parameter("seed", 0, ParameterDescriptor(
             description="Seed of the measurement noise", **ro))

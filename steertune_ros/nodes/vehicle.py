@@ -16,7 +16,11 @@ import math
 from ..canbus.supervisor import Window
 from .base import float_descriptor
 
-__all__ = ["WINDOW_PARAMS", "declare_window", "loosened", "window_of"]
+__all__ = ["V_MAX_MA", "WINDOW_PARAMS", "declare_window", "loosened", "window_of"]
+
+V_MAX_MA = 550.0
+"""Valve current of a normalised command of 1 [mA] unless ``v_max_ma`` says otherwise (the
+thesis vehicle's; a real vehicle's goes in the parameter file)."""
 
 WINDOW_PARAMS = {
     "angle_min": (-0.7, "Mechanical articulation range, lower end [rad]", -3.2, 0.0),
