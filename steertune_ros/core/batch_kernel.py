@@ -42,7 +42,8 @@ NONE, INVERSE, HYSTERESIS = 0, 1, 2
 
 
 def _inverse(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
-    """Eq. (3.5) for one sample, the operations of ``simulate._practical_inverse``.
+    """Eq. (3.5) for one sample, the operations of
+    ``deadband.practical_inverse_of`` (the compiled kernel runs it sample by sample).
 
     The window is ``d * (u / g)``, which is exactly ``d`` at ``u = g`` (``(d / g) * u`` can
     round past the deadband). Every branch is computed and one selected: the command crosses

@@ -27,6 +27,7 @@ __all__ = [
     "HysteresisInverse",
     "PRACTICAL_G",
     "direction_gain",
+    "practical_inverse_of",
 ]
 
 PRACTICAL_G = 0.1
@@ -212,11 +213,24 @@ class Deadband:
         """
         g = _check_g(g)
         u = np.clip(_as_signal("u_comp", u_comp), -1.0, 1.0)
-        pos = self.d_pos + (u - g) * ((self.v_max - self.d_pos) / (1.0 - g))
-        neg = -self.d_neg + (u + g) * ((self.v_max - self.d_neg) / (1.0 - g))
-        win = np.where(u >= 0.0, self.d_pos * (u / g), self.d_neg * (u / g))
-        y = np.where(u > g, pos, np.where(u < -g, neg, win))
-        return _out(np.clip(y, -self.v_max, self.v_max))
+        return _out(practical_inverse_of(u, self.d_pos, self.d_neg,
+                                         (self.v_max - self.d_pos) / (1.0 - g),
+                                         (self.v_max - self.d_neg) / (1.0 - g), g, self.v_max))
+
+
+def practical_inverse_of(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
+    """Eq. (3.5) on a command `u` already in ``[-1, 1]``, elementwise (arrays broadcast: one
+    column per controller in the batch simulation); `Deadband.practical_inverse` checks its
+    arguments and calls it.
+
+    ``gain_pos = (v_max - d_pos) / (1 - g)`` and ``gain_neg`` likewise, computed by the
+    caller. The window is ``d * (u / g)``, exactly ``d`` at ``u = g`` (``(d / g) * u`` can
+    round past the deadband).
+    """
+    pos = d_pos + (u - g) * gain_pos
+    neg = -d_neg + (u + g) * gain_neg
+    win = np.where(u >= 0.0, d_pos * (u / g), d_neg * (u / g))
+    return np.clip(np.where(u > g, pos, np.where(u < -g, neg, win)), -v_max, v_max)
 
 
 def direction_gain(u_comp: Any, scale_pos: float = 1.0, scale_neg: float = 1.0):

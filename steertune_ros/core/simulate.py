@@ -25,7 +25,7 @@ from numpy.random import PCG64, Generator
 from . import batch_kernel
 from .adrc import BatchErrorAdrc, ErrorAdrc
 from .checks import real_number
-from .deadband import direction_gain
+from .deadband import direction_gain, practical_inverse_of
 from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
 from .plant import PlantConfig, SteeringPlant, zoh_delay_matrices
 
@@ -335,17 +335,6 @@ def _tuning_arrays(tunings: Mapping, columns: Optional[int] = None) -> dict:
     return out
 
 
-def _practical_inverse(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
-    """Vectorised eq. (3.5) per column, the same operations as ``Deadband.practical_inverse``.
-
-    ``gain_pos = (v_max - d_pos) / (1 - g)`` and ``gain_neg`` likewise, computed by the caller.
-    """
-    pos = d_pos + (u - g) * gain_pos
-    neg = -d_neg + (u + g) * gain_neg
-    win = np.where(u >= 0.0, d_pos * (u / g), d_neg * (u / g))
-    return np.clip(np.where(u > g, pos, np.where(u < -g, neg, win)), -v_max, v_max)
-
-
 class _BatchCompensator:
     """Vectorised deadband compensator: (3.5), or ``HysteresisInverse`` when stops are given."""
 
@@ -367,7 +356,7 @@ class _BatchCompensator:
     def __call__(self, u: np.ndarray) -> np.ndarray:
         u = direction_gain(u, *self.scale) if self.scaled else np.clip(u, -1.0, 1.0)
         if self.stop is None:
-            return _practical_inverse(u, *self.start, self.g, self.v_max)
+            return practical_inverse_of(u, *self.start, self.g, self.v_max)
         prev = self.prev
         if prev is not None:
             rest = (u == 0.0) | ((u > 0.0) != (prev > 0.0)) | (prev == 0.0)
@@ -375,7 +364,7 @@ class _BatchCompensator:
             self.use_stop = np.where(rest | (a > b), False, np.where(a < b, True, self.use_stop))
         self.prev = u
         band = [np.where(self.use_stop, stop, start) for start, stop in zip(self.start, self.stop)]
-        return _practical_inverse(u, *band, self.g, self.v_max)
+        return practical_inverse_of(u, *band, self.g, self.v_max)
 
 
 def _windows_arrays(t: np.ndarray, r: np.ndarray):
