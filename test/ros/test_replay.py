@@ -46,8 +46,8 @@ def test_the_golden_bags_are_there_and_small():
     size = sum(f.stat().st_size for p in BAGS for f in (p.rglob("*") if p.is_dir() else [p])
                if f.is_file())
     # four bags of a probe and a slow ramp per direction and four steps per direction (the
-    # first twice as long): about 11 MB
-    assert size < 12e6, f"golden bags take {size / 1e6:.1f} MB"
+    # first twice as long; the fast vehicle's delay error takes eight): about 12 MB
+    assert size < 13e6, f"golden bags take {size / 1e6:.1f} MB"
 
 
 @pytest.mark.slow

@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.49189624449912844
-    deadband_neg: 0.4730631633387836
-    deadband_pos: 0.4740398496439377
-    deadband_stop_neg: 0.4730631633387836
-    deadband_stop_pos: 0.4740398496439377
+    b0: 0.4918265731452647
+    deadband_neg: 0.47289441995655357
+    deadband_pos: 0.4741114121547703
+    deadband_stop_neg: 0.47289441995655357
+    deadband_stop_pos: 0.4741114121547703
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
