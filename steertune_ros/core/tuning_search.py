@@ -29,7 +29,7 @@ import itertools
 import math
 import multiprocessing
 from dataclasses import dataclass, field, replace
-from typing import Callable, Optional
+from typing import Callable, NamedTuple, Optional
 
 import numpy as np
 
@@ -48,6 +48,7 @@ __all__ = [
     'Uncertainty',
     'SearchResult',
     'perturbed_plants',
+    'Candidate',
     'candidate_grid',
     'search_tuning',
     'search_tuning_in_subprocess',
@@ -323,9 +324,21 @@ def perturbed_plants(model: PlantConfig, unc: Uncertainty, seed: int) -> list:
     ]
 
 
+class Candidate(NamedTuple):
+    """One tuning the search simulates: the ADRC settings and the deadband compensation scale
+    (the identified half-widths times `deadband_scale`)."""
+
+    order: int
+    b0: float
+    omega_cl: float
+    k_eso: float
+    input_delay: int
+    deadband_scale: float
+
+
 def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples,
                    config: SearchConfig) -> list:
-    """Return candidate rows ``(order, b0, omega_cl, k_eso, input_delay, deadband_scale)``.
+    """Return the `Candidate` rows of the search grid.
 
     The first row is the rule's tuning at deadband scale 1. `delay_samples` is the identified
     delay in samples; a delay off the sample lattice offers both neighbouring sample counts
@@ -335,10 +348,10 @@ def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples,
     omega_t = thesis_rule(K, tau).omega_cl
     q = float(delay_samples)
     delays = sorted({0, math.floor(q + 1e-9), math.ceil(q - 1e-9)})
-    rows = [(rule.order, rule.b0, rule.omega_cl, rule.k_eso, rule.input_delay, 1.0)]
+    rows = [Candidate(rule.order, rule.b0, rule.omega_cl, rule.k_eso, rule.input_delay, 1.0)]
     for b, w, k, n, s in itertools.product(config.b0_factors, config.omega_factors,
                                            config.k_eso, delays, config.deadband_scales):
-        rows.append((rule.order, rule.b0 * b, omega_t * w, k, n, s))
+        rows.append(Candidate(rule.order, rule.b0 * b, omega_t * w, k, n, s))
     return rows
 
 
@@ -377,10 +390,11 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
                            hfr=hfr, stop_saturated=stop_saturated, progress=progress)
                  for a in range(0, len(rows), BLOCK)]
         return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
-    a = np.array(rows, dtype=float)
-    scale = a[:, 5]
-    tun = dict(order=a[:, 0].astype(int), b0=a[:, 1], omega_cl=a[:, 2], k_eso=a[:, 3],
-               input_delay=a[:, 4].astype(int), half_gain=half_gain, g=g,
+    a = dict(zip(Candidate._fields, np.array(rows, dtype=float).T))
+    scale = a['deadband_scale']
+    tun = dict(order=a['order'].astype(int), b0=a['b0'], omega_cl=a['omega_cl'],
+               k_eso=a['k_eso'], input_delay=a['input_delay'].astype(int),
+               half_gain=half_gain, g=g,
                d_hat=compensated(model.d_pos, scale), d_hat_neg=compensated(model.d_neg, scale),
                scale_pos=gain_scales[0], scale_neg=gain_scales[1])
     if model.d_stop_pos is not None or model.d_stop_neg is not None:
@@ -514,13 +528,15 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
         i = 0
         reason = (f'no candidate met HFR <= {rm * hfr_max:g} and saturation < '
                   f'{100 * rm * sat_max:g} % on every perturbed plant')
-    order_, b0, omega, k_eso, n, scale = cands[i]
+    best = cands[i]
     if i == 0:
         tuning, scale = rule, 1.0
     else:
-        tuning = AdrcTuning(order=int(order_), b0=float(b0), omega_cl=float(omega),
-                            k_eso=float(k_eso), half_gain=rule.half_gain,
-                            rule=f'search around {rule.rule}', input_delay=int(n))
+        tuning = AdrcTuning(order=int(best.order), b0=float(best.b0),
+                            omega_cl=float(best.omega_cl), k_eso=float(best.k_eso),
+                            half_gain=rule.half_gain, rule=f'search around {rule.rule}',
+                            input_delay=int(best.input_delay))
+        scale = best.deadband_scale
     count.total = count.done
     count.add(0)
     worst = {key: float(per[key][i].max()) for key in ('nrmse', 'hfr', 'saturation')}
@@ -531,7 +547,7 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
                         n_candidates=len(rows) + len(cands) - len(checked),
                         n_checked=len(cands), from_rule=(i == 0), reason=reason, rule=rule,
                         uncertainty=unc, landscape=landscape,
-                        checked=[[float(c[2]), float(c[3]), float(per['nrmse'][j][0]),
+                        checked=[[float(c.omega_cl), float(c.k_eso), float(per['nrmse'][j][0]),
                                   float(mean[j]), float(per['nrmse'][j].max()), bool(ok[j])]
                                  for j, c in enumerate(cands)])
 
@@ -543,14 +559,14 @@ def _landscape(rows, nrmse: np.ndarray, usable: np.ndarray) -> dict:
     grid = rows[1:]
     if not grid:
         return {}
-    omegas = sorted({float(r[2]) for r in grid})
-    ks = sorted({float(r[3]) for r in grid})
+    omegas = sorted({float(r.omega_cl) for r in grid})
+    ks = sorted({float(r.k_eso) for r in grid})
     col = {w: j for j, w in enumerate(omegas)}
     line = {k: i for i, k in enumerate(ks)}
     best = np.full((len(ks), len(omegas)), np.inf)
     for row, e, ok in zip(grid, nrmse[1:], usable[1:]):
         if ok:
-            i, j = line[float(row[3])], col[float(row[2])]
+            i, j = line[float(row.k_eso)], col[float(row.omega_cl)]
             best[i, j] = min(best[i, j], float(e))
     return {'omega_cl': omegas, 'k_eso': ks,
             'nrmse': [[v if math.isfinite(v) else None for v in map(float, r)] for r in best]}
@@ -564,9 +580,9 @@ def _half_step(values) -> float:
     return float(np.sqrt(np.exp(np.mean(np.diff(np.log(v))))))
 
 
-def _neighbours(row, config: "SearchConfig") -> list:
-    """Rows half a grid step around `row` in b0, omega_CL and the deadband scale."""
-    order, b0, omega, k, n, scale = row
+def _neighbours(row: Candidate, config: "SearchConfig") -> list:
+    """Candidates half a grid step around `row` in b0, omega_CL and the deadband scale."""
+    b0, omega, scale = row.b0, row.omega_cl, row.deadband_scale
     fb = _half_step(config.b0_factors)
     fw = _half_step(config.omega_factors)
     ds = config.deadband_scales
@@ -575,7 +591,7 @@ def _neighbours(row, config: "SearchConfig") -> list:
     for bb, ww, ss in itertools.product((b0 / fb, b0, b0 * fb), (omega / fw, omega, omega * fw),
                                         (scale - hs, scale, scale + hs)):
         if (bb, ww, ss) != (b0, omega, scale) and ss >= 1.0:
-            out.append((order, bb, ww, k, n, ss))
+            out.append(row._replace(b0=bb, omega_cl=ww, deadband_scale=ss))
     return out
 
 
