@@ -38,7 +38,7 @@ from .interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC, LATC
                          ValveArm, diagnostics_message, status_message, valve_command_message)
 from .spin import spin_node
 from ..topics import STATUS_TOPIC
-from .vehicle import declare_window, loosened, window_of
+from .vehicle import ANGLE_TIMEOUT, declare_window, loosened, window_of
 
 __all__ = ["Controller", "OUTPUT_FIELDS", "VALIDATION_TOPIC", "main"]
 
@@ -96,7 +96,7 @@ class Controller(SteertuneNode):
                         "inverse); false: the thesis's single deadband"))
         self.declare_parameter("Ts", AdrcParams.Ts, float_descriptor(
             "Controller sample time [s] (the sensor frame period)", 1e-4, 0.1, read_only=True))
-        self.declare_parameter("angle_timeout", 0.1, float_descriptor(
+        self.declare_parameter("angle_timeout", ANGLE_TIMEOUT, float_descriptor(
             "Angle older than this: stop commanding and disarm [s]; may only be lowered at run "
             "time", 0.005, 5.0))
         self.declare_parameter("reference_mode", "topic", ParameterDescriptor(

@@ -27,7 +27,7 @@ from .interfaces import (ANGLE_TOPIC, CONFIG_TOPIC, CONTROL_QOS, LATCHED_QOS, NO
                          NO_QOS_EVENTS_SUB, VALVE_ARM_TOPIC, VALVE_CMD_TOPIC, LatestAngle,
                          ValveArm, config_message, diagnostics_message, status_message,
                          valve_command_message)
-from .vehicle import WINDOW_PARAMS, declare_window, loosened
+from .vehicle import ANGLE_TIMEOUT, WINDOW_PARAMS, declare_window, loosened
 from ..topics import STATUS_TOPIC
 
 __all__ = ["ExperimentNode", "records_message"]
@@ -81,7 +81,7 @@ class ExperimentNode(SteertuneNode):
                                        float_descriptor(desc, lo, hi))
         self.declare_parameter("directions", [1, -1], ParameterDescriptor(
             description="Directions run in order, each 1 or -1"))
-        self.declare_parameter("angle_timeout", 0.1, float_descriptor(
+        self.declare_parameter("angle_timeout", ANGLE_TIMEOUT, float_descriptor(
             "An angle older than this aborts the experiment [s]; may only be lowered at run time",
             0.005, 5.0))
         self._declare_extra()

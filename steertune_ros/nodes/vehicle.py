@@ -16,7 +16,11 @@ import math
 from ..canbus.supervisor import Window
 from .base import float_descriptor
 
-__all__ = ["V_MAX_MA", "WINDOW_PARAMS", "declare_window", "loosened", "window_of"]
+__all__ = ["ANGLE_TIMEOUT", "V_MAX_MA", "WINDOW_PARAMS", "declare_window", "loosened", "window_of"]
+
+ANGLE_TIMEOUT = 0.1
+"""Age [s] past which a commander (controller, experiment) no longer trusts the angle: ten
+sensor periods at 100 Hz (parameter ``angle_timeout``)."""
 
 V_MAX_MA = 550.0
 """Valve current of a normalised command of 1 [mA] unless ``v_max_ma`` says otherwise (the
