@@ -435,8 +435,7 @@ class StepConfig:
         the least favourable of `DELAY_SHARES` of it as delay), and runs one more round while
         the prediction exceeds `delay_se`, `repeats_max` allows and the rounds so far say
         another ends within `SafetyConfig.max_duration` (`ROUND_TIME_MARGIN`); where it stops
-        short of `delay_se`,
-        it says so in `warnings`. A quiet sensor never runs more than `repeats`.
+        short of `delay_se`, it says so in `warnings`. A quiet sensor runs `repeats`.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     u_step_low : float
@@ -1146,8 +1145,6 @@ class StepExperiment(_Experiment):
         delay's error stays above it."""
         c = self.config
         rounds = len(self._directions) // len(tuple(c.directions))
-        if rounds < c.repeats:
-            return False
         se = self.predicted_delay_se()
         if not se > c.delay_se:
             return False
