@@ -383,6 +383,9 @@ def load_recording(path, *, recover: bool = False) -> Recording:
         config = configs[name][0]
         start = float(config["start_stamp"])
         parameters = dict(config["parameters"] or {})
+        if name == "step_experiment" and "repeats" in parameters:
+            # a step experiment that predates its rounds ran exactly `repeats` steps
+            parameters.setdefault("repeats_max", parameters["repeats"])
         experiments.append(RecordedExperiment(name, start, parameters, data[name][0]))
     experiments.sort(key=lambda e: e.start)
 

@@ -155,7 +155,8 @@ SUMMARY = {"status": "tuned", "stage": "tuning", "reason": "", "rule": "delay_aw
 
 
 def run_bag(path: Path, *, summary=None, direction="1", bridge_parameters=None,
-            ramp_parameters=None, validation=None, ramp_data=None) -> Path:
+            ramp_parameters=None, validation=None, ramp_data=None,
+            step_parameters=None) -> Path:
     """A two-experiment run that ``load_recording`` accepts, with one part replaced."""
     summary = SUMMARY if summary is None else summary
     with BagWriter(path) as w:
@@ -180,7 +181,7 @@ def run_bag(path: Path, *, summary=None, direction="1", bridge_parameters=None,
             if k == 100:
                 w.write("/step_experiment/config", yaml_message(
                     {"node": "step_experiment", "start_stamp": 2.0,
-                     "parameters": {"step": 0.5}}), stamp)
+                     "parameters": step_parameters or {"step": 0.5}}), stamp)
         w.write("/ramp_experiment/data", ramp_data or experiment_data(1.0, 1), T0 + 2 * 10**9)
         w.write("/step_experiment/data", experiment_data(2.0, 3), T0 + 2 * 10**9 + 1)
         w.write("/tuner/summary", yaml_message(summary), T0 + 2 * 10**9 + 2)
@@ -611,3 +612,13 @@ def test_symlinked_bag_file_given_directly_is_refused(tmp_path):
     assert err.value.reason == "symlink"
     shutil.copyfile(real, tmp_path / "copy.mcap")
     assert BagReader(tmp_path / "copy.mcap").message_count == 50
+
+
+def test_a_step_experiment_that_predates_its_rounds_replays_with_its_repeats(tmp_path):
+    """Before `repeats_max`, a step experiment ran exactly `repeats` steps per direction: its
+    replay must not add rounds the recording never had."""
+    old = load_recording(run_bag(tmp_path / "old", step_parameters={"repeats": 3}))
+    assert old.experiment("step_experiment").parameters["repeats_max"] == 3
+    new = load_recording(run_bag(tmp_path / "new",
+                                 step_parameters={"repeats": 3, "repeats_max": 7}))
+    assert new.experiment("step_experiment").parameters["repeats_max"] == 7
