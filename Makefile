@@ -36,10 +36,12 @@ test-fast: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-# Benchmarks and thesis reproductions (print tables; well over an hour in all: the identification
-# robustness bench alone runs 1000 identifications).
+# Benchmarks and thesis reproductions, written to docs/benchmarks.md with their command, date,
+# revision, machine and load (about two hours in all: the identification robustness bench alone
+# runs 1000 identifications). BENCHMARKS="adrc_step autotune" runs some and keeps the others.
+BENCHMARKS ?=
 bench: $(STAMP)
-	for b in bench/bench_*.py; do echo "== $$b"; $(RUN) $(BIN)/python $$b || exit 1; done
+	$(RUN) $(BIN)/python tools/run_benchmarks $(BENCHMARKS)
 
 clean:
 	rm -rf build install log runs .pytest_cache
