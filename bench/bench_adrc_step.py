@@ -1,6 +1,13 @@
-"""Benchmark the cost of one ADRC step (scalar and batch) against plain-Python baselines.
+"""Benchmark the cost of one ADRC step, and of one closed-loop sample, scalar and compiled.
 
 Run: ``python bench/bench_adrc_step.py``.  Prints a table; not part of the test suite.
+
+`ErrorAdrc.step` (what the 100 Hz controller node runs) against the same order-2 equations
+typed out as bare float arithmetic in a closure and against a trivial function call, all in
+the same run. Then one closed-loop sample (ESO, deadband compensator with hysteresis, valve,
+delayed plant) through the scalar objects (`simulate_closed_loop`) against the same equations
+compiled into the tuning search's loop (`batch_closed_loop`, 1000 tunings, no HFR), per
+tuning and sample.
 """
 
 import math
@@ -13,12 +20,18 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from steertune_ros.core.adrc import AdrcParams, BatchErrorAdrc, ErrorAdrc  # noqa: E402
+from steertune_ros.core.adrc import AdrcParams, ErrorAdrc  # noqa: E402
+from steertune_ros.core.deadband import Deadband, HysteresisInverse  # noqa: E402
+from steertune_ros.core.plant import PlantConfig, SteeringPlant  # noqa: E402
+from steertune_ros.core.reference import sine_sweep  # noqa: E402
+from steertune_ros.core.simulate import batch_closed_loop, simulate_closed_loop  # noqa: E402
 
 STEPS = 100_000
 REPEATS = 7
 BATCH_M = 1000
-BATCH_STEPS = 2_000
+LOOP_SECONDS = 200.0
+PLANT = PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54, d_stop_pos=0.5,
+                    d_stop_neg=0.5, noise_sigma=0.002, seed=5)
 
 
 def _signals(n):
@@ -88,25 +101,37 @@ def main():
         print(f'{name:<42} {t * 1e6:9.3f} {ratio} {t / t_trivial:10.2f}')
 
     print()
-    print(f'BatchErrorAdrc: M={BATCH_M}, median of {REPEATS} x {BATCH_STEPS} steps')
-    print(f'{"variant":<42} {"us/step":>9} {"us/set":>8} {"vs scalar":>10}')
+    _closed_loop_rows()
+
+
+def _closed_loop_rows():
+    r = sine_sweep(PLANT.Ts, duration=LOOP_SECONDS)[1]
+    p = AdrcParams(order=1, b0=0.29, omega_cl=5.0, k_eso=2.5, input_delay=17)
+    times = []
+    for _ in range(3):
+        inverse = HysteresisInverse(Deadband(0.54, 0.54, 1.0), Deadband(0.5, 0.5, 1.0))
+        t0 = time.perf_counter()
+        simulate_closed_loop(SteeringPlant(PLANT), ErrorAdrc(p), r, compensator=inverse)
+        times.append(time.perf_counter() - t0)
+    t_scalar = statistics.median(times) / r.size
     rng = np.random.default_rng(0)
-    for order in (1, 2):
-        for delay in (0, 3):
-            batch = BatchErrorAdrc.from_arrays(
-                order, b0=rng.uniform(0.1, 2.0, BATCH_M), omega_cl=rng.uniform(0.5, 6.0, BATCH_M),
-                k_eso=rng.uniform(3.0, 5.0, BATCH_M), input_delay=delay)
-            yv = [np.full(BATCH_M, y) for y in Y[:BATCH_STEPS]]
-            times = []
-            for _ in range(REPEATS):
-                t0 = time.perf_counter()
-                for r, y in zip(R, yv):
-                    batch.step(r, y)
-                times.append(time.perf_counter() - t0)
-            t = statistics.median(times) / BATCH_STEPS
-            t_scalar = next(tt for name, tt, _ in rows if name == f'ErrorAdrc.step order {order}')
-            print(f'{f"batch order {order}, input_delay={delay}":<42} {t * 1e6:9.1f} '
-                  f'{t / BATCH_M * 1e6:8.4f} {t_scalar / (t / BATCH_M):9.1f}x')
+    tunings = dict(order=1, b0=rng.uniform(0.1, 2.0, BATCH_M),
+                   omega_cl=rng.uniform(0.5, 8.0, BATCH_M), k_eso=rng.uniform(2.0, 6.0, BATCH_M),
+                   input_delay=rng.integers(0, 19, BATCH_M), d_hat=0.54, d_stop=0.5)
+    batch_closed_loop(PLANT, {**tunings, 'b0': 0.29, 'omega_cl': 5.0, 'k_eso': 2.5,
+                              'input_delay': 17}, r, hfr=False)       # compiled / loaded
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        batch_closed_loop(PLANT, tunings, r, hfr=False)
+        times.append(time.perf_counter() - t0)
+    t_batch = statistics.median(times) / (r.size * BATCH_M)
+    print(f'One closed-loop sample ({LOOP_SECONDS:.0f} s sweep, order 1, hysteresis inverse, '
+          f'delay 0.17 s), median of 3')
+    print(f'{"variant":<42} {"us/sample":>9} {"x scalar":>8}')
+    print(f'{"scalar objects (simulate_closed_loop)":<42} {t_scalar * 1e6:9.3f} {1.0:8.2f}')
+    print(f'{f"compiled loop, {BATCH_M} tunings":<42} {t_batch * 1e6:9.4f} '
+          f'{t_batch / t_scalar:8.4f}')
 
 
 if __name__ == '__main__':

@@ -21,6 +21,7 @@ from typing import Iterable, Optional, Sequence
 import numpy as np
 
 from .checks import real_number
+from .kernels import eso_step_1, eso_step_2
 
 __all__ = [
     'ORDERS',
@@ -32,8 +33,11 @@ __all__ = [
     'observer_gains',
     'discrete_model',
     'eso_matrices',
+    'ESO_COEFFICIENTS',
+    'eso_coefficients',
     'ErrorAdrc',
-    'BatchErrorAdrc',
+    'params_from_arrays',
+    'batch_coefficients',
 ]
 
 ORDERS = (1, 2)
@@ -388,6 +392,22 @@ def _design(p: AdrcParams):
     return k_d, l_d, A_eso, b_eso
 
 
+ESO_COEFFICIENTS = 20
+"""Length of an order-2 `eso_coefficients` tuple (an order-1 tuple has 12)."""
+
+
+def eso_coefficients(p: AdrcParams) -> tuple:
+    """The coefficients of `kernels.eso_step_1` / `kernels.eso_step_2` for validated settings.
+
+    ``A_ESO`` row-major, ``b_ESO``, ``l_d``, ``k_d`` (half-gain applied), then ``b0``,
+    ``u_min``, ``u_max``: 12 floats for order 1, `ESO_COEFFICIENTS` for order 2.
+    """
+    k_d, l_d, A_eso, b_eso = _design(p)
+    return (tuple(float(a) for a in A_eso.ravel()) + tuple(float(b) for b in b_eso)
+            + tuple(float(v) for v in l_d) + tuple(float(v) for v in k_d)
+            + (p.b0, p.u_min, p.u_max))
+
+
 def _float_or_raise(name: str, value) -> float:
     try:
         v = float(value)
@@ -446,11 +466,7 @@ class ErrorAdrc:
         self._l_d = l_d
         self._A_eso = A_eso
         self._b_eso = b_eso
-        self._coef = (tuple(float(a) for a in A_eso.ravel())
-                      + tuple(float(b) for b in b_eso)
-                      + tuple(float(v) for v in l_d)
-                      + tuple(float(v) for v in k_d)
-                      + (params.b0, params.u_min, params.u_max))
+        self._coef = eso_coefficients(params)
 
     @property
     def params(self) -> AdrcParams:
@@ -557,28 +573,11 @@ class ErrorAdrc:
         uf = hist[pos]              # u_lim(k-1-n)
         x = self._x
         if self._order == 2:
-            (a00, a01, a02, a10, a11, a12, a20, a21, a22,
-             be0, be1, be2, l0, l1, l2, k0, k1, b0, u_min, u_max) = self._coef
-            x0, x1, x2 = x
-            n0 = a00 * x0 + a01 * x1 + a02 * x2 - be0 * uf + l0 * e
-            n1 = a10 * x0 + a11 * x1 + a12 * x2 - be1 * uf + l1 * e
-            n2 = a20 * x0 + a21 * x1 + a22 * x2 - be2 * uf + l2 * e
-            x[0] = n0
-            x[1] = n1
-            x[2] = n2
-            u = (k0 * n0 + k1 * n1 + n2) / b0
+            n0, n1, n2, u = eso_step_2(self._coef, x[0], x[1], x[2], uf, e)
+            self._x = [n0, n1, n2]
         else:
-            (a00, a01, a10, a11, be0, be1, l0, l1, k0, b0, u_min, u_max) = self._coef
-            x0, x1 = x
-            n0 = a00 * x0 + a01 * x1 - be0 * uf + l0 * e
-            n1 = a10 * x0 + a11 * x1 - be1 * uf + l1 * e
-            x[0] = n0
-            x[1] = n1
-            u = (k0 * n0 + n1) / b0
-        if u > u_max:
-            u = u_max
-        elif u < u_min:
-            u = u_min
+            n0, n1, u = eso_step_1(self._coef, x[0], x[1], uf, e)
+            self._x = [n0, n1]
         hist[pos] = u
         pos += 1
         if pos == len(hist):
@@ -643,239 +642,79 @@ class ErrorAdrc:
 
 
 # --------------------------------------------------------------------------
-# vectorised controller
+# many controllers (the tuning search)
 # --------------------------------------------------------------------------
 
-class BatchErrorAdrc:
-    """Run M independent error-based ADRCs of one order in lockstep.
+def params_from_arrays(order: int, b0, omega_cl, k_eso, Ts=0.01, half_gain=True,
+                       u_min=-1.0, u_max=1.0, input_delay=0) -> list:
+    """One validated `AdrcParams` per element of broadcastable arrays of settings.
 
-    Implements exactly the equations of :class:`ErrorAdrc` (same operation
-    order, so results agree bit for bit) on arrays of shape (M,), for large
-    parameter sweeps.  All parameter sets must have the same order; b0, the
-    bandwidths, Ts, half-gain, limits and input delay may differ.
+    Parameters
+    ----------
+    order : int
+        Common ADRC order.
+    b0, omega_cl, k_eso, Ts, half_gain, u_min, u_max, input_delay : array_like
+        Broadcast together to shape (M,) (scalars allowed).
+
+    Returns
+    -------
+    list of AdrcParams
+        M settings; equal elements share one (validated once: a sweep repeats settings).
+    """
+    try:
+        arrays = np.broadcast_arrays(
+            np.atleast_1d(np.asarray(b0, dtype=float)),
+            np.atleast_1d(np.asarray(omega_cl, dtype=float)),
+            np.atleast_1d(np.asarray(k_eso, dtype=float)),
+            np.atleast_1d(np.asarray(Ts, dtype=float)),
+            np.atleast_1d(np.asarray(half_gain)),
+            np.atleast_1d(np.asarray(u_min, dtype=float)),
+            np.atleast_1d(np.asarray(u_max, dtype=float)),
+            np.atleast_1d(np.asarray(input_delay)))
+    except ValueError as exc:
+        raise AdrcError(f'settings do not broadcast to a common shape: {exc}') from None
+    if arrays[0].ndim != 1:
+        raise AdrcError(f'settings must be scalars or 1-D, got shape {arrays[0].shape}')
+    hg, dl = arrays[4], arrays[7]
+    if hg.dtype != np.bool_:
+        raise AdrcError(f'half_gain must be boolean, got dtype {hg.dtype}')
+    if not np.issubdtype(dl.dtype, np.integer):
+        raise AdrcError(f'input_delay must be integer, got dtype {dl.dtype}')
+    keys = [(float(a[0]), float(a[1]), float(a[2]), float(a[3]), bool(a[4]),
+             float(a[5]), float(a[6]), int(a[7])) for a in zip(*arrays)]
+    distinct = {}
+    for key in keys:
+        if key not in distinct:
+            distinct[key] = AdrcParams(order, *key)
+    return [distinct[key] for key in keys]
+
+
+def batch_coefficients(params: Sequence[AdrcParams]) -> np.ndarray:
+    """`eso_coefficients` of each setting, zero-padded to `ESO_COEFFICIENTS` columns.
 
     Parameters
     ----------
     params : sequence of AdrcParams
-        One entry per controller, M >= 1.
+        M >= 1 settings of one order (the layout of `kernels.run_columns`).
+
+    Returns
+    -------
+    ndarray, shape (M, ESO_COEFFICIENTS)
     """
-
-    def __init__(self, params: Sequence[AdrcParams]) -> None:
-        params = tuple(params)
-        if not params:
-            raise AdrcError('BatchErrorAdrc needs at least one AdrcParams')
-        for i, p in enumerate(params):
-            if not isinstance(p, AdrcParams):   # (frozen, validated when constructed)
-                raise AdrcError(f'params[{i}] must be an AdrcParams, got {type(p).__name__}')
-        orders = {p.order for p in params}
-        if len(orders) != 1:
-            raise AdrcError(f'all parameter sets must have the same order, got {sorted(orders)}')
-        n = params[0].order
-        # the design does not depend on the limits or the input delay: a tuning sweep over
-        # those (and over compensator settings) designs each observer once
-        keys = [(p.b0, p.omega_cl, p.k_eso, p.Ts, p.half_gain) for p in params]
-        distinct = {}
-        for key, p in zip(keys, params):
-            if key not in distinct:
-                distinct[key] = _design(p)
-        designs = [distinct[key] for key in keys]
-        self._params = params
-        self._order = n
-        self._M = len(params)
-        self._k_d = np.array([d[0] for d in designs])           # (M, N)
-        self._l_d = np.array([d[1] for d in designs])           # (M, N+1)
-        A = np.array([d[2] for d in designs])                   # (M, N+1, N+1)
-        B = np.array([d[3] for d in designs])                   # (M, N+1)
-        self._A = [[np.ascontiguousarray(A[:, i, j]) for j in range(n + 1)]
-                   for i in range(n + 1)]
-        self._B = [np.ascontiguousarray(B[:, i]) for i in range(n + 1)]
-        self._L = [np.ascontiguousarray(self._l_d[:, i]) for i in range(n + 1)]
-        self._K = [np.ascontiguousarray(self._k_d[:, i]) for i in range(n)]
-        self._b0 = np.array([p.b0 for p in params])
-        self._u_min = np.array([p.u_min for p in params])
-        self._u_max = np.array([p.u_max for p in params])
-        self._delay = np.array([p.input_delay for p in params], dtype=np.intp)
-        self._cols = np.arange(self._M)
-        self.reset()
-
-    @classmethod
-    def from_arrays(cls, order: int, b0, omega_cl, k_eso, Ts=0.01, half_gain=True,
-                    u_min=-1.0, u_max=1.0, input_delay=0) -> 'BatchErrorAdrc':
-        """Build from broadcastable arrays of settings (one AdrcParams per element).
-
-        Parameters
-        ----------
-        order : int
-            Common ADRC order.
-        b0, omega_cl, k_eso, Ts, half_gain, u_min, u_max, input_delay : array_like
-            Broadcast together to shape (M,) (scalars allowed).
-        """
-        try:
-            arrays = np.broadcast_arrays(
-                np.atleast_1d(np.asarray(b0, dtype=float)),
-                np.atleast_1d(np.asarray(omega_cl, dtype=float)),
-                np.atleast_1d(np.asarray(k_eso, dtype=float)),
-                np.atleast_1d(np.asarray(Ts, dtype=float)),
-                np.atleast_1d(np.asarray(half_gain)),
-                np.atleast_1d(np.asarray(u_min, dtype=float)),
-                np.atleast_1d(np.asarray(u_max, dtype=float)),
-                np.atleast_1d(np.asarray(input_delay)))
-        except ValueError as exc:
-            raise AdrcError(f'settings do not broadcast to a common shape: {exc}') from None
-        if arrays[0].ndim != 1:
-            raise AdrcError(f'settings must be scalars or 1-D, got shape {arrays[0].shape}')
-        hg, dl = arrays[4], arrays[7]
-        if hg.dtype != np.bool_:
-            raise AdrcError(f'half_gain must be boolean, got dtype {hg.dtype}')
-        if not np.issubdtype(dl.dtype, np.integer):
-            raise AdrcError(f'input_delay must be integer, got dtype {dl.dtype}')
-        keys = [(float(a[0]), float(a[1]), float(a[2]), float(a[3]), bool(a[4]),
-                 float(a[5]), float(a[6]), int(a[7])) for a in zip(*arrays)]
-        distinct = {}               # a sweep repeats settings: each is validated once
-        for key in keys:
-            if key not in distinct:
-                distinct[key] = AdrcParams(order, *key)
-        return cls([distinct[key] for key in keys])
-
-    @property
-    def params(self) -> tuple:
-        """Settings, one per controller."""
-        return self._params
-
-    @property
-    def size(self) -> int:
-        """Number of controllers M."""
-        return self._M
-
-    @property
-    def order(self) -> int:
-        """Common ADRC order N."""
-        return self._order
-
-    @property
-    def state(self) -> np.ndarray:
-        """Copy of the observer states, shape (M, N+1)."""
-        return np.stack(self._x, axis=1)
-
-    @property
-    def k_d(self) -> np.ndarray:
-        """Controller gains in use (after half-gain), shape (M, N)."""
-        return self._k_d.copy()
-
-    @property
-    def l_d(self) -> np.ndarray:
-        """Observer gains in use (after half-gain), shape (M, N+1)."""
-        return self._l_d.copy()
-
-    def padded_coefficients(self) -> dict:
-        """Coefficients of every controller, zero-padded to order 2, for a compiled loop.
-
-        Returns
-        -------
-        dict
-            ``A`` (M, 3, 3) and ``B`` (M, 3): ``A_ESO`` and ``b_ESO``; ``L`` (M, 3) and ``K``
-            (M, 2): observer and controller gains in use; ``b0``, ``u_min``, ``u_max`` (M,);
-            ``input_delay`` (M,) integer. Order-1 controllers use the leading 2 x 2 block.
-        """
-        n, M = self._order, self._M
-        A = np.zeros((M, 3, 3))
-        B = np.zeros((M, 3))
-        L = np.zeros((M, 3))
-        K = np.zeros((M, 2))
-        for i in range(n + 1):
-            B[:, i] = self._B[i]
-            L[:, i] = self._L[i]
-            for j in range(n + 1):
-                A[:, i, j] = self._A[i][j]
-        for i in range(n):
-            K[:, i] = self._K[i]
-        return {'A': A, 'B': B, 'L': L, 'K': K, 'b0': self._b0.copy(),
-                'u_min': self._u_min.copy(), 'u_max': self._u_max.copy(),
-                'input_delay': self._delay.astype(np.int64)}
-
-    def reset(self, x0=None, u0=0.0) -> None:
-        """Reset states and input histories.
-
-        Parameters
-        ----------
-        x0 : array_like, shape (N+1,) or (M, N+1), optional
-            Initial observer states; zeros if omitted.
-        u0 : float or array_like, shape (M,), optional
-            Past commands fed to the observers; within each controller's limits.
-        """
-        n, M = self._order, self._M
-        if x0 is None:
-            X = np.zeros((M, n + 1))
-        else:
-            X = np.asarray(x0, dtype=float)
-            if X.shape == (n + 1,):
-                X = np.broadcast_to(X, (M, n + 1))
-            if X.shape != (M, n + 1):
-                raise AdrcError(f'x0 must have shape ({n + 1},) or ({M}, {n + 1}), got {X.shape}')
-            if not np.all(np.isfinite(X)):
-                raise AdrcError('x0 must be finite')
-        try:
-            U = np.broadcast_to(np.asarray(u0, dtype=float), (M,)).copy()
-        except ValueError:
-            raise AdrcError(f'u0 must be a scalar or shape ({M},)') from None
-        if not np.all(np.isfinite(U)):
-            raise AdrcError('u0 must be finite')
-        if np.any(U < self._u_min) or np.any(U > self._u_max):
-            raise AdrcError('u0 is outside [u_min, u_max] for some controller')
-        self._x = [np.array(X[:, i]) for i in range(n + 1)]
-        self._D = int(self._delay.max())
-        self._hist = np.tile(U, (self._D + 1, 1))      # slot k mod (D+1) holds u_lim(k)
-        self._k = 0
-        self._u_prev = U
-
-    def step(self, reference, measurement) -> np.ndarray:
-        """Run one sample of every controller and return u_lim(k), shape (M,).
-
-        Parameters
-        ----------
-        reference : float or array_like, shape (M,)
-            Reference r(k), shared or per controller.
-        measurement : array_like, shape (M,) or scalar
-            Measured outputs y(k).
-
-        Returns
-        -------
-        ndarray, shape (M,)
-            Saturated commands.
-        """
-        M = self._M
-        e = np.asarray(reference, dtype=float) - np.asarray(measurement, dtype=float)
-        if e.shape != (M,):
-            try:
-                e = np.broadcast_to(e, (M,))
-            except ValueError:
-                raise AdrcError(f'reference/measurement must broadcast to shape ({M},), '
-                                f'got {e.shape}') from None
-        if not np.isfinite(e).all():
-            raise AdrcError('non-finite tracking error in batch step')
-        if self._D == 0:
-            uf = self._u_prev
-        else:
-            uf = self._hist[(self._k - 1 - self._delay) % (self._D + 1), self._cols]
-        A, B, L, x = self._A, self._B, self._L, self._x
-        n = self._order
-        new = []
-        for i in range(n + 1):
-            Ai = A[i]
-            acc = Ai[0] * x[0]
-            for j in range(1, n + 1):
-                acc = acc + Ai[j] * x[j]
-            acc = acc - B[i] * uf
-            acc = acc + L[i] * e
-            new.append(acc)
-        u = self._K[0] * new[0]
-        for i in range(1, n):
-            u = u + self._K[i] * new[i]
-        u = (u + new[n]) / self._b0
-        u_lim = np.minimum(np.maximum(u, self._u_min), self._u_max)
-        self._x = new
-        if self._D:
-            self._hist[self._k % (self._D + 1)] = u_lim
-        self._k += 1
-        self._u_prev = u_lim
-        return u_lim.copy()
+    params = tuple(params)
+    if not params:
+        raise AdrcError('batch_coefficients needs at least one AdrcParams')
+    for i, p in enumerate(params):
+        if not isinstance(p, AdrcParams):   # (frozen, validated when constructed)
+            raise AdrcError(f'params[{i}] must be an AdrcParams, got {type(p).__name__}')
+    orders = {p.order for p in params}
+    if len(orders) != 1:
+        raise AdrcError(f'all parameter sets must have the same order, got {sorted(orders)}')
+    distinct = {}                # a tuning sweep repeats settings: each is designed once
+    out = np.zeros((len(params), ESO_COEFFICIENTS))
+    for i, p in enumerate(params):
+        if p not in distinct:
+            distinct[p] = eso_coefficients(p)
+        coef = distinct[p]
+        out[i, :len(coef)] = coef
+    return out

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from . import kernels
 from .checks import real_number
 
 __all__ = [
@@ -27,7 +28,7 @@ __all__ = [
     "HysteresisInverse",
     "PRACTICAL_G",
     "direction_gain",
-    "practical_inverse_of",
+    "inverse_band",
 ]
 
 PRACTICAL_G = 0.1
@@ -213,24 +214,20 @@ class Deadband:
         """
         g = _check_g(g)
         u = np.clip(_as_signal("u_comp", u_comp), -1.0, 1.0)
-        return _out(practical_inverse_of(u, self.d_pos, self.d_neg,
-                                         (self.v_max - self.d_pos) / (1.0 - g),
-                                         (self.v_max - self.d_neg) / (1.0 - g), g, self.v_max))
+        band = inverse_band(self.d_pos, self.d_neg, g, self.v_max)
+        if u.ndim == 0:
+            return kernels.practical_inverse(float(u), *band, g, self.v_max)
+        return np.array([kernels.practical_inverse(v, *band, g, self.v_max)
+                         for v in u.ravel().tolist()]).reshape(u.shape)
 
 
-def practical_inverse_of(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
-    """Eq. (3.5) on a command `u` already in ``[-1, 1]``, elementwise (arrays broadcast: one
-    column per controller in the batch simulation); `Deadband.practical_inverse` checks its
-    arguments and calls it.
+def inverse_band(d_pos, d_neg, g, v_max):
+    """``(d_pos, d_neg, gain_pos, gain_neg)`` of `kernels.practical_inverse` (eq. 3.5).
 
-    ``gain_pos = (v_max - d_pos) / (1 - g)`` and ``gain_neg`` likewise, computed by the
-    caller. The window is ``d * (u / g)``, exactly ``d`` at ``u = g`` (``(d / g) * u`` can
-    round past the deadband).
+    ``gain = (v_max - d) / (1 - g)`` per side; floats, or arrays (one column per tuning in the
+    batch simulation).
     """
-    pos = d_pos + (u - g) * gain_pos
-    neg = -d_neg + (u + g) * gain_neg
-    win = np.where(u >= 0.0, d_pos * (u / g), d_neg * (u / g))
-    return np.clip(np.where(u > g, pos, np.where(u < -g, neg, win)), -v_max, v_max)
+    return d_pos, d_neg, (v_max - d_pos) / (1.0 - g), (v_max - d_neg) / (1.0 - g)
 
 
 def direction_gain(u_comp: Any, scale_pos: float = 1.0, scale_neg: float = 1.0):
@@ -244,7 +241,10 @@ def direction_gain(u_comp: Any, scale_pos: float = 1.0, scale_neg: float = 1.0):
     ``K`` both ways with ``s_+ = K / K_+`` and ``s_- = K / K_-``. Scalars or arrays.
     """
     u = _as_signal("u_comp", u_comp)
-    return _out(np.clip(np.where(u > 0.0, u * scale_pos, u * scale_neg), -1.0, 1.0))
+    if u.ndim == 0:
+        return kernels.direction_scale(float(u), scale_pos, scale_neg)
+    return np.array([kernels.direction_scale(v, scale_pos, scale_neg)
+                     for v in u.ravel().tolist()]).reshape(u.shape)
 
 
 class HysteresisInverse:
@@ -304,14 +304,9 @@ class HysteresisInverse:
         u = _as_signal("u_comp", u_comp)
         if u.ndim != 0:
             raise DeadbandError(f"u_comp must be a scalar, got shape {u.shape}")
-        u = float(np.clip(u, -1.0, 1.0))
-        prev = self._prev
-        if prev is None or u == 0.0 or (u > 0.0) != (prev > 0.0) or prev == 0.0:
-            self._use_stop = False
-        elif abs(u) > abs(prev):
-            self._use_stop = False
-        elif abs(u) < abs(prev):
-            self._use_stop = True
+        u = kernels.saturate(float(u), -1.0, 1.0)
+        if self._prev is not None:
+            self._use_stop = kernels.uses_stop_band(u, self._prev, self._use_stop)
         self._prev = u
         band = self.stop if self._use_stop else self.start
         return band.practical_inverse(u, self.g)

@@ -24,12 +24,15 @@ from numpy.random import PCG64, Generator
 from scipy.linalg import expm
 
 from .checks import real_number
+from .kernels import valve, zoh_step
 
 __all__ = [
     "PlantError",
     "PlantConfig",
     "SteeringPlant",
     "zoh_delay_matrices",
+    "zoh_coefficients",
+    "valve_band",
 ]
 
 
@@ -243,6 +246,27 @@ def zoh_delay_matrices(K: float, tau: float, Ts: float, delay: float = 0.0):
     return Phi, Gamma0, Gamma1, m, f
 
 
+def zoh_coefficients(config: PlantConfig, matrices=None) -> tuple:
+    """The coefficients of `kernels.zoh_step` for a plant (`zoh_delay_matrices`, then the stops).
+
+    ``matrices`` is ``(Phi, Gamma0, Gamma1)`` where the caller has them already.
+    """
+    if matrices is None:
+        matrices = zoh_delay_matrices(config.K, config.tau, config.Ts, config.delay)[:3]
+    Phi, Gamma0, Gamma1 = matrices
+    return (tuple(float(v) for v in Phi.ravel()) + tuple(float(v) for v in Gamma0)
+            + tuple(float(v) for v in Gamma1)
+            + (float(config.gamma_min), float(config.gamma_max)))
+
+
+def valve_band(config: PlantConfig) -> tuple:
+    """``(d_pos, d_neg, s_pos, s_neg, gain_pos, gain_neg)`` of `kernels.valve` for a plant."""
+    v_max = float(config.v_max)
+    s_pos, s_neg = float(config.stop_pos), float(config.stop_neg)
+    return (float(config.d_pos), float(config.d_neg), s_pos, s_neg, v_max - s_pos,
+            (v_max - s_neg) / config.neg_gain_ratio)
+
+
 class SteeringPlant:
     """Simulate a synthetic steering plant sample by sample.
 
@@ -257,12 +281,13 @@ class SteeringPlant:
     .. math::
 
         u_{LTI} = \\frac{u - d_{stop,pos}}{V_{max} - d_{stop,pos}}\\ (u > 0),\\qquad
-        u_{LTI} = \\frac{u + d_{stop,neg}}{V_{max} - d_{stop,neg}}\\ (u < 0),
+        u_{LTI} = r \\frac{u + d_{stop,neg}}{V_{max} - d_{stop,neg}}\\ (u < 0),
 
-    and 0 while closed. This is continuous at the stop threshold, so at the start current the
-    actuation jumps from 0 to ``(d_start - d_stop)/(v_max - d_stop)``: the start bump of thesis
-    Figure 4.8, and motion continues down to the lower stop current. Without hysteresis
-    (``d_stop = d_start``) it is exactly the deadband model (3.3).
+    with ``r = K_neg / K``, and 0 while closed (`kernels.valve`). This is continuous at the stop
+    threshold, so at the start current the actuation jumps from 0 to
+    ``(d_start - d_stop)/(v_max - d_stop)``: the start bump of thesis Figure 4.8, and motion
+    continues down to the lower stop current. Without hysteresis (``d_stop = d_start``) it is
+    exactly the deadband model (3.3).
 
     Mechanical stops. After each sample update the angle is checked against
     ``[gamma_min, gamma_max]``; a state beyond a stop is clamped to it and its rate set to 0
@@ -290,14 +315,10 @@ class SteeringPlant:
                                                        config.delay)
         self.Phi, self.Gamma0, self.Gamma1 = Phi, Gamma0, Gamma1
         self.delay_samples, self.delay_fraction = m, f
-        # Plain floats: the per-sample update is scalar arithmetic, far cheaper than tiny numpy ops.
-        self._p = tuple(float(v) for v in Phi.ravel())
-        self._g0 = tuple(float(v) for v in Gamma0)
-        self._g1 = tuple(float(v) for v in Gamma1)
+        # plain floats: the per-sample update is scalar arithmetic, far cheaper than tiny numpy ops
+        self._zoh = zoh_coefficients(config, (Phi, Gamma0, Gamma1))
         self._v_max = float(config.v_max)
-        self._d_pos, self._d_neg = float(config.d_pos), float(config.d_neg)
-        self._s_pos, self._s_neg = config.stop_pos, config.stop_neg
-        self._neg_ratio = config.neg_gain_ratio
+        self._band = valve_band(config)
         self._g_min, self._g_max = float(config.gamma_min), float(config.gamma_max)
         self._sigma = float(config.noise_sigma)
         self.reset(angle0)
@@ -339,31 +360,13 @@ class SteeringPlant:
         """Hysteresis state ``(open_positive, open_negative)`` after the last `step`."""
         return self._open_pos, self._open_neg
 
-    def _useful_actuation(self, u: float) -> float:
-        u = min(max(u, -self._v_max), self._v_max)
-        self._open_pos = u > self._d_pos or (self._open_pos and u > self._s_pos)
-        self._open_neg = u < -self._d_neg or (self._open_neg and u < -self._s_neg)
-        if self._open_pos:
-            return (u - self._s_pos) / (self._v_max - self._s_pos)
-        if self._open_neg:
-            return self._neg_ratio * (u + self._s_neg) / (self._v_max - self._s_neg)
-        return 0.0
-
     def _advance(self, u_valve: float) -> None:
-        self._u_lti = self._useful_actuation(u_valve)
+        self._u_lti, self._open_pos, self._open_neg = valve(
+            u_valve, self._v_max, *self._band, self._open_pos, self._open_neg)
         hist = self._hist
         hist.appendleft(self._u_lti)
         m = self.delay_samples
-        u0, u1 = hist[m], hist[m + 1]
-        p11, p12, p21, p22 = self._p
-        x1, x2 = self._x1, self._x2
-        n1 = p11 * x1 + p12 * x2 + self._g0[0] * u0 + self._g1[0] * u1
-        n2 = p21 * x1 + p22 * x2 + self._g0[1] * u0 + self._g1[1] * u1
-        if n1 > self._g_max:
-            n1, n2 = self._g_max, 0.0
-        elif n1 < self._g_min:
-            n1, n2 = self._g_min, 0.0
-        self._x1, self._x2 = n1, n2
+        self._x1, self._x2 = zoh_step(self._zoh, self._x1, self._x2, hist[m], hist[m + 1])
 
     def measure(self) -> float:
         """Return a noisy measurement of the current angle (consumes one noise draw)."""

@@ -7,9 +7,10 @@ The loop is the one of thesis Figures 3.1 and 3.3 with the delay of Chapter 4 in
                 +------------------------------ y(k) <-----------------------------+
 
 :func:`simulate_closed_loop` runs one controller against one :class:`SteeringPlant`;
-:func:`batch_closed_loop` runs M candidate tunings in lockstep on vectorised copies of the same
-plant sharing one noise realisation, for tuning sweeps (thesis Section 3.5.2.3). Both follow the
-same per-sample equations, so a batch column equals the scalar run bit for bit.
+:func:`batch_closed_loop` runs M candidate tunings, each on its own copy of the plant (sharing
+one noise realisation), for tuning sweeps (thesis Section 3.5.2.3), in the compiled loop of
+`kernels`. Both run the per-sample equations of `kernels`, so a batch column equals the scalar
+run bit for bit.
 """
 
 from __future__ import annotations
@@ -22,12 +23,12 @@ from typing import Callable, Mapping, Optional, Sequence
 import numpy as np
 from numpy.random import PCG64, Generator
 
-from . import batch_kernel
-from .adrc import BatchErrorAdrc, ErrorAdrc
+from . import kernels
+from .adrc import ErrorAdrc, batch_coefficients, params_from_arrays
 from .checks import real_number
-from .deadband import direction_gain, practical_inverse_of
+from .deadband import inverse_band
 from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
-from .plant import PlantConfig, SteeringPlant, zoh_delay_matrices
+from .plant import PlantConfig, SteeringPlant, valve_band, zoh_coefficients, zoh_delay_matrices
 
 __all__ = [
     'SATURATION_TOLERANCE',
@@ -36,21 +37,10 @@ __all__ = [
     'saturation_fraction',
     'simulate_closed_loop',
     'batch_closed_loop',
-    'ENGINES',
-    'default_engine',
 ]
 
 SATURATION_TOLERANCE = 0.999
 """A command counts as saturated when ``|u_comp| >= SATURATION_TOLERANCE * |limit|``."""
-
-ENGINES = ('numba', 'numpy')
-"""Engines of :func:`batch_closed_loop`: the compiled per-column loop, the vectorised one."""
-
-
-def default_engine() -> str:
-    """The engine :func:`batch_closed_loop` uses by default: numba where it is installed."""
-    return 'numba' if batch_kernel.AVAILABLE else 'numpy'
-
 
 class SimulationError(ValueError):
     """Invalid closed-loop simulation input."""
@@ -335,38 +325,6 @@ def _tuning_arrays(tunings: Mapping, columns: Optional[int] = None) -> dict:
     return out
 
 
-class _BatchCompensator:
-    """Vectorised deadband compensator: (3.5), or ``HysteresisInverse`` when stops are given."""
-
-    def __init__(self, tun: dict, idx: np.ndarray, v_max: float) -> None:
-        self.v_max = v_max
-        g = self.g = tun['g'][idx]
-
-        def band(d_pos, d_neg):
-            return d_pos, d_neg, (v_max - d_pos) / (1.0 - g), (v_max - d_neg) / (1.0 - g)
-
-        self.start = band(tun['d_hat'][idx], tun['d_hat_neg'][idx])
-        self.stop = band(tun['d_stop'][idx], tun['d_stop_neg'][idx]) if tun['hysteresis'] \
-            else None
-        self.prev = None
-        self.use_stop = np.zeros(idx.size, dtype=bool)
-        self.scale = (tun['scale_pos'][idx], tun['scale_neg'][idx])
-        self.scaled = bool(np.any(self.scale[0] != 1.0) or np.any(self.scale[1] != 1.0))
-
-    def __call__(self, u: np.ndarray) -> np.ndarray:
-        u = direction_gain(u, *self.scale) if self.scaled else np.clip(u, -1.0, 1.0)
-        if self.stop is None:
-            return practical_inverse_of(u, *self.start, self.g, self.v_max)
-        prev = self.prev
-        if prev is not None:
-            rest = (u == 0.0) | ((u > 0.0) != (prev > 0.0)) | (prev == 0.0)
-            a, b = np.abs(u), np.abs(prev)
-            self.use_stop = np.where(rest | (a > b), False, np.where(a < b, True, self.use_stop))
-        self.prev = u
-        band = [np.where(self.use_stop, stop, start) for start, stop in zip(self.start, self.stop)]
-        return practical_inverse_of(u, *band, self.g, self.v_max)
-
-
 def _windows_arrays(t: np.ndarray, r: np.ndarray):
     """Half-period windows of the reference for the online NRMSE (3.10)."""
     windows = half_period_windows(t, r)
@@ -375,102 +333,91 @@ def _windows_arrays(t: np.ndarray, r: np.ndarray):
     return windows
 
 
-class _BatchPlant:
-    """Vectorised copies of :class:`SteeringPlant` for M plants driven in lockstep.
+def _plant_columns(configs) -> dict:
+    """Each column's plant as the arrays of `kernels.run_columns` (a search runs thousands of
+    columns on a few plants: each distinct plant is discretised once)."""
+    distinct = {}
+    for c in configs:
+        if c not in distinct:
+            matrices = zoh_delay_matrices(c.K, c.tau, c.Ts, c.delay)
+            distinct[c] = (zoh_coefficients(c, matrices[:3]), valve_band(c), matrices[3])
+    rows = [distinct[c] for c in configs]
+    return {'zoh': np.array([row[0] for row in rows]),
+            'valve_band': np.array([row[1] for row in rows]),
+            'p_delay': np.array([row[2] for row in rows], dtype=np.int64),
+            'v_max': float(configs[0].v_max)}
 
-    ``configs`` holds one `PlantConfig` per column (they may differ in every parameter except
-    ``Ts`` and ``v_max``); each column follows the scalar plant's equations exactly.
-    """
 
-    def __init__(self, configs) -> None:
-        M = len(configs)
-        distinct = {}                    # a search runs thousands of columns on a few plants
-        for c in configs:
-            key = (c.K, c.tau, c.Ts, c.delay)
-            if key not in distinct:
-                distinct[key] = zoh_delay_matrices(*key)
-        mats = [distinct[(c.K, c.tau, c.Ts, c.delay)] for c in configs]
-
-        def col(values):
-            return np.array(values, dtype=float)
-
-        self.p = tuple(col([m[0].ravel()[i] for m in mats]) for i in range(4))
-        self.g0 = tuple(col([m[1][i] for m in mats]) for i in range(2))
-        self.g1 = tuple(col([m[2][i] for m in mats]) for i in range(2))
-        self.m = np.array([m[3] for m in mats], dtype=np.intp)
-        self.v_max = float(configs[0].v_max)
-        self.d_pos = col([c.d_pos for c in configs])
-        self.d_neg = col([c.d_neg for c in configs])
-        self.s_pos = col([c.stop_pos for c in configs])
-        self.s_neg = col([c.stop_neg for c in configs])
-        self.gain_pos = self.v_max - self.s_pos
-        self.gain_neg = (self.v_max - self.s_neg) / col([c.neg_gain_ratio for c in configs])
-        self.g_min = col([c.gamma_min for c in configs])
-        self.g_max = col([c.gamma_max for c in configs])
-        self.x1 = np.zeros(M)
-        self.x2 = np.zeros(M)
-        self.open_pos = np.zeros(M, dtype=bool)
-        self.open_neg = np.zeros(M, dtype=bool)
-        self.L = int(self.m.max()) + 2
-        self.hist = np.zeros((self.L, M))      # ring: slot k mod L holds u_LTI[k]
-        self.cols = np.arange(M)
-        self.m_common = int(self.m[0]) if np.all(self.m == self.m[0]) else None
-        self.k = 0
-
-    def advance(self, u: np.ndarray) -> None:
-        u = np.minimum(np.maximum(u, -self.v_max), self.v_max)
-        self.open_pos = (u > self.d_pos) | (self.open_pos & (u > self.s_pos))
-        self.open_neg = (u < -self.d_neg) | (self.open_neg & (u < -self.s_neg))
-        lti = np.where(self.open_pos, (u - self.s_pos) / self.gain_pos,
-                       np.where(self.open_neg, (u + self.s_neg) / self.gain_neg, 0.0))
-        L = self.L
-        k = self.k
-        self.hist[k % L] = lti
-        if self.m_common is not None:
-            u0 = self.hist[(k - self.m_common) % L]
-            u1 = self.hist[(k - self.m_common - 1) % L]
-        else:
-            u0 = self.hist[(k - self.m) % L, self.cols]
-            u1 = self.hist[(k - self.m - 1) % L, self.cols]
-        self.k = k + 1
-        p11, p12, p21, p22 = self.p
-        x1, x2 = self.x1, self.x2
-        n1 = p11 * x1 + p12 * x2 + self.g0[0] * u0 + self.g1[0] * u1
-        n2 = p21 * x1 + p22 * x2 + self.g0[1] * u0 + self.g1[1] * u1
-        hi = n1 > self.g_max
-        lo = n1 < self.g_min
-        stop = hi | lo
-        if stop.any():
-            n1 = np.where(hi, self.g_max, np.where(lo, self.g_min, n1))
-            n2 = np.where(stop, 0.0, n2)
-        self.x1, self.x2 = n1, n2
+def _compensator_columns(tun: dict, idx: np.ndarray, v_max: float) -> dict:
+    """The deadband compensator of the tunings `idx` as the arrays of `kernels.run_columns`:
+    none, eq. (3.5), or ``HysteresisInverse`` when stop half-widths are given; each after
+    ``direction_gain`` when a direction scale differs from 1."""
+    M = idx.size
+    if not tun['compensate']:
+        zeros = np.zeros((M, 4))
+        return {'mode': kernels.NONE, 'scaled': False, 'scale_pos': np.ones(M),
+                'scale_neg': np.ones(M), 'g': np.ones(M), 'start': zeros, 'stop': zeros}
+    g = tun['g'][idx]
+    start = np.column_stack(inverse_band(tun['d_hat'][idx], tun['d_hat_neg'][idx], g, v_max))
+    stop = start
+    if tun['hysteresis']:
+        stop = np.column_stack(inverse_band(tun['d_stop'][idx], tun['d_stop_neg'][idx], g, v_max))
+    scale_pos, scale_neg = tun['scale_pos'][idx], tun['scale_neg'][idx]
+    return {'mode': kernels.HYSTERESIS if tun['hysteresis'] else kernels.INVERSE,
+            'scaled': bool(np.any(scale_pos != 1.0) or np.any(scale_neg != 1.0)),
+            'scale_pos': np.ascontiguousarray(scale_pos),
+            'scale_neg': np.ascontiguousarray(scale_neg),
+            'g': np.ascontiguousarray(g), 'start': start, 'stop': stop}
 
 
 def _run_group(configs, tun: dict, idx: np.ndarray, r: np.ndarray, draws: np.ndarray,
                draw_of: np.ndarray, windows, f_c: float, keep_signals: bool, with_hfr: bool,
-               engine: str, stop_count: int):
+               stop_count: int):
     """Simulate the tunings ``idx`` (one order) and return their metrics (and signals).
 
     ``configs`` holds each column's plant; ``draws`` (S, n) the noise realisations and
     ``draw_of`` (M_total,) the one each column uses; a column stops once `stop_count` of its
-    samples are at the command limit (NRMSE inf, saturation ``stop_count / n``).
+    samples are at the command limit (NRMSE inf, saturation ``stop_count / n``). Each column
+    runs to its end in `kernels.run_columns`; u_comp is stored only where the HFR or the signals
+    need it (else memory is O(columns)).
     """
     cfgs = [configs[i] for i in idx]
     Ts = float(cfgs[0].Ts)
-    ctrl = BatchErrorAdrc.from_arrays(
+    params = params_from_arrays(
         int(tun['order'][idx[0]]), tun['b0'][idx], tun['omega_cl'][idx], tun['k_eso'][idx],
         Ts, tun['half_gain'][idx], tun['u_min'][idx], tun['u_max'][idx], tun['input_delay'][idx])
-    plant = _BatchPlant(cfgs)
-    compensator = _BatchCompensator(tun, idx, plant.v_max) if tun['compensate'] else None
-    sigma = np.array([float(c.noise_sigma) for c in cfgs])
-    run = _run_compiled if engine == 'numba' else _run_vectorised
-    out, U, sig = run(ctrl, plant, compensator, sigma, r, draws, draw_of[idx], windows, Ts,
-                      keep_signals or with_hfr, keep_signals, stop_count)
+    plant = _plant_columns(cfgs)
+    n, M = r.size, idx.size
+    w_start, w_end, span, peaks = _nrmse_windows(windows, r, Ts)
+    is_start = np.zeros(n, dtype=np.bool_)
+    is_start[w_start] = True
+    end_window = np.full(n, -1, dtype=np.int64)
+    end_window[w_end] = np.arange(w_end.size)
+    u_min = np.array([p.u_min for p in params])
+    u_max = np.array([p.u_max for p in params])
+    bottom, top = _saturation_bounds(u_min, u_max)
+    keep_u = keep_signals or with_hfr
+    U = np.empty((M, n) if keep_u else (0, 0))
+    sig = {name: np.empty((M, n) if keep_signals else (0, 0))
+           for name in ('y', 'angle', 'u_valve')}
+    nrmse_ = np.empty(M)
+    saturated = np.zeros(M, dtype=np.int64)
+    kernels.run_columns(
+        r=np.ascontiguousarray(r), noise=np.ascontiguousarray(draws),
+        noise_row=np.ascontiguousarray(draw_of[idx], dtype=np.int64),
+        sigma=np.array([float(c.noise_sigma) for c in cfgs]), order=params[0].order,
+        eso=batch_coefficients(params),
+        c_delay=np.array([p.input_delay for p in params], dtype=np.int64),
+        sat_top=top, sat_bottom=bottom, **_compensator_columns(tun, idx, plant['v_max']),
+        **plant, is_start=is_start, end_window=end_window, span=span, peaks=peaks, dt=Ts,
+        stop_count=int(stop_count), nrmse=nrmse_, saturated=saturated,
+        U=U, Y=sig['y'], ANGLE=sig['angle'], UV=sig['u_valve'])
+    out = {'nrmse': nrmse_, 'saturation': saturated / n}
     if with_hfr:
-        out['hfr'] = _batch_hfr(U, Ts, f_c)
+        out['hfr'] = _batch_hfr(U.T, Ts, f_c)
     if keep_signals:
-        sig['u_comp'] = U
-        out.update(sig)
+        out['u_comp'] = U.T
+        out.update({name: a.T for name, a in sig.items()})
     return out
 
 
@@ -481,124 +428,6 @@ def _nrmse_windows(windows, r: np.ndarray, dt: float):
     span = (w_end - w_start) * dt
     peaks = np.array([float(np.max(np.abs(r[a:b + 1]))) for a, b in windows])
     return w_start, w_end, span, peaks
-
-
-def _run_vectorised(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, dt,
-                    keep_u, keep_signals, stop_count):
-    """All columns in lockstep, one numpy operation per equation and sample.
-
-    Returns ``({'nrmse', 'saturation'}, u_comp (n, M), signals or None)``. Every column runs
-    to the end; one that reached `stop_count` saturated samples is then reported as the
-    compiled loop reports it.
-    """
-    n = r.size
-    M = ctrl.size
-    v_max = plant.v_max
-    sigma = sigma[0] if np.all(sigma == sigma[0]) else sigma
-    noise = draws[draw_of[0]] if np.all(draw_of == draw_of[0]) else draws[draw_of].T
-    U = np.empty((n, M))
-    sig = None
-    if keep_signals:
-        sig = {name: np.empty((n, M)) for name in ('y', 'angle', 'u_valve')}
-    # online NRMSE (3.10): trapezoid integral of e^2 per half-period window
-    w_start, w_end, span, peaks = _nrmse_windows(windows, r, dt)
-    starts_at = {int(a): j for j, a in enumerate(w_start)}
-    ends_at = {int(b): j for j, b in enumerate(w_end)}
-    acc = np.zeros(M)
-    active = False
-    total = np.zeros(M)
-    e2_prev = None
-    rl = r.tolist()
-    zl = noise.tolist() if noise.ndim == 1 else np.ascontiguousarray(noise)
-    for k in range(n):
-        angle = plant.x1
-        y = angle + sigma * zl[k]
-        u = ctrl.step(rl[k], y)
-        U[k] = u
-        err = rl[k] - angle
-        e2 = err * err
-        if active:
-            acc += 0.5 * (e2 + e2_prev) * dt
-        j_end = ends_at.get(k)
-        if j_end is not None and active:
-            total += np.sqrt(acc / span[j_end]) / peaks[j_end]
-            active = False
-        if k in starts_at:
-            acc = np.zeros(M)
-            active = True
-        e2_prev = e2
-        if compensator is not None:
-            uv = compensator(u)
-        else:
-            uv = v_max * u
-        if keep_signals:
-            sig['y'][k] = y
-            sig['angle'][k] = angle
-            sig['u_valve'][k] = uv
-        if k < n - 1:
-            plant.advance(uv)
-    limits = ctrl.padded_coefficients()
-    metrics = {'nrmse': total / len(windows),
-               'saturation': saturation_fraction(U, limits['u_min'], limits['u_max'])}
-    stopped = np.rint(metrics['saturation'] * n) >= stop_count
-    metrics['nrmse'][stopped] = np.inf
-    metrics['saturation'][stopped] = stop_count / n
-    return metrics, U, sig
-
-
-def _run_compiled(ctrl, plant, compensator, sigma, r, draws, draw_of, windows, dt,
-                  keep_u, keep_signals, stop_count):
-    """Each column to the end in the compiled loop (`batch_kernel`), the same equations.
-
-    Returns as `_run_vectorised`; u_comp is None unless `keep_u` (the loop then stores no
-    signal at all, and counts the saturated samples itself).
-    """
-    n = r.size
-    M = ctrl.size
-    c = ctrl.padded_coefficients()
-    w_start, w_end, span, peaks = _nrmse_windows(windows, r, dt)
-    is_start = np.zeros(n, dtype=np.bool_)
-    is_start[w_start] = True
-    end_window = np.full(n, -1, dtype=np.int64)
-    end_window[w_end] = np.arange(w_end.size)
-    bottom, top = _saturation_bounds(c['u_min'], c['u_max'])
-    if compensator is None:
-        mode, start, stop = batch_kernel.NONE, np.zeros((M, 4)), np.zeros((M, 4))
-        g = scale_pos = scale_neg = np.ones(M)
-        scaled = False
-    else:
-        start = np.column_stack(compensator.start)
-        stop = np.column_stack(compensator.stop) if compensator.stop is not None else start
-        mode = batch_kernel.INVERSE if compensator.stop is None else batch_kernel.HYSTERESIS
-        g = compensator.g
-        scale_pos, scale_neg = (np.broadcast_to(s, (M,)).astype(float)
-                                for s in compensator.scale)
-        scaled = compensator.scaled
-    rows = (M, n) if keep_u else (0, 0)
-    U = np.empty(rows)
-    sig = {name: np.empty((M, n) if keep_signals else (0, 0))
-           for name in ('y', 'angle', 'u_valve')}
-    nrmse_ = np.empty(M)
-    saturated = np.zeros(M, dtype=np.int64)
-    batch_kernel.run_columns(
-        r=np.ascontiguousarray(r), noise=np.ascontiguousarray(draws),
-        noise_row=np.ascontiguousarray(draw_of, dtype=np.int64), sigma=sigma,
-        order=ctrl.order, A=c['A'], B=c['B'], L=c['L'], Kd=c['K'], b0=c['b0'],
-        u_min=c['u_min'], u_max=c['u_max'], c_delay=c['input_delay'],
-        mode=mode, scaled=scaled, scale_pos=scale_pos, scale_neg=scale_neg,
-        g=np.ascontiguousarray(g, dtype=float), start=start, stop=stop,
-        P=np.column_stack(plant.p), G0=np.column_stack(plant.g0),
-        G1=np.column_stack(plant.g1), p_delay=plant.m.astype(np.int64),
-        plant_band=np.column_stack([plant.d_pos, plant.d_neg, plant.s_pos, plant.s_neg,
-                                    plant.gain_pos, plant.gain_neg]),
-        g_min=plant.g_min, g_max=plant.g_max, v_max=plant.v_max,
-        sat_top=top, sat_bottom=bottom, is_start=is_start, end_window=end_window,
-        span=span, peaks=peaks, dt=float(dt), stop_count=int(stop_count), nrmse=nrmse_,
-        saturated=saturated,
-        U=U, Y=sig['y'], ANGLE=sig['angle'], UV=sig['u_valve'])
-    metrics = {'nrmse': nrmse_, 'saturation': saturated / n}
-    signals = {name: a.T for name, a in sig.items()} if keep_signals else None
-    return metrics, (U.T if keep_u else None), signals
 
 
 def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndarray:
@@ -612,7 +441,7 @@ def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndar
     out = np.empty(M)
     for a in range(0, M, cols):
         # one contiguous row per column: the layout of the scalar `metrics.hfr`, whatever the
-        # layout of U (the engines store it differently)
+        # layout of U
         P = np.abs(np.fft.rfft(np.ascontiguousarray(U[:, a:a + cols].T), axis=1)) ** 2
         P *= w
         total = P.sum(axis=1)
@@ -654,9 +483,8 @@ def _plant_list(plant_config) -> Optional[list]:
 def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
                       seed: Optional[int] = None, f_ref_max: float = 0.3,
                       chunk: int = 2000, return_signals: bool = False, hfr: bool = True,
-                      engine: Optional[str] = None,
                       stop_saturated: Optional[float] = None) -> dict:
-    """Simulate M candidate tunings on copies of one plant (or on M plants) in lockstep.
+    """Simulate M candidate tunings on copies of one plant (or on M plants).
 
     Each column m is the loop of :func:`simulate_closed_loop` with
     ``ErrorAdrc(AdrcParams(order[m], b0[m], omega_cl[m], k_eso[m], Ts, half_gain[m], u_min[m],
@@ -697,12 +525,8 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         Also return ``y``, ``angle``, ``u_comp``, ``u_valve`` of shape (N, M) (for small M).
     hfr : bool
         Also compute the HFR (3.12). Its spectrum needs the whole command history of every
-        column; without it the compiled engine stores no signal at all (memory O(M)), and runs
+        column; without it the loop stores no signal at all (memory O(M)), and runs
         several times faster.
-    engine : {'numba', 'numpy'}, optional
-        ``numba``: each column to the end in the compiled loop (`batch_kernel`); ``numpy``: all
-        columns in lockstep, vectorised. Both give the same numbers, bit for bit; default
-        ``numba`` where it is installed.
     stop_saturated : float, optional
         Stop a column once this fraction of its samples is at the command limit (a search
         that rejects such tunings needs no more of them): its ``nrmse`` is then inf and its
@@ -753,11 +577,6 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
     if stop_saturated is not None and not (isinstance(stop_saturated, (int, float))
                                            and 0.0 < stop_saturated <= 1.0):
         raise SimulationError(f'stop_saturated must lie in (0, 1], got {stop_saturated!r}')
-    engine = default_engine() if engine is None else engine
-    if engine not in ENGINES:
-        raise SimulationError(f'engine must be one of {ENGINES}, got {engine!r}')
-    if engine == 'numba' and not batch_kernel.AVAILABLE:
-        raise SimulationError("engine 'numba' needs numba, which is not installed")
     n = r.size
     # One draw per measurement; the scalar plant draws them one by one in the same stream order.
     draws = np.array([Generator(PCG64(int(s))).standard_normal(n) for s in seeds])
@@ -776,7 +595,7 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         for a in range(0, members.size, chunk):
             idx = members[a:a + chunk]
             out = _run_group(configs, tun, idx, r, draws, draw_of, windows, f_c,
-                             return_signals, hfr, engine, stop_count)
+                             return_signals, hfr, stop_count)
             for key, value in out.items():
                 if value.ndim == 1:
                     result[key][idx] = value

@@ -8,8 +8,9 @@ import pytest
 from scipy.linalg import expm
 
 from steertune_ros.core.adrc import (
-    AdrcError, AdrcParams, BatchErrorAdrc, ErrorAdrc, continuous_model, controller_gains,
-    discrete_model, eso_matrices, observer_gains)
+    ESO_COEFFICIENTS, AdrcError, AdrcParams, ErrorAdrc, batch_coefficients, continuous_model,
+    controller_gains, discrete_model, eso_coefficients, eso_matrices, observer_gains,
+    params_from_arrays)
 
 TS = 0.01
 
@@ -361,35 +362,34 @@ def _param_sets(order):
 
 
 @pytest.mark.parametrize('order', [1, 2])
-def test_batch_equals_scalar(order):
+def test_batch_coefficients_are_each_controllers_own(order):
+    """The rows of the compiled loop are the coefficients each ErrorAdrc steps with, in the
+    layout the step equations unpack: A_ESO, b_ESO, l_d, k_d, b0 and the limits."""
     sets = _param_sets(order)
-    batch = BatchErrorAdrc(sets)
-    scalars = [ErrorAdrc(p) for p in sets]
-    rng = np.random.default_rng(7)
-    for k in range(400):
-        r = 0.4 * math.sin(0.03 * k)
-        y = r + rng.normal(scale=0.05, size=len(sets))
-        u_b = batch.step(r, y)
-        u_s = np.array([c.step(r, yi) for c, yi in zip(scalars, y)])
-        np.testing.assert_array_equal(u_b, u_s)
-    np.testing.assert_array_equal(batch.state, np.array([c.state for c in scalars]))
-    np.testing.assert_array_equal(batch.k_d, np.array([c.k_d for c in scalars]))
+    rows = batch_coefficients(sets + sets[:2])
+    assert rows.shape == (len(sets) + 2, ESO_COEFFICIENTS)
+    for p, row in zip(sets + sets[:2], rows):
+        c = ErrorAdrc(p)
+        n = order + 1
+        expected = np.concatenate([c.A_eso.ravel(), c.b_eso, c.l_d, c.k_d,
+                                   [p.b0, p.u_min, p.u_max]])
+        assert eso_coefficients(p) == tuple(expected)
+        np.testing.assert_array_equal(row[:expected.size], expected)
+        assert not row[expected.size:].any() and expected.size == n * n + 3 * n + 2
 
 
-def test_batch_from_arrays_and_errors():
-    b = BatchErrorAdrc.from_arrays(2, b0=[1.0, 2.0, 3.0], omega_cl=2.0, k_eso=[3.0, 4.0, 5.0])
-    assert b.size == 3 and b.order == 2
-    assert b.params[1] == AdrcParams(order=2, b0=2.0, omega_cl=2.0, k_eso=4.0)
+def test_params_from_arrays_and_errors():
+    params = params_from_arrays(2, b0=[1.0, 2.0, 3.0], omega_cl=2.0, k_eso=[3.0, 4.0, 5.0])
+    assert len(params) == 3
+    assert params[1] == AdrcParams(order=2, b0=2.0, omega_cl=2.0, k_eso=4.0)
     with pytest.raises(AdrcError, match='same order'):
-        BatchErrorAdrc([AdrcParams(order=1, **BASE), AdrcParams(order=2, **BASE)])
+        batch_coefficients([AdrcParams(order=1, **BASE), AdrcParams(order=2, **BASE)])
     with pytest.raises(AdrcError, match='at least one'):
-        BatchErrorAdrc([])
+        batch_coefficients([])
     with pytest.raises(AdrcError, match='broadcast'):
-        b.step(0.0, np.zeros(4))
-    with pytest.raises(AdrcError, match='non-finite'):
-        b.step(0.0, np.array([0.0, np.nan, 0.0]))
+        params_from_arrays(1, b0=[1.0, 2.0], omega_cl=[1.0, 2.0, 3.0], k_eso=3.0)
     with pytest.raises(AdrcError, match='b0'):
-        BatchErrorAdrc.from_arrays(1, b0=[1.0, -1.0], omega_cl=2.0, k_eso=3.0)
+        params_from_arrays(1, b0=[1.0, -1.0], omega_cl=2.0, k_eso=3.0)
 
 
 # ---------------------------------------------------------------- validation
