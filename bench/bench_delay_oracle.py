@@ -32,6 +32,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from steertune_ros.core.controller_config import tunings_of  # noqa: E402
 from steertune_ros.core.experiments import StepConfig  # noqa: E402
 from steertune_ros.core.pipeline import identify_offline  # noqa: E402
 from steertune_ros.core.plant import PlantConfig, SteeringPlant  # noqa: E402
@@ -191,15 +192,6 @@ def section_oracle(r, seed, quick, d_extra):
     return out
 
 
-def params_tunings(params: dict) -> dict:
-    """Batch tunings of the controller's parameters (asymmetric, direction-aware inverse)."""
-    return dict(order=params['order'], b0=params['b0'], omega_cl=params['omega_cl'],
-                k_eso=params['k_eso'], half_gain=params['half_gain'],
-                input_delay=params['input_delay'], g=params['g'], d_hat=params['deadband_pos'],
-                d_hat_neg=params['deadband_neg'], d_stop=params['deadband_stop_pos'],
-                d_stop_neg=params['deadband_stop_neg'])
-
-
 STEP_PLANS = (('1 x 0.8', StepConfig(repeats=1)),
               ('3 x 0.8', StepConfig(repeats=3, u_step_low=0.0)),
               ('3 x 0.8 + 0.4 (default)', StepConfig()))
@@ -252,7 +244,7 @@ def section_search(r, oracle, seeds, quick):
             rep = identify_offline(plant_452(seed), seed=seed, search=search)
             el = time.perf_counter() - t0
             c = rep.controller_parameters()
-            res = batch_closed_loop(plant_452(seed), params_tunings(c), r, seed=seed)
+            res = batch_closed_loop(plant_452(seed), tunings_of(c), r, seed=seed)
             nr, hf, sat = res['nrmse'][0], res['hfr'][0], res['saturation'][0]
             if search is not None:
                 ratios.append(nr / plain)
@@ -403,7 +395,7 @@ def section_delay_free(r, seed, quick):
         srch = '                 -       -'
         if d > 0:   # the pipeline (ramp + step) needs a deadband to find
             rep = identify_offline(cfg, seed=seed, search=SearchConfig())
-            rs = batch_closed_loop(cfg, params_tunings(rep.controller_parameters()), r,
+            rs = batch_closed_loop(cfg, tunings_of(rep.controller_parameters()), r,
                                    seed=seed)
             ratio_s = rs['nrmse'][0] / res['nrmse'][0]
             worst_search = max(worst_search, ratio_s)

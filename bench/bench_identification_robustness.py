@@ -41,6 +41,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from steertune_ros.core.controller_config import tunings_of  # noqa: E402
 from steertune_ros.core.deadband import Deadband  # noqa: E402
 from steertune_ros.core.pipeline import (DeadbandResult, PipelineError,  # noqa: E402
                                          PlantResult, TuningReport,
@@ -84,13 +85,8 @@ def draw_family(n: int, seed: int = FAMILY_SEED) -> list:
 
 def evaluate(report: TuningReport, plant: PlantConfig, reference, seed: int) -> dict:
     """NRMSE, HFR and saturation of the controller of `report` on the true `plant`."""
-    p = report.controller_parameters()
-    tun = {"order": p["order"], "b0": p["b0"], "omega_cl": p["omega_cl"], "k_eso": p["k_eso"],
-           "half_gain": p["half_gain"], "input_delay": p["input_delay"], "g": p["g"],
-           "d_hat": p["deadband_pos"], "d_hat_neg": p["deadband_neg"],
-           "d_stop": p["deadband_stop_pos"], "d_stop_neg": p["deadband_stop_neg"],
-           "scale_pos": p["gain_scale_pos"], "scale_neg": p["gain_scale_neg"]}
-    out = batch_closed_loop(plant, tun, reference, seed=seed)
+    out = batch_closed_loop(plant, tunings_of(report.controller_parameters()), reference,
+                            seed=seed)
     return {k: float(v[0]) for k, v in out.items()}
 
 

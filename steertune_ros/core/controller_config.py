@@ -3,7 +3,8 @@
 `controller_from_parameters` maps the controller node's parameters (names as it declares them;
 `TuningReport.controller_parameters` gives the tuned ones) to the ADRC parameters and the
 deadband compensator: the practical inverse (3.5), or the direction-aware hysteresis inverse,
-after the per-direction gain scaling. The node, the benches and the replay build it here, so a
+after the per-direction gain scaling; `tunings_of` maps them to a column of
+`simulate.batch_closed_loop`. The node, the benches and the replay build it here, so a
 simulation runs the compensator the vehicle runs.
 """
 
@@ -13,12 +14,11 @@ import dataclasses
 from typing import Any, Callable, Mapping
 
 from .adrc import AdrcParams
-from .deadband import Deadband, HysteresisInverse, direction_gain
+from .deadband import G_MIN, Deadband, HysteresisInverse, direction_gain, effective_window
+from .simulate import Tunings
 
-__all__ = ["G_MIN", "ScaledInverse", "adrc_params", "compensator",
-           "controller_from_parameters"]
-
-G_MIN = 1e-3     # narrowest practical-inverse window (for a deadband of about zero)
+__all__ = ["G_MIN", "ScaledInverse", "adrc_params", "compensator", "controller_from_parameters",
+           "tunings_of"]
 
 _ADRC_DEFAULTS = {f.name: f.default for f in dataclasses.fields(AdrcParams)
                   if f.default is not dataclasses.MISSING}
@@ -54,31 +54,48 @@ def adrc_params(values: Mapping[str, Any]) -> AdrcParams:
                       u_max=float(v["u_max"]), input_delay=int(v["input_delay"]))
 
 
+def _compensator_settings(values: Mapping[str, Any]):
+    """``(start, stop, g, hysteresis, scales)`` of the compensator parameters in `values`."""
+    start = Deadband(float(values["deadband_pos"]), float(values["deadband_neg"]), 1.0)
+    stop = Deadband(float(values.get("deadband_stop_pos") or start.d_pos),
+                    float(values.get("deadband_stop_neg") or start.d_neg), 1.0)
+    g = float(effective_window(float(values["g"]), start.d_pos, start.d_neg))
+    hysteresis = bool(values.get("hysteresis_compensation", True))
+    scales = (float(values.get("gain_scale_pos", 1.0)), float(values.get("gain_scale_neg", 1.0)))
+    return start, stop, g, hysteresis, scales
+
+
 def compensator(values: Mapping[str, Any]) -> Callable[[float], float]:
-    """The deadband compensator of `values`: ``deadband_pos``, ``deadband_neg``, ``g``; the
-    stop half-widths ``deadband_stop_pos``/``_neg`` (0 or absent: the start ones),
-    ``hysteresis_compensation`` (default true: the direction-aware inverse), and
-    ``gain_scale_pos``/``_neg`` (default 1).
+    """The deadband compensator of `values`: ``deadband_pos``, ``deadband_neg``, ``g`` (run
+    narrowed to the deadband, `deadband.effective_window`); the stop half-widths
+    ``deadband_stop_pos``/``_neg`` (0 or absent: the start ones), ``hysteresis_compensation``
+    (default true: the direction-aware inverse), and ``gain_scale_pos``/``_neg`` (default 1).
 
     Raises
     ------
     DeadbandError
         A half-width or window `Deadband` refuses.
     """
-    start = Deadband(float(values["deadband_pos"]), float(values["deadband_neg"]), 1.0)
-    stop = Deadband(float(values.get("deadband_stop_pos") or start.d_pos),
-                    float(values.get("deadband_stop_neg") or start.d_neg), 1.0)
-    # (3.5) with a window wider than the deadband adds a deadband of its own (at d = 0 it
-    # maps |u| <= g to zero); narrowing the window to the deadband keeps the map linear.
-    g = min(float(values["g"]), max(min(start.d_pos, start.d_neg), G_MIN))
-    if bool(values.get("hysteresis_compensation", True)):
+    start, stop, g, hysteresis, scales = _compensator_settings(values)
+    if hysteresis:
         inverse = HysteresisInverse(start, stop, g)
     else:
         inverse = lambda u: float(start.practical_inverse(u, g))  # noqa: E731
-    scales = (float(values.get("gain_scale_pos", 1.0)), float(values.get("gain_scale_neg", 1.0)))
     if scales == (1.0, 1.0):
         return inverse
     return ScaledInverse(inverse, *scales)
+
+
+def tunings_of(values: Mapping[str, Any]) -> Tunings:
+    """The controller of `values` as one column of `simulate.batch_closed_loop`: the ADRC of
+    `adrc_params` and the compensator of `compensator` (valve normalised to 1)."""
+    p = adrc_params(values)
+    start, stop, g, hysteresis, scales = _compensator_settings(values)
+    stops = {"d_stop": stop.d_pos, "d_stop_neg": stop.d_neg} if hysteresis else {}
+    return Tunings(order=p.order, b0=p.b0, omega_cl=p.omega_cl, k_eso=p.k_eso,
+                   half_gain=p.half_gain, input_delay=p.input_delay, u_min=p.u_min,
+                   u_max=p.u_max, d_hat=start.d_pos, d_hat_neg=start.d_neg, g=g,
+                   scale_pos=scales[0], scale_neg=scales[1], **stops)
 
 
 def controller_from_parameters(values: Mapping[str, Any]):

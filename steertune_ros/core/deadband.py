@@ -27,6 +27,8 @@ __all__ = [
     "Deadband",
     "HysteresisInverse",
     "PRACTICAL_G",
+    "G_MIN",
+    "effective_window",
     "direction_gain",
     "inverse_band",
 ]
@@ -34,6 +36,9 @@ __all__ = [
 PRACTICAL_G = 0.1
 """Half-width ``g`` of the window around zero where the practical inverse (3.5) blends the two
 sides linearly, unless a tuning sets another."""
+
+G_MIN = 1e-3
+"""Narrowest window of the practical inverse (`effective_window`, for a deadband of about 0)."""
 
 
 class DeadbandError(ValueError):
@@ -219,6 +224,16 @@ class Deadband:
             return kernels.practical_inverse(float(u), *band, g, self.v_max)
         return np.array([kernels.practical_inverse(v, *band, g, self.v_max)
                          for v in u.ravel().tolist()]).reshape(u.shape)
+
+
+def effective_window(g, d_pos, d_neg):
+    """The window the compensator runs (3.5) with: `g`, narrowed to the smaller half-width.
+
+    (3.5) with a window wider than the deadband adds a deadband of its own (at ``d = 0`` it
+    maps ``|u| <= g`` to zero); narrowing the window to the deadband keeps the map linear. Not
+    below `G_MIN`. Floats, or arrays (one column per tuning).
+    """
+    return np.minimum(g, np.maximum(np.minimum(d_pos, d_neg), G_MIN))
 
 
 def inverse_band(d_pos, d_neg, g, v_max):

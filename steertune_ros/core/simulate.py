@@ -15,10 +15,11 @@ run bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from numbers import Integral
-from typing import Callable, Mapping, Optional, Sequence
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 from numpy.random import PCG64, Generator
@@ -26,13 +27,14 @@ from numpy.random import PCG64, Generator
 from . import kernels
 from .adrc import ErrorAdrc, batch_coefficients, params_from_arrays
 from .checks import real_number
-from .deadband import inverse_band
+from .deadband import PRACTICAL_G, inverse_band
 from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
 from .plant import PlantConfig, SteeringPlant, valve_band, zoh_coefficients, zoh_delay_matrices
 
 __all__ = [
     'SATURATION_TOLERANCE',
     'SimulationError',
+    'Tunings',
     'ClosedLoopResult',
     'saturation_fraction',
     'simulate_closed_loop',
@@ -246,46 +248,113 @@ def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference,
 # batch
 # --------------------------------------------------------------------------
 
-_TUNING_KEYS = ('order', 'b0', 'omega_cl', 'k_eso', 'half_gain', 'input_delay', 'd_hat', 'g',
-                'd_hat_neg', 'd_stop', 'd_stop_neg', 'u_min', 'u_max', 'scale_pos', 'scale_neg')
+@dataclass(frozen=True)
+class Tunings:
+    """Candidate tunings of :func:`batch_closed_loop`: arrays (or scalars), one column each.
+
+    Column m runs ``ErrorAdrc(AdrcParams(order[m], b0[m], omega_cl[m], k_eso[m], Ts,
+    half_gain[m], u_min[m], u_max[m], input_delay[m]))`` and, when `d_hat` is given, the
+    deadband compensator ``Deadband(d_hat[m], d_hat_neg[m], V_max).practical_inverse(., g[m])``
+    after ``direction_gain(., scale_pos[m], scale_neg[m])``; with stop half-widths
+    (`d_stop`/`d_stop_neg`, default the start ones when either is given) the
+    ``HysteresisInverse`` instead. `controller_config.tunings_of` gives the column of the
+    controller node's parameters (the compensator the vehicle runs).
+
+    Attributes
+    ----------
+    order : int or array_like
+        1 or 2; mixed orders run as separate groups.
+    b0, omega_cl, k_eso : float or array_like
+    half_gain : bool or array_like
+    input_delay : int or array_like
+        ESO input delay [samples].
+    u_min, u_max : float or array_like
+        Command limits.
+    d_hat, d_hat_neg : float or array_like, optional
+        Start half-widths of the compensator in valve units (none: no compensator; `d_hat_neg`
+        defaults to `d_hat`).
+    d_stop, d_stop_neg : float or array_like, optional
+        Stop half-widths (the direction-aware inverse).
+    g : float or array_like, optional
+        Window of (3.5) (default `deadband.PRACTICAL_G`).
+    scale_pos, scale_neg : float or array_like
+        `deadband.direction_gain` before the inverse.
+    """
+
+    order: Any
+    b0: Any
+    omega_cl: Any
+    k_eso: Any
+    half_gain: Any = True
+    input_delay: Any = 0
+    u_min: Any = -1.0
+    u_max: Any = 1.0
+    d_hat: Any = None
+    d_hat_neg: Any = None
+    d_stop: Any = None
+    d_stop_neg: Any = None
+    g: Any = None
+    scale_pos: Any = 1.0
+    scale_neg: Any = 1.0
+
+
+_TUNING_FIELDS = tuple(f.name for f in dataclasses.fields(Tunings))
+_REQUIRED_FIELDS = tuple(f.name for f in dataclasses.fields(Tunings)
+                         if f.default is dataclasses.MISSING)
 _DEADBAND_KEYS = ('d_hat', 'd_hat_neg', 'd_stop', 'd_stop_neg')
 
 
-def _tuning_arrays(tunings: Mapping, columns: Optional[int] = None) -> dict:
-    """Validate `tunings` and broadcast them to a common length (to `columns` if given)."""
+def _as_tunings(tunings) -> Tunings:
+    """`tunings` as a `Tunings` (a mapping holds its fields by name)."""
+    if isinstance(tunings, Tunings):
+        return tunings
     if not isinstance(tunings, Mapping):
-        raise SimulationError(f'tunings must be a mapping of arrays, got {type(tunings).__name__}')
-    unknown = sorted(set(tunings) - set(_TUNING_KEYS))
+        raise SimulationError(f'tunings must be a Tunings or a mapping of its fields, got '
+                              f'{type(tunings).__name__}')
+    unknown = sorted(set(tunings) - set(_TUNING_FIELDS))
     if unknown:
-        raise SimulationError(f'unknown tuning keys {unknown}; valid keys are {list(_TUNING_KEYS)}')
-    for key in ('order', 'b0', 'omega_cl', 'k_eso'):
+        raise SimulationError(f'unknown tuning keys {unknown}; valid keys are '
+                              f'{list(_TUNING_FIELDS)}')
+    for key in _REQUIRED_FIELDS:
         if key not in tunings:
             raise SimulationError(f'tunings is missing the required key {key!r}')
-    for key in ('g', 'd_hat_neg', 'd_stop', 'd_stop_neg', 'scale_pos', 'scale_neg'):
-        if key in tunings and 'd_hat' not in tunings:
-            raise SimulationError(f"tunings has {key!r} but no 'd_hat': {key} belongs to the "
-                                  "compensator")
+    return Tunings(**tunings)
+
+
+def _tuning_arrays(tunings, columns: Optional[int] = None) -> dict:
+    """Validate `tunings` and broadcast them to a common length (to `columns` if given)."""
+    t = _as_tunings(tunings)
+    compensate = t.d_hat is not None
+    if not compensate:
+        given = [key for key in ('d_hat_neg', 'd_stop', 'd_stop_neg', 'g')
+                 if getattr(t, key) is not None]
+        given += [key for key in ('scale_pos', 'scale_neg')
+                  if np.any(np.asarray(getattr(t, key)) != 1.0)]
+        if given:
+            raise SimulationError(f"tunings has {given[0]!r} but no 'd_hat': {given[0]} belongs "
+                                  "to the compensator")
     raw = {
-        'order': np.asarray(tunings['order']),
-        'b0': np.asarray(tunings['b0'], dtype=float),
-        'omega_cl': np.asarray(tunings['omega_cl'], dtype=float),
-        'k_eso': np.asarray(tunings['k_eso'], dtype=float),
-        'half_gain': np.asarray(tunings.get('half_gain', True)),
-        'input_delay': np.asarray(tunings.get('input_delay', 0)),
-        'u_min': np.asarray(tunings.get('u_min', -1.0), dtype=float),
-        'u_max': np.asarray(tunings.get('u_max', 1.0), dtype=float),
+        'order': np.asarray(t.order),
+        'b0': np.asarray(t.b0, dtype=float),
+        'omega_cl': np.asarray(t.omega_cl, dtype=float),
+        'k_eso': np.asarray(t.k_eso, dtype=float),
+        'half_gain': np.asarray(t.half_gain),
+        'input_delay': np.asarray(t.input_delay),
+        'u_min': np.asarray(t.u_min, dtype=float),
+        'u_max': np.asarray(t.u_max, dtype=float),
     }
-    compensate = 'd_hat' in tunings
-    hysteresis = compensate and ('d_stop' in tunings or 'd_stop_neg' in tunings)
+    hysteresis = compensate and (t.d_stop is not None or t.d_stop_neg is not None)
     if compensate:
-        raw['d_hat'] = np.asarray(tunings['d_hat'], dtype=float)
-        raw['d_hat_neg'] = np.asarray(tunings.get('d_hat_neg', raw['d_hat']), dtype=float)
-        raw['g'] = np.asarray(tunings.get('g', 0.1), dtype=float)
-        raw['scale_pos'] = np.asarray(tunings.get('scale_pos', 1.0), dtype=float)
-        raw['scale_neg'] = np.asarray(tunings.get('scale_neg', 1.0), dtype=float)
+        raw['d_hat'] = np.asarray(t.d_hat, dtype=float)
+        raw['d_hat_neg'] = np.asarray(t.d_hat if t.d_hat_neg is None else t.d_hat_neg,
+                                      dtype=float)
+        raw['g'] = np.asarray(PRACTICAL_G if t.g is None else t.g, dtype=float)
+        raw['scale_pos'] = np.asarray(t.scale_pos, dtype=float)
+        raw['scale_neg'] = np.asarray(t.scale_neg, dtype=float)
     if hysteresis:
-        raw['d_stop'] = np.asarray(tunings.get('d_stop', raw['d_hat']), dtype=float)
-        raw['d_stop_neg'] = np.asarray(tunings.get('d_stop_neg', raw['d_hat_neg']), dtype=float)
+        raw['d_stop'] = np.asarray(raw['d_hat'] if t.d_stop is None else t.d_stop, dtype=float)
+        raw['d_stop_neg'] = np.asarray(raw['d_hat_neg'] if t.d_stop_neg is None
+                                       else t.d_stop_neg, dtype=float)
     for key, a in raw.items():
         if a.ndim > 1:
             raise SimulationError(f'tuning {key!r} must be a scalar or 1-D, got shape {a.shape}')
@@ -480,21 +549,18 @@ def _plant_list(plant_config) -> Optional[list]:
     return configs
 
 
-def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
+def batch_closed_loop(plant_config, tunings, reference, *,
                       seed: Optional[int] = None, f_ref_max: float = 0.3,
                       chunk: int = 2000, return_signals: bool = False, hfr: bool = True,
                       stop_saturated: Optional[float] = None) -> dict:
     """Simulate M candidate tunings on copies of one plant (or on M plants).
 
-    Each column m is the loop of :func:`simulate_closed_loop` with
-    ``ErrorAdrc(AdrcParams(order[m], b0[m], omega_cl[m], k_eso[m], Ts, half_gain[m], u_min[m],
-    u_max[m], input_delay[m]))``, the compensator
-    ``Deadband(d_hat[m], d_hat_neg[m], V_max).practical_inverse(., g[m])`` (none if ``d_hat`` is
-    absent; ``HysteresisInverse`` with the stop half-widths ``d_stop``/``d_stop_neg`` when those
-    are given) and a fresh ``SteeringPlant(plant_config with seed)``; the signals agree with those
-    scalar runs bit for bit. The metrics are those of :meth:`ClosedLoopResult.metrics`, computed
-    on the whole batch at once (NRMSE accumulated online per half-period window, so only the
-    command history is stored; agreement with :func:`metrics.nrmse` is to rounding).
+    Each column m is the loop of :func:`simulate_closed_loop` with the controller and the
+    compensator of column m of `tunings` (`Tunings`) and a fresh ``SteeringPlant(plant_config
+    with seed)``; the signals agree with those scalar runs bit for bit. The metrics are those
+    of :meth:`ClosedLoopResult.metrics`, computed on the whole batch at once (NRMSE accumulated
+    online per half-period window, so only the command history is stored; agreement with
+    :func:`metrics.nrmse` is to rounding).
 
     Parameters
     ----------
@@ -502,15 +568,9 @@ def batch_closed_loop(plant_config, tunings: Mapping, reference, *,
         The plant every tuning runs on, or one plant per tuning (a single tuning is then run on
         each); its ``Ts`` is the simulation sample time, and all plants share ``Ts`` and
         ``v_max``.
-    tunings : mapping
-        Arrays (or scalars) broadcast to a common length M: ``order`` (1 or 2; mixed orders are
-        run as separate groups), ``b0``, ``omega_cl``, ``k_eso``, optional ``half_gain``
-        (default True), ``input_delay`` (default 0), ``u_min``/``u_max`` (default -1/1),
-        ``d_hat`` (deadband estimate in valve units; absent: no compensator; the positive side
-        when ``d_hat_neg`` is given for the negative one), ``g`` (window of (3.5), default 0.1)
-        and, for the direction-aware inverse, ``d_stop``/``d_stop_neg`` (stop half-widths,
-        default the start ones); ``scale_pos``/``scale_neg`` (`deadband.direction_gain` before
-        the inverse, default 1).
+    tunings : Tunings or mapping
+        The candidates (a mapping holds the fields of `Tunings` by name), broadcast to a common
+        length M.
     reference : array_like, shape (N,)
         Reference sampled every Ts.
     seed : int, optional

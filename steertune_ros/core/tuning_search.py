@@ -33,11 +33,11 @@ from typing import Callable, NamedTuple, Optional
 
 import numpy as np
 
-from .deadband import PRACTICAL_G
+from .deadband import PRACTICAL_G, effective_window
 from .plant import PlantConfig
 from .plant_id import THETA_MAX
 from .reference import sine_sweep
-from .simulate import batch_closed_loop
+from .simulate import Tunings, batch_closed_loop
 from .tuning_rule import AdrcTuning, thesis_rule
 
 __all__ = [
@@ -392,14 +392,17 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
         return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     a = dict(zip(Candidate._fields, np.array(rows, dtype=float).T))
     scale = a['deadband_scale']
-    tun = dict(order=a['order'].astype(int), b0=a['b0'], omega_cl=a['omega_cl'],
-               k_eso=a['k_eso'], input_delay=a['input_delay'].astype(int),
-               half_gain=half_gain, g=g,
-               d_hat=compensated(model.d_pos, scale), d_hat_neg=compensated(model.d_neg, scale),
-               scale_pos=gain_scales[0], scale_neg=gain_scales[1])
+    d_hat, d_hat_neg = compensated(model.d_pos, scale), compensated(model.d_neg, scale)
+    stops = {}
     if model.d_stop_pos is not None or model.d_stop_neg is not None:
-        tun['d_stop'] = np.minimum(compensated(model.stop_pos, scale), tun['d_hat'])
-        tun['d_stop_neg'] = np.minimum(compensated(model.stop_neg, scale), tun['d_hat_neg'])
+        stops = {'d_stop': np.minimum(compensated(model.stop_pos, scale), d_hat),
+                 'd_stop_neg': np.minimum(compensated(model.stop_neg, scale), d_hat_neg)}
+    # the window the controller runs with (`controller_config.compensator`)
+    tun = Tunings(order=a['order'].astype(int), b0=a['b0'], omega_cl=a['omega_cl'],
+                  k_eso=a['k_eso'], input_delay=a['input_delay'].astype(int),
+                  half_gain=half_gain, g=effective_window(g, d_hat, d_hat_neg), d_hat=d_hat,
+                  d_hat_neg=d_hat_neg, scale_pos=gain_scales[0], scale_neg=gain_scales[1],
+                  **stops)
     out = batch_closed_loop(plants, tun, reference, chunk=BLOCK, hfr=hfr,
                             stop_saturated=stop_saturated)
     if progress is not None:

@@ -6,10 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from steertune_ros.core.adrc import AdrcError, AdrcParams
+from steertune_ros.core.adrc import AdrcError, AdrcParams, ErrorAdrc
 from steertune_ros.core.controller_config import (G_MIN, ScaledInverse, adrc_params,
-                                                  compensator, controller_from_parameters)
+                                                  compensator, controller_from_parameters,
+                                                  tunings_of)
 from steertune_ros.core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
+from steertune_ros.core.plant import PlantConfig, SteeringPlant
+from steertune_ros.core.reference import sine_sweep
+from steertune_ros.core.simulate import batch_closed_loop, simulate_closed_loop
 
 TUNED = {"order": 1, "b0": 0.29, "omega_cl": 7.05, "k_eso": 2.5, "half_gain": True,
          "input_delay": 16, "deadband_pos": 0.55, "deadband_neg": 0.5, "deadband_stop_pos": 0.5,
@@ -73,3 +77,25 @@ def test_both_together_and_a_bad_half_width_is_refused():
     assert params == adrc_params(TUNED) and callable(comp)
     with pytest.raises(DeadbandError):
         compensator({**TUNED, "deadband_pos": -0.1})
+
+
+@pytest.mark.parametrize("change", [
+    {},                                                         # hysteresis inverse
+    {"hysteresis_compensation": False},                         # practical inverse
+    {"deadband_pos": 0.04, "deadband_neg": 0.06, "deadband_stop_pos": 0.03,
+     "deadband_stop_neg": 0.0},                                 # the window narrowed
+    {"gain_scale_pos": 1.15, "gain_scale_neg": 0.9, "order": 2, "omega_cl": 3.0},
+])
+def test_tunings_of_is_the_controller_the_node_runs(change):
+    """A batch column of `tunings_of` equals the closed loop of the node's own controller and
+    compensator (`controller_from_parameters`), sample for sample."""
+    values = {**TUNED, **change}
+    plant = PlantConfig(K=0.145, tau=0.118, delay=0.17, d_pos=values["deadband_pos"],
+                        d_neg=values["deadband_neg"], noise_sigma=0.002, seed=3)
+    r = sine_sweep(plant.Ts, duration=30.0)[1]
+    params, inverse = controller_from_parameters(values)
+    alone = simulate_closed_loop(SteeringPlant(plant), ErrorAdrc(params), r, compensator=inverse)
+    column = batch_closed_loop(plant, tunings_of(values), r, return_signals=True)
+    for name in ("u_comp", "u_valve", "angle"):
+        np.testing.assert_array_equal(column[name][:, 0], getattr(alone, name), err_msg=name)
+    assert np.ptp(alone.u_valve) > 0.5

@@ -11,6 +11,7 @@ import time
 import numpy as np
 import pytest
 
+from steertune_ros.core.controller_config import tunings_of
 from steertune_ros.core.plant import PlantConfig
 from steertune_ros.core.plant_id import THETA_MAX
 from steertune_ros.core.reference import sine_sweep
@@ -228,3 +229,24 @@ def test_result_records_the_landscape_and_the_checked_tunings(rule, result):
     # the mean over the plants is the objective; the worst bounds it from above
     assert all(c[4] >= c[3] - 1e-12 for c in checked)
     assert min(c[3] for c in checked if c[5]) == pytest.approx(result.nrmse)
+
+
+def test_the_search_simulates_the_compensator_the_controller_runs():
+    """On a deadband narrower than the window the controller runs (3.5) with the window
+    narrowed to it (`controller_config.compensator`); the search scores that compensator, so
+    its nominal NRMSE (on the checked plants, the first of which is the nominal one at seed
+    + 1) is the one of the controller the tuning becomes."""
+    model = dataclasses.replace(MODEL, d_pos=0.04, d_neg=0.06)
+    res = search_tuning(model, delay_aware_rule(model.K, model.tau, model.delay),
+                        delay_samples=17, config=SMALL)
+    t = res.tuning
+    values = dict(order=t.order, b0=t.b0, omega_cl=t.omega_cl, k_eso=t.k_eso,
+                  input_delay=t.input_delay, half_gain=t.half_gain, g=0.1,
+                  deadband_pos=model.d_pos * res.deadband_scale,
+                  deadband_neg=model.d_neg * res.deadband_scale, hysteresis_compensation=False)
+    r = sine_sweep(model.Ts, duration=SMALL.sweep_duration)[1]
+    run = batch_closed_loop(model, tunings_of(values), r, seed=SMALL.seed + 1)
+    assert run["nrmse"][0] == res.nrmse_nominal
+    wide = batch_closed_loop(model, {**rows_of(res), "d_hat": values["deadband_pos"],
+                                     "d_hat_neg": values["deadband_neg"]}, r, seed=SMALL.seed + 1)
+    assert wide["nrmse"][0] != res.nrmse_nominal        # the 0.1 window is another compensator
