@@ -15,6 +15,7 @@ __all__ = [
     'nrmse',
     'hfr',
     'hfr_cutoff',
+    'hfr_of_rows',
     'NRMSE_MAX',
     'HFR_MAX',
     'SATURATED',
@@ -231,19 +232,24 @@ def hfr(u, Ts: float, f_c: float) -> float:
     f_nyq = 0.5 / Ts
     if not 0.0 < f_c < f_nyq:
         raise MetricsError(f'f_c must be in (0, f_Nyq={f_nyq:g} Hz), got {f_c}')
-    n = u.size
-    P = np.abs(np.fft.rfft(u)) ** 2
-    w = np.full(P.size, 2.0)
+    return float(hfr_of_rows(u[np.newaxis, :], Ts, f_c)[0])
+
+
+def hfr_of_rows(U: np.ndarray, Ts: float, f_c: float) -> np.ndarray:
+    """:func:`hfr` of each row of `U` (shape (M, n), checked by the caller), shape (M,)."""
+    n = U.shape[1]
+    P = np.abs(np.fft.rfft(U, axis=1)) ** 2
+    w = np.full(P.shape[1], 2.0)
     w[0] = 1.0
     if n % 2 == 0:
         w[-1] = 1.0
     P *= w
-    total = float(np.sum(P))
-    if total == 0.0:
-        return 0.0
+    total = P.sum(axis=1)
     # bin k sits at k/(n Ts); compare indices so a bin on f_c is not split by rounding
-    high = np.arange(P.size) > f_c * n * Ts * (1.0 + 1e-9)
-    return float(np.sum(P[high]) / total)
+    high = np.arange(P.shape[1]) > f_c * n * Ts * (1.0 + 1e-9)
+    hi = P[:, high].sum(axis=1)
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(total > 0.0, hi / np.where(total > 0.0, total, 1.0), 0.0)
 
 
 def validation_metrics(samples, f_ref_max: float) -> dict:

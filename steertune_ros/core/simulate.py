@@ -28,7 +28,7 @@ from . import kernels
 from .adrc import ErrorAdrc, batch_coefficients, params_from_arrays
 from .checks import real_number
 from .deadband import PRACTICAL_G, inverse_band
-from .metrics import half_period_windows, hfr, hfr_cutoff, nrmse
+from .metrics import half_period_windows, hfr, hfr_cutoff, hfr_of_rows, nrmse
 from .plant import PlantConfig, SteeringPlant, valve_band, zoh_coefficients, zoh_delay_matrices
 
 __all__ = [
@@ -500,23 +500,12 @@ def _nrmse_windows(windows, r: np.ndarray, dt: float):
 
 
 def _batch_hfr(U: np.ndarray, Ts: float, f_c: float, cols: int = 256) -> np.ndarray:
-    """Column-wise (3.12), the same weighting as :func:`metrics.hfr`."""
-    n, M = U.shape
-    w = np.full(n // 2 + 1, 2.0)
-    w[0] = 1.0
-    if n % 2 == 0:
-        w[-1] = 1.0
-    high = np.arange(w.size) > f_c * n * Ts * (1.0 + 1e-9)
+    """Column-wise (3.12) of ``U`` (n, M), `cols` columns at a time (bounds the spectra)."""
+    M = U.shape[1]
     out = np.empty(M)
     for a in range(0, M, cols):
-        # one contiguous row per column: the layout of the scalar `metrics.hfr`, whatever the
-        # layout of U
-        P = np.abs(np.fft.rfft(np.ascontiguousarray(U[:, a:a + cols].T), axis=1)) ** 2
-        P *= w
-        total = P.sum(axis=1)
-        hi = P[:, high].sum(axis=1)
-        with np.errstate(invalid='ignore', divide='ignore'):
-            out[a:a + cols] = np.where(total > 0.0, hi / np.where(total > 0.0, total, 1.0), 0.0)
+        # one contiguous row per column, whatever the layout of U
+        out[a:a + cols] = hfr_of_rows(np.ascontiguousarray(U[:, a:a + cols].T), Ts, f_c)
     return out
 
 
