@@ -1,4 +1,4 @@
-"""The node stack against the oracle of the built-in simulated vehicle (issue 5's last evidence).
+"""The node stack against the oracle of the built-in simulated vehicle.
 
 Run from the project root (the autotune runs start rclpy: a private network namespace)::
 
@@ -69,8 +69,8 @@ def main(argv=None) -> int:
     cfg = load_plant_config(str(config_file('sim_vehicle.yaml')))
     _, r = sine_sweep(cfg.Ts, duration=DURATION)
     print(f'built-in vehicle: K {cfg.K}, tau {cfg.tau} s, delay {cfg.delay} s, start '
-          f'{cfg.d_pos}/{cfg.d_neg}, stop {cfg.d_stop_pos}/{cfg.d_stop_neg} V_max, noise '
-          f'{cfg.noise_sigma} rad; {DURATION:g} s thesis sweep')
+          f'{cfg.d_pos}/{cfg.d_neg}, stop half-widths {cfg.d_stop_pos}/{cfg.d_stop_neg} V_max, '
+          f'noise {cfg.noise_sigma} rad; {DURATION:g} s thesis sweep')
     oracles = {}
     print(f"{'seed':>4s} {'oracle N':>8s} {'b0':>7s} {'w_CL':>6s} {'k':>4s} {'d_hat':>6s} "
           f"{'NRMSE':>7s} {'HFR':>7s} {'sat%':>5s}")

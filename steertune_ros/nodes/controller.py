@@ -2,7 +2,7 @@
 
 The control step runs on each angle sample (sensor-triggered), not on a free-running timer: a
 100 Hz timer beating against a 100 Hz sensor would add a variable delay of up to one sample and
-skip or double samples. A timer on the node clock is only the watchdog that stops commanding when
+skip or double samples. A timer on the node clock is only the watchdog that ends commanding when
 the angle goes stale.
 
 Every tuning parameter can be changed while running (``ros2 param set``). Values are checked by

@@ -130,7 +130,7 @@ def _serve(conn, init_args, groups, expect, timeout) -> None:
 
 
 class NodeProcess:
-    """A child process that builds and spins groups of nodes until stopped.
+    """A child process that builds and spins groups of nodes until told to end.
 
     Parameters
     ----------
