@@ -448,9 +448,10 @@ _OMEGA_STEP = 1.001
 """Bandwidths are searched on the lattice omega_T * _OMEGA_STEP**(-j), j = 0, 1, ..."""
 
 
-def _largest_admissible(K, tau, theta, omega_t, j_min, make, pm_req, noise_max,
-                        compensate) -> int:
-    """Smallest lattice index j >= j_min whose omega_t * step**-j is admissible.
+def _largest_admissible(K, tau, theta, omega_t, j_min, make, pm_req,
+                        noise_max) -> Optional[int]:
+    """Smallest lattice index j >= j_min whose omega_t * step**-j is admissible (None: none
+    down to `OMEGA_CL_MIN`).
 
     Exponential search down from j_min, then integer bisection; lattice points make repeated
     searches return identical bandwidths, so a running minimum over delays is exact.
@@ -468,10 +469,7 @@ def _largest_admissible(K, tau, theta, omega_t, j_min, make, pm_req, noise_max,
         if ok(good):
             break
         if good == j_max:
-            raise TuningError(
-                f'no bandwidth >= {OMEGA_CL_MIN} rad/s keeps a phase margin of {pm_req:.1f} deg '
-                f'and the delay-free noise peak on K={K:g}, tau={tau:g} s, theta={theta:g} s '
-                f'({"with" if compensate else "without"} delay compensation)')
+            return None
         bad, span = good, 2 * span
     while good - bad > 1:
         mid = (good + bad) // 2
@@ -480,6 +478,42 @@ def _largest_admissible(K, tau, theta, omega_t, j_min, make, pm_req, noise_max,
         else:
             bad = mid
     return good
+
+
+class _DelayedLoops:
+    """Table 3.2's loop on one delayed plant at other bandwidths and ESO input delays.
+
+    ``pm0`` and ``noise0`` are the phase margin and noise peak of Table 3.2's own loop on the
+    plant without its delay (the bounds of `delay_aware_rule`).
+    """
+
+    def __init__(self, K: float, tau: float, Ts: float, base: AdrcTuning) -> None:
+        self.K, self.tau, self.Ts, self.base = K, tau, Ts, base
+        self.pm0, _, self.noise0 = loop_margins(K, tau, 0.0, self.params(base.omega_cl, 0))
+
+    def params(self, omega: float, n: int) -> AdrcParams:
+        b = self.base
+        return AdrcParams(order=b.order, b0=b.b0, omega_cl=omega, k_eso=b.k_eso, Ts=self.Ts,
+                          half_gain=b.half_gain, u_min=-math.inf, u_max=math.inf,
+                          input_delay=n)
+
+    def tolerated(self, theta: float) -> bool:
+        """Table 3.2's loop itself is admissible on a delay of `theta`."""
+        return _acceptable(self.K, self.tau, theta, self.params(self.base.omega_cl, 0),
+                           min(PM_DESIGN_UNCOMPENSATED, self.pm0), self.noise0)
+
+    def largest(self, delays, compensate: bool, pm_req: float) -> Optional[int]:
+        """Lattice index of the largest bandwidth admissible on every delay of `delays` (the
+        running minimum), with the ESO fed the command delayed by the nearest sample of each
+        delay if `compensate`; None if there is none."""
+        j = 0
+        for theta in delays:
+            n = int(math.floor(theta / self.Ts + 0.5)) if compensate else 0
+            j = _largest_admissible(self.K, self.tau, theta, self.base.omega_cl, j,
+                                    lambda w, n=n: self.params(w, n), pm_req, self.noise0)
+            if j is None:
+                return None
+        return j
 
 
 def delay_aware_rule(K: float, tau: float, theta: float, *, Ts: float = 0.01,
@@ -569,60 +603,37 @@ def delay_aware_rule(K: float, tau: float, theta: float, *, Ts: float = 0.01,
     if compensate_delay and n_comp > MAX_INPUT_DELAY:
         raise TuningError(f'theta = {theta:g} s is {n_comp} samples, above the ESO limit '
                           f'{MAX_INPUT_DELAY}')
-
-    def params(omega, n):
-        return AdrcParams(order=base.order, b0=base.b0, omega_cl=omega, k_eso=base.k_eso,
-                          Ts=Ts, half_gain=base.half_gain, u_min=-math.inf, u_max=math.inf,
-                          input_delay=n)
-
     try:
-        pm0, _, noise0 = loop_margins(K, tau, 0.0, params(base.omega_cl, 0))
-        req_u = min(PM_DESIGN_UNCOMPENSATED if compensate_delay else pm_d, pm0)
-
-        def tolerated(th):
-            return _acceptable(K, tau, th, params(base.omega_cl, 0),
-                               min(PM_DESIGN_UNCOMPENSATED, pm0), noise0)
-
-        if tolerated(theta):
+        loops = _DelayedLoops(K, tau, Ts, base)
+        if loops.tolerated(theta):
             return AdrcTuning(
                 order=base.order, b0=base.b0, omega_cl=base.omega_cl, k_eso=base.k_eso,
                 half_gain=base.half_gain, input_delay=0,
                 rule=(f'delay-aware rule (theta={theta:g} s tolerated): Table 3.2 unchanged, '
-                      f'phase margin >= {min(PM_DESIGN_UNCOMPENSATED, pm0):.3g} deg and noise '
-                      'peak <= the delay-free loop\'s'))
-        w_t = base.omega_cl
-        # Shorter delays k*Ts < theta, for the running minimum that keeps omega_CL
-        # non-increasing in theta (the margins are not monotone in theta within a sample).
-        shorter = [k * Ts for k in range(int(math.ceil(theta / Ts)) - 1, 0, -1)]
-        shorter = [th for th in shorter if not tolerated(th)]
-
-        def search(n_of, pm_req):
-            j = _largest_admissible(K, tau, theta, w_t, 0, lambda w: params(w, n_of(theta)),
-                                    pm_req, noise0, compensate_delay)
-            for th_k in shorter:
-                j = _largest_admissible(K, tau, th_k, w_t, j, lambda w: params(w, n_of(th_k)),
-                                        pm_req, noise0, compensate_delay)
-            return j
-
-        try:
-            j, n, pm_req = search(lambda th: 0, req_u), 0, req_u
-        except TuningError:
-            if not compensate_delay:
-                raise
-            j = None                      # only the compensated loop can be admissible
+                      f'phase margin >= {min(PM_DESIGN_UNCOMPENSATED, loops.pm0):.3g} deg and '
+                      'noise peak <= the delay-free loop\'s'))
+        # theta and the shorter delays k*Ts < theta Table 3.2 does not tolerate: the running
+        # minimum keeps omega_CL non-increasing in theta (the margins are not monotone in
+        # theta within a sample)
+        delays = [theta] + [th for th in (k * Ts for k in range(int(math.ceil(theta / Ts)) - 1,
+                                                                 0, -1))
+                            if not loops.tolerated(th)]
+        req_u = min(PM_DESIGN_UNCOMPENSATED if compensate_delay else pm_d, loops.pm0)
+        j, n, pm_req = loops.largest(delays, False, req_u), 0, req_u
         if compensate_delay:
-            req_c = min(pm_d, pm0)
-            try:
-                j_c = search(lambda th: int(math.floor(th / Ts + 0.5)), req_c)
-            except TuningError:
-                if j is None:
-                    raise
-                j_c = j + 1
-            if j is None or j_c < j:        # compensation only where it buys bandwidth
+            req_c = min(pm_d, loops.pm0)
+            j_c = loops.largest(delays, True, req_c)
+            # compensation only where it buys bandwidth
+            if j_c is not None and (j is None or j_c < j):
                 j, n, pm_req = j_c, n_comp, req_c
-        omega = w_t * _OMEGA_STEP ** (-j)
     except AdrcError as exc:
         raise TuningError(f'cannot evaluate the delayed loop: {exc}') from None
+    if j is None:
+        raise TuningError(
+            f'no bandwidth >= {OMEGA_CL_MIN} rad/s keeps a phase margin of {pm_req:.1f} deg and '
+            f'the delay-free noise peak on K={K:g}, tau={tau:g} s, theta={theta:g} s or a '
+            f'shorter delay, {"with or " if compensate_delay else ""}without delay compensation')
+    omega = base.omega_cl * _OMEGA_STEP ** (-j)
     comp = f'ESO input delayed {n} samples' if n else 'no delay compensation'
     return AdrcTuning(
         order=base.order, b0=base.b0, omega_cl=float(omega), k_eso=base.k_eso,
