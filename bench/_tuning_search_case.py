@@ -1,28 +1,33 @@
-"""One case of ``bench_tuning_search.py``, run in a process of its own against a source tree.
+"""One case of ``bench_tuning_search.py``, in a process of its own against a source tree.
 
-    python bench/_tuning_search_case.py TREE CASE REPEATS
+    python bench/_tuning_search_case.py identify CASE
+    python bench/_tuning_search_case.py search TREE INPUTS REPEATS
 
-imports ``steertune_ros`` from TREE (this project, or the baseline revision exported by the
-bench), identifies the case's plant as the tuner does, then runs the tuning search REPEATS
-times and prints one JSON line: the wall time of each search and what it selected. CASE is
-``bag:PATH`` (a recorded run's ramp and step data) or ``plant:PATH`` (a vehicle config, whose
-experiments are simulated offline with seed 0). Only the public API that both trees share is
-used.
+``identify`` identifies the case's plant with this project's pipeline, as the tuner does, and
+prints one JSON line: the arguments the tuner passes to the tuning search (identified plant,
+rule's tuning, ESO delay, window, uncertainty, gain scales). CASE is ``bag:PATH`` (a recorded
+run's ramp and step data) or ``plant:PATH`` (a vehicle config, whose experiments are simulated
+offline with seed 0). ``search`` imports ``steertune_ros`` from TREE (this project, or the
+baseline revision exported by the bench), runs its `search_tuning` on those arguments (the
+JSON line in the file INPUTS) REPEATS times with its default `SearchConfig`, and prints one
+JSON line: the wall time of each search and what it selected. So both trees search the same
+identified plant, whatever their identification; only the public API both share is used.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
+from pathlib import Path
 
 
-def main() -> int:
-    tree, case, repeats = sys.argv[1], sys.argv[2], int(sys.argv[3])
-    sys.path.insert(0, tree)
+def identify(case: str) -> dict:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from steertune_ros.core import pipeline
     from steertune_ros.core.experiments import records_from_array
-    from steertune_ros.core.tuning_search import SearchConfig, search_tuning
+    from steertune_ros.core.tuning_search import SearchConfig
 
     kind, path = case.split(":", 1)
     if kind == "bag":
@@ -37,24 +42,58 @@ def main() -> int:
         config = load_plant_config(path)
         deadband, plant = pipeline.identify_standstill_offline(config, seed=0)
         Ts = config.Ts
+    inputs = {}
+
+    def capture(model, rule, **kwargs):
+        inputs.update(model=dataclasses.asdict(model), rule=dataclasses.asdict(rule),
+                      delay_samples=kwargs["delay_samples"], g=kwargs["g"],
+                      uncertainty=dataclasses.asdict(kwargs["uncertainty"]),
+                      gain_scales=list(kwargs.get("gain_scales", (1.0, 1.0))))
+        raise _Captured
+
+    try:
+        pipeline.tune(deadband, plant, Ts=Ts, search=SearchConfig(), search_runner=capture)
+    except _Captured:
+        pass
+    return inputs
+
+
+class _Captured(Exception):
+    """The search's arguments are recorded: the search itself runs in ``search``."""
+
+
+def search(tree: str, inputs: dict, repeats: int) -> dict:
+    sys.path.insert(0, tree)
+    from steertune_ros.core.plant import PlantConfig
+    from steertune_ros.core.tuning_rule import AdrcTuning
+    from steertune_ros.core.tuning_search import Uncertainty, search_tuning
+
+    model = PlantConfig(**inputs["model"])
+    rule = AdrcTuning(**inputs["rule"])
+    kwargs = dict(delay_samples=inputs["delay_samples"], g=inputs["g"],
+                  uncertainty=Uncertainty(**inputs["uncertainty"]),
+                  gain_scales=tuple(inputs["gain_scales"]))
     seconds, results = [], []
-
-    def timed(*args, **kwargs):
-        t0 = time.perf_counter()
-        result = search_tuning(*args, **kwargs)
-        seconds.append(time.perf_counter() - t0)
-        results.append(result)
-        return result
-
     for _ in range(repeats):
-        pipeline.tune(deadband, plant, Ts=Ts, search=SearchConfig(), search_runner=timed)
+        t0 = time.perf_counter()
+        results.append(search_tuning(model, rule, **kwargs))
+        seconds.append(time.perf_counter() - t0)
     last = results[-1]
     t = last.tuning
-    print(json.dumps({
-        "seconds": seconds,
-        "tuning": [t.order, t.b0, t.omega_cl, t.k_eso, t.input_delay, last.deadband_scale],
-        "nrmse": last.nrmse, "from_rule": last.from_rule, "n_candidates": last.n_candidates,
-        "same_every_time": all(r.tuning == t and r.nrmse == last.nrmse for r in results)}))
+    return {"seconds": seconds,
+            "tuning": [t.order, t.b0, t.omega_cl, t.k_eso, t.input_delay, last.deadband_scale],
+            "nrmse": last.nrmse, "from_rule": last.from_rule,
+            "n_candidates": last.n_candidates,
+            "same_every_time": all(r.tuning == t and r.nrmse == last.nrmse for r in results)}
+
+
+def main() -> int:
+    if sys.argv[1] == "identify":
+        print(json.dumps(identify(sys.argv[2])))
+    else:
+        with open(sys.argv[3]) as f:
+            inputs = json.load(f)
+        print(json.dumps(search(sys.argv[2], inputs, int(sys.argv[4]))))
     return 0
 
 

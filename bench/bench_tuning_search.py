@@ -3,15 +3,15 @@
 Run from the project root: ``python bench/bench_tuning_search.py [--repeats N] [--baseline REV]``
 (needs git: the baseline is exported from this repository). Prints a table; not a test.
 
-For each case the plant is identified as the tuner does (the four golden bags' recorded
-experiments; the built-in simulated vehicle and two other vehicle configs, simulated offline)
-and `search_tuning` runs `--repeats` times in a fresh process, once against this tree and once
-against the baseline tree (default `BASELINE`: the search before its compiled engine, the numpy
-loop over all candidates in lockstep). Each column is a median over the calls after the first
-(the first call of a process also loads the compiled loop from numba's cache); the first calls
-are listed separately, and one more process with an empty numba cache measures the compile
-that only the first run on a computer pays. A case passes when both trees select the same
-tuning, or NRMSE within 0.5 %.
+For each case this tree identifies the plant as the tuner does (the four golden bags' recorded
+experiments; the built-in simulated vehicle and two other vehicle configs, simulated offline),
+and on the arguments the tuner would pass, `search_tuning` runs `--repeats` times in a fresh
+process, once from this tree and once from the baseline tree (default `BASELINE`: the search
+before its compiled engine, the numpy loop over all candidates in lockstep). Each column is a
+median over the calls after the first (the first call of a process also loads the compiled loop
+from numba's cache); the first calls are listed separately, and one more process with an empty
+numba cache measures the compile that only the first run on a computer pays. A case passes when
+both trees select the same tuning, or NRMSE within 0.5 %.
 """
 
 from __future__ import annotations
@@ -54,12 +54,21 @@ def export(revision: str, into: Path) -> Path:
     return into
 
 
-def run_case(tree: Path, case: str, repeats: int, env=None) -> dict:
-    out = subprocess.run([sys.executable, str(WORKER), str(tree), case, str(repeats)],
-                         capture_output=True, text=True, env=env, cwd=ROOT)
+def worker(*args, env=None) -> dict:
+    """Run the case worker in a fresh process; its JSON line."""
+    out = subprocess.run([sys.executable, str(WORKER), *map(str, args)], capture_output=True,
+                         text=True, env=env, cwd=ROOT)
     if out.returncode != 0:
-        raise RuntimeError(f"{case} on {tree}: {out.stderr.strip().splitlines()[-1:]}")
+        raise RuntimeError(f"{' '.join(map(str, args))}: "
+                           f"{out.stderr.strip().splitlines()[-1:]}")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def search_inputs(case: str, index: int, scratch: Path) -> Path:
+    """The case identified by this tree: the file holding the search's arguments."""
+    path = scratch / f"inputs_{index}.json"
+    path.write_text(json.dumps(worker("identify", case)))
+    return path
 
 
 def cases(scratch: Path) -> dict:
@@ -104,9 +113,11 @@ def main(argv=None) -> int:
         print(f"{'case':<28} {'base s':>7} {'this s':>7} {'ratio':>6} {'1st base':>8} "
               f"{'1st this':>8} {'tuning':>9} {'NRMSE diff':>10}")
         ratios, ok = [], True
-        for name, case in cases(scratch).items():
-            old = run_case(baseline, case, a.repeats)
-            new = run_case(ROOT, case, a.repeats)
+        inputs = {}
+        for index, (name, case) in enumerate(cases(scratch).items()):
+            inputs[name] = search_inputs(case, index, scratch)
+            old = worker("search", baseline, inputs[name], a.repeats)
+            new = worker("search", ROOT, inputs[name], a.repeats)
             identical, rel = same(new, old)
             passed = (identical or rel <= NRMSE_TOLERANCE) and new["same_every_time"]
             ok &= passed
@@ -117,7 +128,7 @@ def main(argv=None) -> int:
                   f"{'same' if identical else 'DIFFERS':>9} {100 * rel:9.3f}%"
                   f"{'' if passed else '  FAIL'}")
         env = {**os.environ, "NUMBA_CACHE_DIR": str(scratch / "empty_numba_cache")}
-        cold = run_case(ROOT, f"plant:{ROOT / 'config' / 'sim_vehicle.yaml'}", 1, env)
+        cold = worker("search", ROOT, inputs["vehicle sim_vehicle.yaml"], 1, env=env)
         print(f"median ratio {statistics.median(ratios):.1f}x (range {min(ratios):.1f}x to "
               f"{max(ratios):.1f}x); first search with an empty numba cache (compiles the loop "
               f"once per computer): {cold['seconds'][0]:.1f} s")
