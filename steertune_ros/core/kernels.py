@@ -228,7 +228,7 @@ def _columns(r, noise, noise_row, sigma, order, eso, c_delay, sat_top, sat_botto
     for m in prange(M):
         # controller (ErrorAdrc.step): ESO state; a ring of u_lim whose slot of u_lim(k) holds
         # u_lim(k-1-delay) when it is read
-        c = eso[m]
+        c = eso[m]                  # (the tuple of the column's order is the one used)
         eso_1 = (c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11])
         eso_2 = (c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11],
                  c[12], c[13], c[14], c[15], c[16], c[17], c[18], c[19])
@@ -245,10 +245,10 @@ def _columns(r, noise, noise_row, sigma, order, eso, c_delay, sat_top, sat_botto
         prev = 0.0
         # plant (SteeringPlant): angle, rate, valve latches; a ring of u_LTI whose slot of
         # step k is k mod p_len, with u_LTI[k-m-1] one slot and u_LTI[k-m] two slots ahead
-        z_ = zoh[m]
-        plant = (z_[0], z_[1], z_[2], z_[3], z_[4], z_[5], z_[6], z_[7], z_[8], z_[9])
-        b_ = valve_band[m]
-        dp, dn, s_pos, s_neg, gain_p, gain_n = b_[0], b_[1], b_[2], b_[3], b_[4], b_[5]
+        zr = zoh[m]
+        plant = (zr[0], zr[1], zr[2], zr[3], zr[4], zr[5], zr[6], zr[7], zr[8], zr[9])
+        vb = valve_band[m]
+        dp, dn, s_pos, s_neg, gain_p, gain_n = vb[0], vb[1], vb[2], vb[3], vb[4], vb[5]
         p_len = p_delay[m] + 2
         p_hist = np.zeros(p_len)
         p_slot = 0
