@@ -10,7 +10,8 @@ set of equations, operation for operation, and agree bit for bit.
 
 Every equation takes and returns plain floats and booleans (tuples of floats for the
 coefficients) and uses only arithmetic, comparisons, ``min`` and ``max``: numba compiles it
-into the loop (``register_jitable``), and from Python it is an ordinary function call. What the
+into the loop (``register_jitable``, on the first `run_columns`), and from Python it is an
+ordinary function call. What the
 measurement noise decides (a window, a direction, a latch) is computed as a selection rather
 than a branch, which keeps the compiled loop free of mispredicted jumps; the result is the same.
 
@@ -20,26 +21,12 @@ keyed on the file that defines it: an edited equation then always recompiles the
 
 from __future__ import annotations
 
+import functools
+import importlib.util
 import math
 import os
 
 import numpy as np
-
-try:
-    import numba
-    from numba import prange
-    from numba.extending import register_jitable
-except ImportError:          # pragma: no cover - numba is a requirement; this is the fallback
-    numba = None
-    prange = range
-
-    def register_jitable(fn):
-        return fn
-
-if numba is not None and "NUMBA_THREADING_LAYER" not in os.environ:
-    # threads that sleep between parallel loops: OpenMP's spin-wait would keep taking a core
-    # from the FFT that follows, and from the 100 Hz nodes on the same computer
-    numba.config.THREADING_LAYER = "workqueue"
 
 __all__ = [
     'COMPILED',
@@ -54,20 +41,23 @@ __all__ = [
     'zoh_step',
 ]
 
-COMPILED = numba is not None
-"""True where numba is installed: `run_columns` runs compiled (else as plain Python)."""
+COMPILED = importlib.util.find_spec("numba") is not None
+"""True where numba is installed: `run_columns` runs compiled (else as plain Python). numba is
+imported on the first `run_columns`, so the processes that only step the equations (the
+controller node, the simulated vehicle) never load it."""
+
+prange = range
+"""The loop over columns: numba's parallel range once `run_columns` has compiled the loop."""
 
 # compensator modes of `run_columns`
 NONE, INVERSE, HYSTERESIS = 0, 1, 2
 
 
-@register_jitable
 def saturate(u, lower, upper):
     """``u`` clipped to ``[lower, upper]`` (2.36)."""
     return min(max(u, lower), upper)
 
 
-@register_jitable
 def eso_step_1(coef, x0, x1, u_fed, e):
     """One sample of the first-order error-based ADRC: ESO update (2.30), law (2.22), (2.36).
 
@@ -94,7 +84,6 @@ def eso_step_1(coef, x0, x1, u_fed, e):
     return n0, n1, saturate((k0 * n0 + n1) / b0, u_min, u_max)
 
 
-@register_jitable
 def eso_step_2(coef, x0, x1, x2, u_fed, e):
     """One sample of the second-order error-based ADRC, as `eso_step_1`.
 
@@ -110,7 +99,6 @@ def eso_step_2(coef, x0, x1, x2, u_fed, e):
     return n0, n1, n2, saturate((k0 * n0 + k1 * n1 + n2) / b0, u_min, u_max)
 
 
-@register_jitable
 def practical_inverse(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
     """Eq. (3.5) for one command ``u`` in ``[-1, 1]``: the valve current, in ``[-v_max, v_max]``.
 
@@ -124,13 +112,11 @@ def practical_inverse(u, d_pos, d_neg, gain_pos, gain_neg, g, v_max):
     return saturate(pos if u > g else (neg if u < -g else win), -v_max, v_max)
 
 
-@register_jitable
 def direction_scale(u, scale_pos, scale_neg):
     """``u`` times its direction's factor, clipped to ``[-1, 1]`` (`deadband.direction_gain`)."""
     return saturate(u * (scale_pos if u > 0.0 else scale_neg), -1.0, 1.0)
 
 
-@register_jitable
 def uses_stop_band(u, prev, on_stop):
     """Whether the hysteresis inverse takes the stop half-widths for ``u`` after ``prev``.
 
@@ -144,7 +130,6 @@ def uses_stop_band(u, prev, on_stop):
         ((a < b) | on_stop)
 
 
-@register_jitable
 def valve(u, v_max, d_pos, d_neg, s_pos, s_neg, gain_pos, gain_neg, open_pos, open_neg):
     """The valve's deadband with start/stop hysteresis for one current ``u``.
 
@@ -168,7 +153,6 @@ def valve(u, v_max, d_pos, d_neg, s_pos, s_neg, gain_pos, gain_neg, open_pos, op
     return (lti if open_pos | open_neg else 0.0), open_pos, open_neg
 
 
-@register_jitable
 def zoh_step(coef, angle, rate, u_now, u_before):
     """One sample of the delayed ZOH plant (`plant.zoh_delay_matrices`) and its mechanical stops.
 
@@ -320,10 +304,28 @@ def _columns(r, noise, noise_row, sigma, order, eso, c_delay, sat_top, sat_botto
         saturated[m] = count
 
 
-if numba is not None:
-    _columns = numba.njit(cache=True, parallel=True, nogil=True)(_columns)
+EQUATIONS = (saturate, eso_step_1, eso_step_2, practical_inverse, direction_scale,
+             uses_stop_band, valve, zoh_step)
+"""The equations `_columns` calls: numba compiles them into it."""
+
+
+@functools.lru_cache(maxsize=None)
+def _compiled_columns():
+    """`_columns` compiled by numba (loaded from its disk cache after the first compile)."""
+    global prange
+    import numba
+    from numba.extending import register_jitable
+
+    if "NUMBA_THREADING_LAYER" not in os.environ:
+        # threads that sleep between parallel loops: OpenMP's spin-wait would keep taking a
+        # core from the FFT that follows, and from the 100 Hz nodes on the same computer
+        numba.config.THREADING_LAYER = "workqueue"
+    for equation in EQUATIONS:          # callable from compiled code
+        register_jitable(equation)
+    prange = numba.prange
+    return numba.njit(cache=True, parallel=True, nogil=True)(_columns)
 
 
 def run_columns(**arrays) -> None:
     """Run the loop on the arrays `simulate` prepares (compiled where numba is installed)."""
-    _columns(**arrays)
+    (_compiled_columns() if COMPILED else _columns)(**arrays)

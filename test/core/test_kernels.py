@@ -1,5 +1,9 @@
 """The compiled loop of batch_closed_loop against the objects that run the same equations."""
 
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -93,12 +97,11 @@ def test_the_plain_python_loop_equals_the_compiled_one(sweep):
     short = sweep[:1500]
     tun = rich_tunings(1, M=3, seed=2)
     compiled = batch_closed_loop(plant(), tun, short, return_signals=True)
-    plain = kernels._columns.py_func
     calls = []
 
     def run_plain(**arrays):
         calls.append(1)
-        plain(**arrays)
+        kernels._columns(**arrays)          # the function itself, uncompiled
 
     compiled_run = kernels.run_columns
     try:
@@ -151,3 +154,13 @@ def test_a_column_stops_where_its_saturation_disqualifies_it(sweep):
         np.testing.assert_array_equal(out[key][~stopped], full[key][~stopped], err_msg=key)
     with pytest.raises(SimulationError, match="stop_saturated"):
         batch_closed_loop(plant(), tun, sweep, stop_saturated=limit)     # with the HFR
+
+
+def test_stepping_the_equations_does_not_load_numba():
+    """The controller node and the simulated vehicle step the equations in plain Python; only
+    the batch loop compiles them (numba's import costs seconds and memory)."""
+    code = ("import sys; from steertune_ros.nodes import controller, sim_vehicle; "
+            "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=Path(__file__).resolve().parents[2])
+    assert out.stdout.strip() == "False"
