@@ -66,6 +66,14 @@ def _as_signal(name: str, x: Any) -> np.ndarray:
     return arr
 
 
+def _each(equation, u: np.ndarray, *args):
+    """``equation(v, *args)`` (a `kernels` function) of a scalar `u`, or of each element of an
+    array `u` (the result has its shape)."""
+    if u.ndim == 0:
+        return equation(float(u), *args)
+    return np.array([equation(v, *args) for v in u.ravel().tolist()]).reshape(u.shape)
+
+
 def _out(arr: np.ndarray) -> float | np.ndarray:
     return float(arr) if arr.ndim == 0 else arr
 
@@ -220,10 +228,7 @@ class Deadband:
         g = _check_g(g)
         u = np.clip(_as_signal("u_comp", u_comp), -1.0, 1.0)
         band = inverse_band(self.d_pos, self.d_neg, g, self.v_max)
-        if u.ndim == 0:
-            return kernels.practical_inverse(float(u), *band, g, self.v_max)
-        return np.array([kernels.practical_inverse(v, *band, g, self.v_max)
-                         for v in u.ravel().tolist()]).reshape(u.shape)
+        return _each(kernels.practical_inverse, u, *band, g, self.v_max)
 
 
 def effective_window(g, d_pos, d_neg):
@@ -256,10 +261,7 @@ def direction_gain(u_comp: Any, scale_pos: float = 1.0, scale_neg: float = 1.0):
     ``K`` both ways with ``s_+ = K / K_+`` and ``s_- = K / K_-``. Scalars or arrays.
     """
     u = _as_signal("u_comp", u_comp)
-    if u.ndim == 0:
-        return kernels.direction_scale(float(u), scale_pos, scale_neg)
-    return np.array([kernels.direction_scale(v, scale_pos, scale_neg)
-                     for v in u.ravel().tolist()]).reshape(u.shape)
+    return _each(kernels.direction_scale, u, scale_pos, scale_neg)
 
 
 class HysteresisInverse:
