@@ -7,7 +7,10 @@ plant by one sample with that current. So simulation and control run in lockstep
 and as fast as the nodes answer. While nobody commands the valve, simulated time stands still.
 
 ``lockstep_timeout > 0`` lets time advance without an answer after that much wall time, holding
-the last current like a real valve amplifier would; fault-injection tests use it.
+the last current like a real valve amplifier would. A test that injects faults narrows that
+with `may_advance`: asked each time the wait has run out, it lets time advance only where no
+answer is due and every node has seen the sample, so that no outcome depends on how fast the
+machine runs the nodes.
 
 Run as a process of its own (``sim_vehicle`` on ``interface: remote`` of a `sim_bus`), it
 starts on ``autostart`` or when ``~/start`` (std_srvs/Trigger) is called: autotune calls it once
@@ -126,6 +129,9 @@ class SimVehicle(SteertuneNode):
         self.misses = 0
         self.rejected = 0
         self.inject = None  # callable(k, angle) -> angle | None (None: drop the frame); tests
+        # callable(sent) -> bool: may an unanswered sample (its frame `sent` or dropped) advance
+        # once lockstep_timeout has run out? None: always. Tests.
+        self.may_advance = None
         self._stop = threading.Event()
         self._clock_pub = self.create_publisher(Clock, "/clock", 10,
                                                 event_callbacks=NO_QOS_EVENTS_PUB)
@@ -187,22 +193,25 @@ class SimVehicle(SteertuneNode):
             if out is not None:
                 frame = self.protocol.encode_angle(out, counter, timestamp=self._t)
                 self._bus.send(frame)
-            if not self._await_valve(counter):
+            if not self._await_valve(counter, sent=out is not None):
                 return
             angle = self.plant.step(self._current / self._v_max)
             self._k += 1
             self._t = round(self._t + self._Ts, 9)
 
-    def _await_valve(self, counter: int) -> bool:
-        """Wait for the valve frame answering `counter`; False if stopped meanwhile."""
+    def _await_valve(self, counter: int, sent: bool) -> bool:
+        """Wait for the valve frame answering `counter`, or for `lockstep_timeout` to run out
+        where `may_advance` allows; False if stopped meanwhile."""
         deadline = None if self._timeout <= 0 else time.monotonic() + self._timeout
         while not self._stop.is_set():
             wait = 0.05 if deadline is None else max(0.0, min(0.05, deadline - time.monotonic()))
             msg = self._bus.recv(timeout=wait)
             if msg is None:
                 if deadline is not None and time.monotonic() >= deadline:
-                    self.misses += 1
-                    return True
+                    if self.may_advance is None or self.may_advance(sent):
+                        self.misses += 1
+                        return True
+                    deadline = time.monotonic() + self._timeout
                 continue
             if msg.arbitration_id != self.protocol.valve_frame_id:
                 continue

@@ -1,13 +1,16 @@
 """Fault injection on the simulated vehicle: every fault must bring the valve to zero current.
 
-Each test runs the lockstep SimVehicle (``lockstep_timeout`` lets simulated time advance when
-nobody answers), the CanBridge and a commanding node (Controller or RampExperimentNode) on sim
-time, plus a test-side virtual bus that logs every angle and valve frame with its sender
-timestamp. Times are simulated time: angle frames carry the sample time, valve frames the
-bridge's node clock. The time to zero is measured from the fault (the first affected sample) to
-the first zero-current valve frame, and bounded by the relevant timeout plus two samples. A
-Recorder on the same channel records the run; after each fault the bag is finalised and must
-hold every frame the bus carried before the fault.
+Each test runs the lockstep SimVehicle, the CanBridge and a commanding node (Controller or
+RampExperimentNode) on sim time, plus a test-side virtual bus that logs every angle and valve
+frame with its sender timestamp. Simulated time advances on the valve frame that answers a
+sample or, where nobody answers, once the rig allows it (`Rig.may_advance`): never while a
+commander's answer is due, and only after every node has seen the sample and run the timers
+due by then. So no outcome depends on how fast the machine runs the nodes. Times are simulated
+time: angle frames carry the sample time, valve frames the bridge's node clock. The time to
+zero is measured from the fault (the first affected sample) to the first zero-current valve
+frame, and bounded by the relevant timeout plus two samples. A Recorder on the same channel
+records the run; after each fault the bag is finalised and must hold every frame the bus
+carried before the fault.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ CMD_TIMEOUT = 0.05
 SENSOR_TIMEOUT = 0.05
 ANGLE_TIMEOUT = 0.05
 STALL_SECONDS = 30.0       # wall time without simulated progress that counts as a hang
+POLL = 0.005               # wall time between the simulator's asks whether it may advance
 RAMP_START_BY = 60.0       # simulated seconds a ramp may take to settle, probe and start
 REFERENCE = 0.1
 GOAL = 0.05          # the issue's goal for the time to zero [s]
@@ -112,10 +116,30 @@ class Rig:
         self.ros = ros
         self.sim = ros.node(SimVehicle, plant, params={
             "interface": "virtual", "channel": channel, "seed": 3, "clock_every": 1,
-            "lockstep_timeout": 0.02})
+            "lockstep_timeout": POLL})
         self.bridge = ros.node(CanBridge, params={
             "use_sim_time": True, "interface": "virtual", "channel": channel,
             "cmd_timeout": CMD_TIMEOUT, "sensor_timeout": SENSOR_TIMEOUT})
+        self.commanders = {}           # node -> its view: (answering, newest angle time)
+        self.bridge_hears = True       # False: its bus failed (nothing received or forwarded)
+        self._sample = [None, True]    # the current sample's frame as sent, handled by the bridge
+        send, handle = self.sim._bus.send, self.bridge._handle_frame
+
+        def sample_sent(frame, *args, **kwargs):
+            # a frame off the angle ID never reaches the bridge (its bus filter)
+            self._sample = [_identity(frame), frame.arbitration_id != PROTOCOL.angle_frame_id]
+            send(frame, *args, **kwargs)
+
+        def handled(msg, received):
+            try:
+                handle(msg, received)
+            finally:
+                if _identity(msg) == self._sample[0]:
+                    self._sample[1] = True
+
+        self.sim._bus.send = sample_sent
+        self.bridge._handle_frame = handled
+        self.sim.may_advance = self.may_advance
         self.recorder = ros.node(Recorder, params={
             "use_sim_time": True, "interface": "virtual", "channel": channel,
             "output_dir": str(bag_dir), "bag_name": "faults"})
@@ -130,6 +154,52 @@ class Rig:
     def close(self) -> None:
         self.sim.stop()
         self.log.close()
+
+    # ----------------------------------------------------------------- lockstep
+    def command(self, node, answering, angle_time) -> None:
+        """Take part in the lockstep: `answering()` says an answer to every sample is due,
+        `angle_time()` is the newest angle sample's time the node has (None before one)."""
+        self.commanders[node] = (answering, angle_time)
+
+    def may_advance(self, sent: bool) -> bool:
+        """May the sample at `sim.time`, unanswered, advance (asked by the simulator thread)?
+
+        Only once the bridge and every commander run on its time (their timers due by then
+        have run), and, unless the bridge's bus failed, the bridge has handled the sample's
+        frame (if it was sent) and, where it published the angle, every commander has it and no
+        commander's answer is due: it commands, or the bridge still holds the valve for it (its
+        last answer may be on the way). A node joining (no /clock, or no angle, yet) is not
+        waited for: what was published before its subscription matched never reaches it."""
+        t = self.sim.time - EPS
+        views = list(self.commanders.items())
+        nodes = [self.bridge, *(n for n, _ in views)]
+        if any(_clock_behind(node, t) for node in nodes):
+            return False
+        due = [node for node in nodes if _timer_due(node)]
+        if due:
+            for spinner in list(self.ros.spinners):
+                if any(node in due for node in spinner.executor.get_nodes()):
+                    # an executor that woke for the /clock message may not see a timer made
+                    # due by it until something else wakes it
+                    spinner.executor.wake()
+            return False
+        if not self.bridge_hears:
+            return True              # its bus failed: it neither hears nor forwards answers
+        if sent and not self._sample[1]:
+            return False
+        published = self.bridge._last_angle
+        if published is None or published[0] < t:
+            return True              # withheld, rejected or never sent: nobody can answer it
+        holder = self.bridge.supervisor.holder
+        names = {node.get_fully_qualified_name() for node, _ in views}
+        return not (any(answering() for _, (answering, _) in views) or
+                    (holder is not None and holder[1] in names)) and all(
+            (newest := angle_time()) is None or newest >= t for _, (_, angle_time) in views)
+
+    def hang(self, node, spinner) -> None:
+        """The node's executor stops: it answers nothing any more and leaves the lockstep."""
+        self.commanders.pop(node, None)
+        spinner.stop()
 
     # ----------------------------------------------------------------- faults
     def inject_from_now(self, fault):
@@ -178,6 +248,8 @@ class Rig:
     # ----------------------------------------------------------------- controller
     def add_controller(self, params=None):
         controller = self.ros.node(Controller, params={**CONTROLLER_PARAMS, **(params or {})})
+        self.command(controller, lambda: controller.armed, lambda: (
+            controller._angle.sample[1] if controller._angle.sample else None))
         spinner = self.ros.spin(controller)
         self.ros.wait_for(lambda: controller._cmd_pub.get_subscription_count() >= 1 and
                           self.bridge._angle_pub.get_subscription_count() >= 1 and
@@ -238,6 +310,24 @@ def rig(ros, can_channel, tmp_path):
         r.close()
 
 
+def _identity(frame) -> tuple:
+    return (frame.arbitration_id, frame.is_error_frame, bytes(frame.data),
+            round(frame.timestamp, 9))
+
+
+def _clock_behind(node, t: float) -> bool:
+    """Has the node's clock (once it has one) not reached `t`?"""
+    return 0.0 < node.get_clock().now().nanoseconds * 1e-9 < t
+
+
+def _timer_due(node) -> bool:
+    """Has the node a timer due that has not run yet (a watchdog that would react to the
+    current sample)?"""
+    return node.get_clock().now().nanoseconds > 0 and any(
+        (left := timer.time_until_next_call()) is not None and left <= 0
+        for timer in list(node.timers))
+
+
 def _bus_times(entries):
     """Valve frames as (i, t_bus, counter, current): t_bus = simulated time on the bus.
 
@@ -284,6 +374,25 @@ def _first_zero_after(valves, t_from):
                 f"valve went to zero at {t} before the fault at {t_from}"
             return i, t, counter
     raise AssertionError("no zero-current valve frame")
+
+
+def test_an_unanswered_sample_advances_only_where_may_advance_allows(ros, can_channel):
+    sim = ros.node(SimVehicle, PLANT, params={"interface": "virtual", "channel": can_channel,
+                                              "lockstep_timeout": POLL})
+    allowed, asked = threading.Event(), []
+    sim.may_advance = lambda sent: asked.append(sent) or allowed.is_set()
+    ros.spin(sim)
+    sim.start_background()
+    try:
+        ros.wait_for(lambda: len(asked) >= 20, "20 asks")
+        assert sim.time == 1.0 and sim.misses == 0        # refused: time stands still
+        allowed.set()
+        ros.wait_for(lambda: sim.time >= 1.1 - EPS, "0.1 s of simulated time")
+        sim.inject = lambda k, angle: None                # a dropped frame is asked as such
+        ros.wait_for(lambda: not asked[-1], "an ask about a sample not sent")
+        assert sim.misses >= 10 and all(asked[:20])
+    finally:
+        sim.stop()
 
 
 def test_sensor_silence_zeroes_valve_and_disarms(rig):
@@ -392,7 +501,7 @@ def test_controller_crash_stale_command_then_new_controller_waits_for_arming(rig
     rig.wait_valves(start, 20, "20 valve frames of the armed controller")
 
     # Crash: the controller stops answering (its executor dies), then the node goes away.
-    spinner.stop()
+    rig.hang(controller, spinner)
     t_stop = rig.sim.time
     rig.wait_sim(t_stop + 0.3, "0.3 s of simulated time without commands")
     t0 = _first_unanswered(rig.log.snapshot()[start:])
@@ -424,6 +533,7 @@ def _start_ramp(rig, **params):
     ramp = ros.node(RampExperimentNode, params={
         "use_sim_time": True, "angle_min": -0.7, "angle_max": 0.7, "angle_timeout": 0.05,
         "start": 0.35, **params})
+    rig.command(ramp, lambda: ramp.running, lambda: ramp.angle_time)
     ros.spin(ramp)
     ros.wait_for(lambda: ramp._cmd_pub.get_subscription_count() >= 1 and ramp.has_angle,
                  "ramp experiment topics to match")
@@ -496,7 +606,7 @@ def test_experiment_node_dies_mid_ramp_then_a_new_one_stays_idle(rig):
     rig.wait_valves(start, 120, "valve frames of the ramp")
     spinner = next(s for s in ros.spinners if ramp in s.executor.get_nodes())
     mark = len(rig.log.snapshot())                   # the ramp is opening the valve here
-    spinner.stop()                                   # the node hangs: no more commands
+    rig.hang(ramp, spinner)                          # the node hangs: no more commands
     rig.wait_sim(rig.sim.time + 0.3, "0.3 s without commands")
     t0 = _first_unanswered(rig.log.snapshot()[start:])
     after, dt = _zero_after(rig, mark, t0)
@@ -509,6 +619,7 @@ def test_experiment_node_dies_mid_ramp_then_a_new_one_stays_idle(rig):
     # a restarted experiment node commands nothing until it is started (armed) again
     mark = len(rig.log.snapshot())
     fresh = ros.node(RampExperimentNode, params={"use_sim_time": True})
+    rig.command(fresh, lambda: fresh.running, lambda: fresh.angle_time)
     ros.spin(fresh)
     ros.wait_for(lambda: fresh.has_angle, "the new ramp node to see the angle")
     rig.wait_sim(rig.sim.time + 0.3, "0.3 s with the new, idle ramp node")
@@ -606,6 +717,7 @@ def test_bus_failure_zeroes_valve_reports_reconnects_and_waits_for_arming(rig, m
     def broken_recv(timeout=None):
         raise can.CanOperationError("bus-off (injected)")
 
+    rig.bridge_hears = False
     bus.recv = broken_recv
     rig.recorder._bus.recv = broken_recv     # the recorder's own sniffing bus fails too
     ros.wait_for(lambda: rig.bridge.counts().get("reconnects", 0) >= 1, "the bridge to "
@@ -891,6 +1003,8 @@ def test_a_sensor_off_the_dbc_period_never_moves_the_valve(ros, can_channel, tmp
     try:
         errors = _diagnostic_errors(rig)
         controller = rig.ros.node(Controller, params=CONTROLLER_PARAMS)
+        rig.command(controller, lambda: controller.armed, lambda: (
+            controller._angle.sample[1] if controller._angle.sample else None))
         rig.ros.spin(controller)
         rig.ros.wait_for(lambda: controller._angle.sample is not None, "an angle sample")
         mark = len(rig.log.snapshot())
