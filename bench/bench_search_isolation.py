@@ -2,9 +2,10 @@
 
 Run: ``python bench/bench_search_isolation.py [--repeats N]``. Prints a table; not a test.
 
-The tuner node runs `core.tuning_search` (about ten seconds of numpy calls from a Python loop)
-once per tuning. `autotune` runs every node in one process, so the search shares the GIL with
-the CAN bridge and the experiments' 100 Hz paths. A thread that wakes every 10 ms on
+The tuner node runs `core.tuning_search` once per tuning: a few seconds of numba's compiled
+loop on every core (it releases the GIL), numpy and Python between its blocks. A process that
+ran it beside the CAN bridge or the 100 Hz paths would share its cores and its GIL with them,
+which is why the tuner runs it in a process of its own. A thread that wakes every 10 ms on
 `time.sleep` stands in for such a path; its lateness (wake-up time minus the deadline) is
 measured while the search runs in the same process (`search_tuning`) and while it runs in a
 spawned process (`search_tuning_in_subprocess`, what the tuner does), beside the same thread

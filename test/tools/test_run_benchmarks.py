@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.machinery
 import importlib.util
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -54,3 +55,30 @@ def test_a_run_replaces_its_section_and_keeps_the_others(runner, monkeypatch):
     assert "second" in page and "exit status 3" in page    # kept as they were
     assert page.count("<!-- benchmark: one -->") == 1
     assert module.main(["nope"]) == 64
+
+
+def test_the_section_text_is_the_first_prose_paragraph_not_a_usage_block(runner):
+    module, bench = runner
+    path = bench / "bench_x.py"
+    path.write_text('"""Title x.\n\nRun from the project root::\n\n    tools/netns-exec python '
+                    'bench/bench_x.py\n\nWhat x measures.\n"""\n')
+    assert module.summary_of(path) == ("Title x", "What x measures.")
+
+
+def test_the_revision_is_local_only_where_more_than_this_output_changed(runner):
+    module, bench = runner
+    root = module.ROOT
+
+    def git(*args):
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=root,
+                       check=True, capture_output=True)
+
+    (bench / "bench_x.py").write_text("print(1)\n")
+    module.OUTPUT.write_text("before\n")
+    git("init", "-q")
+    git("add", ".")
+    git("commit", "-q", "-m", "x")
+    module.OUTPUT.write_text("a section written by this run\n")
+    assert "with local changes" not in module.revision()
+    (bench / "bench_x.py").write_text("print(2)\n")
+    assert module.revision().endswith(" with local changes")
