@@ -8,9 +8,8 @@ The ROS run is `Autotune(...).run()` with the default simulated vehicle (vehicle
 recorder in this process, the experiment, controller and tuner nodes in autotune's child
 process): ramp, deadband, step, plant fit, tuning, validation sweep, all through the nodes' ROS
 interfaces on a python-can virtual bus, the simulator advancing one sample per answered valve
-frame. The
-simulated time covered is the result bag's duration; the lockstep samples are the bag's
-``/steering/angle`` messages (one per simulated sample).
+frame. The simulated time covered is the result bag's duration; the lockstep samples are the
+bag's ``/steering/angle`` messages (one per simulated sample).
 
 The baseline is the same work without ROS, CAN or bag: `identify_offline` on the plant of
 ``config/sim_vehicle.yaml`` (with the tuning search, as the tuner runs it, unless

@@ -1,23 +1,19 @@
 """Benchmark replay speed as a multiple of real time, for every golden bag in test/data.
 
+Per bag: the tuner-only replay (``replay --mode tuner``: the recorded experiment data to a real
+tuner node, its result compared with the recorded one), timed from building the nodes to the
+verdict, median of ``--repeat`` runs, goal >= 100x real time; as baseline, in the same run, the
+same fits and the rule's tuning called directly on the core (no ROS and no tuning search, which
+the replayed tuner runs where the bag records ``search: true``), median of as many runs; with
+``--can``, the full CAN replay (``replay --mode can``: frames -> bridge -> experiments -> tuner
+in lockstep), once per bag. "Real time" is the recorded span from the first experiment's start
+to the last experiment sample (tuner-only and baseline) or the span of the frames played (CAN).
+
 Run from the project root (rclpy needs a private network namespace)::
 
-    tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_replay.py
+    tools/netns-exec env PYTHONPATH=. .venv/bin/python bench/bench_replay.py [--can]
 
-Per bag:
-
-* tuner-only replay (``replay --mode tuner``): the recorded experiment data to a real tuner
-  node, result compared; timed from building the nodes to the verdict, median of ``--repeat``
-  runs. Goal: >= 100x real time.
-* baseline, same run: the same fits and tuning called directly on the core (no ROS), median
-  of the same number of runs; the tuner-only replay is reported as a ratio to it (the cost of
-  the ROS round trip and node start-up).
-* full CAN replay (``replay --mode can``): frames -> bridge -> experiments -> tuner in lockstep,
-  once per bag (``--can`` to run it; about 25 s a bag).
-
-"Real time" is the recorded span from the first experiment's start to the last experiment
-sample (tuner-only and baseline) or the span of the frames played (CAN). Prints a table; not
-part of the test suite.
+Prints a table; not part of the test suite.
 """
 
 from __future__ import annotations
