@@ -3,16 +3,23 @@ threads of the in-process runs (autotune, replay)."""
 
 from __future__ import annotations
 
+import signal
 import sys
 import threading
 
 import rclpy
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from ..cli import NO_RESULT, OK, USAGE, one_line
 
-__all__ = ["spin_node", "ExecutorThreads", "destroy_nodes"]
+__all__ = ["spin_node", "ExecutorThreads", "destroy_nodes", "STOP_SIGNALS", "STOP_POLL"]
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+STOP_POLL = 0.1
+"""Longest an idle node's executor waits before it looks at `STOP_SIGNALS` again [s, wall
+clock]: how soon a node stops, not a limit on anything it computes."""
 
 
 class ExecutorThreads:
@@ -68,37 +75,84 @@ def destroy_nodes(nodes) -> list:
     return errors
 
 
+class _StopSignals:
+    """SIGINT and SIGTERM in a node executable's main thread, as Python handlers.
+
+    rclpy's own handlers (C, `rclpy.init`'s default) shut the context down from a thread of
+    their own; under load one such signal in some tens can leave the executor waiting on, the
+    process never stopping. These handlers only record the signal, and the spin loop, which
+    wakes at least every `STOP_POLL`, ends on it. While the node is still being built a signal
+    raises KeyboardInterrupt instead, which ends a constructor blocked on, say, a bus; once the
+    loop has ended, further signals are recorded only, so the teardown runs to its end.
+    """
+
+    def __init__(self) -> None:
+        self.received = threading.Event()
+        self.interrupting = True
+        self._previous = {}
+
+    def __enter__(self) -> "_StopSignals":
+        if threading.current_thread() is threading.main_thread():
+            for signum in STOP_SIGNALS:
+                self._previous[signum] = signal.signal(signum, self._on_signal)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+
+    def _on_signal(self, signum, frame) -> None:
+        self.received.set()
+        if self.interrupting:
+            raise KeyboardInterrupt
+
+
+def _spin_until_stopped(node, stop: threading.Event) -> None:
+    """Spin `node` until `stop` is set or its context is shut down."""
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while not stop.is_set() and node.context.ok():
+            executor.spin_once(timeout_sec=STOP_POLL)
+    finally:
+        executor.shutdown(timeout_sec=0.0)
+
+
 def spin_node(factory, args=None) -> int:
-    """Init rclpy, build the node with `factory`, spin until Ctrl-C or shutdown, clean up.
+    """Init rclpy, build the node with `factory`, spin until SIGINT, SIGTERM or shutdown, clean
+    up.
 
     Returns an exit status of `cli`: a params file rcl cannot parse, a parameter value of the
     wrong type or out of range, or a configuration the node refuses is `cli.USAGE`; a bus or
-    device failure `cli.NO_RESULT`. Each is one line on stderr.
+    device failure `cli.NO_RESULT`. Each is one line on stderr. A stop signal is `cli.OK`.
     """
     name = getattr(factory, "__name__", "node")
-    try:
-        rclpy.init(args=args)
-    except RuntimeError as exc:      # rcl: an unreadable params file, malformed --ros-args
-        print(f"{name}: {one_line(exc)}", file=sys.stderr)
-        return USAGE
     node = None
     status = OK
-    try:
-        node = factory()
-        on_spin = getattr(node, "on_spin", None)     # e.g. the simulated vehicle's loop
-        if on_spin is not None:
-            on_spin()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except (ParameterException, ValueError) as exc:    # a parameter or configuration
-        print(f"{name}: {one_line(exc)}", file=sys.stderr)
-        status = USAGE
-    except RuntimeError as exc:                         # the bus or a device
-        print(f"{name}: {one_line(exc)}", file=sys.stderr)
-        status = NO_RESULT
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    with _StopSignals() as signals:
+        try:
+            try:
+                rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+            except RuntimeError as exc:  # rcl: an unreadable params file, malformed --ros-args
+                print(f"{name}: {one_line(exc)}", file=sys.stderr)
+                return USAGE
+            node = factory()
+            on_spin = getattr(node, "on_spin", None)     # e.g. the simulated vehicle's loop
+            if on_spin is not None:
+                on_spin()
+            signals.interrupting = False
+            _spin_until_stopped(node, signals.received)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except (ParameterException, ValueError) as exc:    # a parameter or configuration
+            print(f"{name}: {one_line(exc)}", file=sys.stderr)
+            status = USAGE
+        except RuntimeError as exc:                         # the bus or a device
+            print(f"{name}: {one_line(exc)}", file=sys.stderr)
+            status = NO_RESULT
+        finally:
+            signals.interrupting = False
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
     return status

@@ -142,6 +142,52 @@ def test_every_node_module_runs_with_python_m(module, tmp_path):
     assert "Traceback" not in done.stderr
 
 
+SIGNALLED_NODE = """
+import signal, sys
+import rclpy.signals
+from rclpy.node import Node
+from steertune_ros.nodes.spin import spin_node
+
+phase, signum = sys.argv[1], getattr(signal, sys.argv[2])
+
+class Signalled(Node):
+    def __init__(self):
+        super().__init__("signalled")
+        if phase == "build":
+            signal.raise_signal(signum)
+        self.create_timer(0.01, self.tick)
+
+    def tick(self):
+        print("spinning, rclpy handlers", rclpy.signals.get_current_signal_handlers_options(),
+              flush=True)
+        signal.raise_signal(signum)
+
+    def destroy_node(self):
+        print("destroyed", flush=True)
+        super().destroy_node()
+
+sys.exit(spin_node(Signalled))
+"""
+
+
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
+@pytest.mark.parametrize("phase", ["spin", "build"])
+def test_a_stop_signal_ends_a_node_executable_cleanly(phase, signame):
+    """SIGINT and SIGTERM end `spin_node` with status 0 and the node's teardown, through its
+    own handlers (rclpy's are not installed: one of theirs in some tens left the executor
+    waiting under load); a signal while the node is built ends the build."""
+    done = subprocess.run([sys.executable, "-c", SIGNALLED_NODE, phase, signame], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == cli.OK, done.stdout + done.stderr
+    assert "Traceback" not in done.stderr, done.stderr
+    if phase == "spin":
+        assert done.stdout.splitlines() == [
+            f"spinning, rclpy handlers {SignalHandlerOptions.NO}", "destroyed"], done.stdout
+    else:
+        assert "spinning" not in done.stdout, done.stdout
+
+
 def test_params_file_restates_the_defaults_within_their_ranges(tmp_path):
     """config/steertune.yaml is a copy of defaults for users to edit: every value it gives is
     the default the node declares (the experiments' come from the core dataclasses, e.g.
