@@ -79,11 +79,12 @@ class _StopSignals:
     """SIGINT and SIGTERM in a node executable's main thread, as Python handlers.
 
     rclpy's own handlers (C, `rclpy.init`'s default) shut the context down from a thread of
-    their own; under load one such signal in some tens can leave the executor waiting on, the
-    process never stopping. These handlers only record the signal, and the spin loop, which
-    wakes at least every `STOP_POLL`, ends on it. While the node is still being built a signal
-    raises KeyboardInterrupt instead, which ends a constructor blocked on, say, a bus; once the
-    loop has ended, further signals are recorded only, so the teardown runs to its end.
+    their own and wake the executor; under load they miss about one stop in twenty, and the
+    executor waits on with the process running. These handlers only record the signal, and
+    the spin loop, which wakes at least every `STOP_POLL`, ends on it. While the node is still
+    being built a signal raises KeyboardInterrupt instead, which ends a constructor blocked on,
+    say, a bus; once the loop has ended, further signals are recorded only, so the teardown
+    runs to its end.
     """
 
     def __init__(self) -> None:

@@ -174,8 +174,8 @@ sys.exit(spin_node(Signalled))
 @pytest.mark.parametrize("phase", ["spin", "build"])
 def test_a_stop_signal_ends_a_node_executable_cleanly(phase, signame):
     """SIGINT and SIGTERM end `spin_node` with status 0 and the node's teardown, through its
-    own handlers (rclpy's are not installed: one of theirs in some tens left the executor
-    waiting under load); a signal while the node is built ends the build."""
+    own handlers (rclpy's, which under load miss about one stop in twenty, are not
+    installed); a signal while the node is built ends the build."""
     done = subprocess.run([sys.executable, "-c", SIGNALLED_NODE, phase, signame], cwd=ROOT,
                           capture_output=True, text=True, timeout=60,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
