@@ -107,7 +107,8 @@ def ros_run(duration, search):
                                           "--output-dir", tmp] + ([] if search else
                                                                   ["--no-search"]))
         t0 = time.perf_counter()
-        result = Autotune(args).run()
+        # the nodes' INFO lines (bag paths of this run's temporary directory) stay out of the output
+        result = Autotune(args, ["--ros-args", "--log-level", "warn"]).run()
         wall = time.perf_counter() - t0
         sim, samples = float("nan"), 0
         if result.bag:
