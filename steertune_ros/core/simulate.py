@@ -29,7 +29,7 @@ from .adrc import ErrorAdrc, batch_coefficients, params_from_arrays
 from .checks import real_number
 from .deadband import PRACTICAL_G, inverse_band
 from .metrics import half_period_windows, hfr, hfr_cutoff, hfr_of_rows, nrmse
-from .plant import PlantConfig, SteeringPlant, valve_band, zoh_coefficients, zoh_delay_matrices
+from .plant import PlantConfig, valve_band, zoh_coefficients, zoh_delay_matrices
 
 __all__ = [
     'SATURATION_TOLERANCE',
@@ -164,7 +164,11 @@ class ClosedLoopResult:
         }
 
 
-def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference, *,
+_PLANT_INTERFACE = ("config", "measure", "step", "angle")
+"""What `simulate_closed_loop` needs of a plant."""
+
+
+def simulate_closed_loop(plant, controller: ErrorAdrc, reference, *,
                          compensator: Optional[Callable[[float], float]] = None,
                          Ts: float = 0.01) -> ClosedLoopResult:
     """Run the controller against the plant over a sampled reference.
@@ -183,8 +187,10 @@ def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference,
 
     Parameters
     ----------
-    plant : SteeringPlant
-        Plant, in the state the run starts from.
+    plant : SteeringPlant or a plant like it
+        Plant, in the state the run starts from: anything with the simulated-plant interface
+        of `SteeringPlant` (``config.Ts``, ``config.v_max``, ``measure()``, ``step(u)``, the
+        true ``angle``), e.g. the multibody vehicle.
     controller : ErrorAdrc
         Controller, in the state the run starts from.
     reference : array_like, shape (N,)
@@ -206,8 +212,9 @@ def simulate_closed_loop(plant: SteeringPlant, controller: ErrorAdrc, reference,
         On a bad reference, wrong argument types, mismatched sample times or a compensator that
         returns a non-finite value.
     """
-    if not isinstance(plant, SteeringPlant):
-        raise SimulationError(f'plant must be a SteeringPlant, got {type(plant).__name__}')
+    if not all(hasattr(plant, name) for name in _PLANT_INTERFACE):
+        raise SimulationError(f'plant must have {", ".join(_PLANT_INTERFACE)} (a simulated '
+                              f'plant such as SteeringPlant), got {type(plant).__name__}')
     if not isinstance(controller, ErrorAdrc):
         raise SimulationError(f'controller must be an ErrorAdrc, got {type(controller).__name__}')
     if compensator is not None and not callable(compensator):
