@@ -1,4 +1,5 @@
-"""Simulated vehicle: a synthetic steering plant that speaks the DBC frames on a CAN bus.
+"""Simulated vehicle: a synthetic steering plant or the multibody hydraulic vehicle (thesis
+Appendix A) that speaks the DBC frames on a CAN bus.
 
 It owns simulated time. Each sample it publishes ``/clock``, sends an angle frame stamped with
 the simulated time (the frame timestamp carries it on python-can's virtual bus), and waits for
@@ -34,28 +35,42 @@ from .base import SteertuneNode, float_descriptor
 from ..cli import one_line
 from ..canbus.bus import open_bus, release_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
-from ..core.plant import PlantConfig, PlantError, SteeringPlant
+from ..core.plant import PlantConfig, SteeringPlant
 from .spin import spin_node
 from .interfaces import NO_QOS_EVENTS_PUB, sec_to_stamp
 from .vehicle import V_MAX_MA
 
-__all__ = ["SimVehicle", "REQUIRED_VEHICLE_KEYS", "load_plant_config", "main"]
+__all__ = ["SimVehicle", "REQUIRED_VEHICLE_KEYS", "REQUIRED_MULTIBODY_KEYS", "VEHICLE_MODELS",
+           "load_plant_config", "simulated_plant", "main"]
 
 
 REQUIRED_VEHICLE_KEYS = ("K", "tau", "delay", "d_pos", "d_neg")
-"""What a vehicle config must state: a default gain, lag, delay or deadband would simulate a
-vehicle nobody described. The rest (stops, hysteresis, noise, Ts, ...) has defaults."""
+"""What a synthetic vehicle config must state: a default gain, lag, delay or deadband would
+simulate a vehicle nobody described. The rest (stops, hysteresis, noise, Ts, ...) has defaults."""
+
+REQUIRED_MULTIBODY_KEYS = ("vehicle",)
+"""What a multibody vehicle config must state: its row of thesis Table A.3."""
+
+VEHICLE_MODELS = ("synthetic", "multibody")
+"""The ``model:`` of a vehicle config: `core.plant.PlantConfig` (the default) or
+`multibody.vehicle.MultibodyConfig`."""
 
 
-def load_plant_config(path: str, overrides: dict | None = None) -> PlantConfig:
-    """Read a simulated-vehicle YAML (``plant:`` with `REQUIRED_VEHICLE_KEYS` and any other
-    `PlantConfig` field) into a PlantConfig.
+def load_plant_config(path: str, overrides: dict | None = None):
+    """Read a simulated-vehicle YAML into its config: ``plant:`` with `REQUIRED_VEHICLE_KEYS` and
+    any other `PlantConfig` field; or ``model: multibody`` and ``plant:`` with
+    `REQUIRED_MULTIBODY_KEYS` and any other `MultibodyConfig` field.
+
+    Returns
+    -------
+    PlantConfig or MultibodyConfig
 
     Raises
     ------
     ValueError
-        One line naming the file and what is wrong: unreadable, not YAML, not a mapping with
-        only ``plant``, a required key missing, an unknown key, a bad value.
+        One line naming the file and what is wrong: unreadable, not YAML, not a mapping of
+        ``plant`` (and ``model``), an unknown model, a required key missing, an unknown key, a
+        bad value.
     """
     try:
         data = yaml.safe_load(Path(path).read_text())
@@ -65,25 +80,43 @@ def load_plant_config(path: str, overrides: dict | None = None) -> PlantConfig:
         where = getattr(exc, "problem_mark", None)
         raise ValueError(f"vehicle config {path} is not YAML"
                          f"{f' (line {where.line + 1})' if where else ''}") from None
-    if not isinstance(data, dict) or set(data) != {"plant"} or not isinstance(data["plant"],
-                                                                                dict):
-        raise ValueError(f"vehicle config {path} must be a mapping with one key, plant: a "
-                         "mapping of the plant parameters")
+    if (not isinstance(data, dict) or "plant" not in data or not set(data) <= {"model", "plant"}
+            or not isinstance(data["plant"], dict)):
+        raise ValueError(f"vehicle config {path} must be a mapping with the key plant: a "
+                         "mapping of the plant parameters (and optionally model: "
+                         f"{' or '.join(VEHICLE_MODELS)})")
+    model = data.get("model", "synthetic")
+    if model not in VEHICLE_MODELS:
+        raise ValueError(f"vehicle config {path}: model must be {' or '.join(VEHICLE_MODELS)}, "
+                         f"got {model!r}")
     plant = {**data["plant"], **(overrides or {})}
-    missing = [key for key in REQUIRED_VEHICLE_KEYS if key not in plant]
+    required = REQUIRED_VEHICLE_KEYS if model == "synthetic" else REQUIRED_MULTIBODY_KEYS
+    missing = [key for key in required if key not in plant]
     if missing:
         raise ValueError(f"vehicle config {path}: plant lacks {', '.join(missing)} (required: "
-                         f"{', '.join(REQUIRED_VEHICLE_KEYS)})")
+                         f"{', '.join(required)})")
     try:
-        return PlantConfig.from_dict(plant)
-    except PlantError as exc:
+        if model == "synthetic":
+            return PlantConfig.from_dict(plant)
+        from ..multibody.vehicle import MultibodyConfig   # loads MuJoCo: only where used
+        return MultibodyConfig.from_dict(plant)
+    except ValueError as exc:
         raise ValueError(f"vehicle config {path}: {exc}") from None
+
+
+def simulated_plant(config):
+    """The simulated plant of a vehicle config: a `SteeringPlant` of a `PlantConfig`, a
+    `MultibodyVehicle` of a `MultibodyConfig`."""
+    if isinstance(config, PlantConfig):
+        return SteeringPlant(config)
+    from ..multibody.vehicle import MultibodyVehicle
+    return MultibodyVehicle(config)
 
 
 class SimVehicle(SteertuneNode):
     """Lockstep simulated steering plant on a CAN bus."""
 
-    def __init__(self, plant_config: PlantConfig | None = None, **kwargs):
+    def __init__(self, plant_config=None, **kwargs):
         super().__init__("sim_vehicle", **kwargs)
         ro = dict(read_only=True)
         self.declare_parameter("interface", "virtual", ParameterDescriptor(
@@ -94,7 +127,8 @@ class SimVehicle(SteertuneNode):
             description="DBC file ('' = the package's steering.dbc)", **ro))
         self.declare_parameter("vehicle_config", "", ParameterDescriptor(
             description="YAML with the plant parameters (plant: K, tau, delay, d_pos, ...) in "
-                        "normalised valve units; '' keeps the built-in default", **ro))
+                        "normalised valve units, or model: multibody and plant: vehicle: V0 "
+                        "... V8; '' keeps the built-in default", **ro))
         self.declare_parameter("v_max_ma", V_MAX_MA, float_descriptor(
             "Valve current of a normalised command of 1 [mA]", 1.0, 3000.0, **ro))
         self.declare_parameter("seed", 0, ParameterDescriptor(
@@ -116,7 +150,7 @@ class SimVehicle(SteertuneNode):
             plant_config = load_plant_config(path) if path else PlantConfig(
                 K=0.145, tau=0.118, delay=0.17, d_pos=0.54, d_neg=0.54, noise_sigma=0.002)
         self.plant_config = plant_config
-        self.plant = SteeringPlant(plant_config)
+        self.plant = simulated_plant(plant_config)
         self.plant.reset(seed=int(p("seed").value))
         self.protocol = SteeringProtocol(p("dbc_file").value or None)
         self._v_max = float(p("v_max_ma").value)

@@ -24,14 +24,20 @@ def refused(capsys, tmp_path, *argv, status=cli.USAGE) -> str:
 
 
 @pytest.mark.parametrize("text, says", [
-    ("plant: 3\n", "must be a mapping with one key, plant"),
-    ("- 1\n- 2\n", "must be a mapping with one key, plant"),
-    ("K: 0.1\n", "must be a mapping with one key, plant"),
+    ("plant: 3\n", "must be a mapping with the key plant"),
+    ("- 1\n- 2\n", "must be a mapping with the key plant"),
+    ("K: 0.1\n", "must be a mapping with the key plant"),
     (VEHICLE.replace("  K: 0.145\n", ""), "plant lacks K"),
     (VEHICLE + "  colour: red\n", "unknown plant config keys ['colour']"),
-    (VEHICLE + "extra: 1\n", "must be a mapping with one key, plant"),
+    (VEHICLE + "extra: 1\n", "must be a mapping with the key plant"),
     (VEHICLE.replace("0.145", "fast"), "K must be a real number"),
     ("plant: [unclosed\n", "is not YAML"),
+    ("model: rigid\n" + VEHICLE, "model must be synthetic or multibody, got 'rigid'"),
+    ("model: multibody\nplant:\n  mass: 1.2\n", "plant lacks vehicle"),
+    ("model: multibody\nplant:\n  vehicle: V9\n", "vehicle must be one of V0, V1"),
+    ("model: multibody\nplant:\n  vehicle: V0\n  K: 0.1\n",
+     "unknown multibody vehicle keys ['K']"),
+    ("model: multibody\nplant:\n  vehicle: V0\n  delay: -1\n", "delay must be >= 0"),
 ])
 def test_a_bad_vehicle_config_is_refused(capsys, tmp_path, text, says):
     config = tmp_path / "vehicle.yaml"

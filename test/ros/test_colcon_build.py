@@ -96,7 +96,8 @@ def test_colcon_builds_the_package_as_ament_python(workspace):
     share = ws.prefix / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / PACKAGE).is_file()
     assert (share / PACKAGE / "package.xml").is_file()
-    for config in ("steering.dbc", "steertune.yaml", "sim_vehicle.yaml"):
+    for config in ("steering.dbc", "steertune.yaml", "sim_vehicle.yaml", "vehicles/v0.yaml",
+                   "vehicles/v8.yaml", "vehicles/v0_chapter4.yaml"):
         assert (share / PACKAGE / "config" / config).is_file(), config
     assert (share / PACKAGE / "launch" / "steertune.launch.py").is_file()
     assert not (ws.base / "install" / "unrelated_pkg").exists()
