@@ -5,20 +5,23 @@ Run from the project root::
     PYTHONPATH=. .venv/bin/python bench/bench_multibody_tables.py
 
 Each vehicle of Table A.3 (``steertune_ros.multibody``: MuJoCo bodies, the package's hydraulic
-circuit) is identified at standstill and tuned by the same code as the tuner node
-(`pipeline.identify_offline`), twice:
+circuit) is identified at standstill and tuned twice by the same code as the tuner node
+(`pipeline.identify_offline`), by the thesis pipeline and by ours, and both tunings run the
+thesis's sweep, also on the vehicle with its mass and friction changed.
+
+The two pipelines:
 
 - the thesis pipeline: A-pos deadband, step fit without delay, the Table 3.2 rule, no search
-  (``autotune --rule thesis``);
+  (the tuner's parameters ``rule: thesis``, ``fit_delay: false``, ``search: false``);
 - our default pipeline: the delay fitted too, the delay-aware rule and the robust tuning search
-  (``autotune``).
+  (the tuner's defaults, what ``autotune`` runs).
 
 Table 3.3 prints what each identified and chose; Table 3.4 the tuned controller on the 200 s
 thesis sweep (NRMSE (3.11), HFR (3.12)); Table 3.5 the same controllers on the vehicles with
 mass and friction changed by 20 % in the thesis's +-M +-F pattern, with the difference to
-nominal. Then V0 with what Chapter 4 found on the real vehicle (0.17 s transport delay, a
-solenoid minimum-current threshold with start/stop hysteresis at 0.54 / 0.50 of V_max), where
-the thesis rule fails. Last, the wall time of one 200 s closed-loop sweep and the shares of
+nominal. Then V0 with what Chapter 4 found on the real vehicle (``config/vehicles/
+v0_chapter4.yaml``: a 0.17 s transport delay and a start/stop hysteresis), where the thesis
+rule fails. Last, the wall time of one 200 s closed-loop sweep and the shares of
 MuJoCo and of the hydraulics in it. Sensor noise 0.002 rad throughout (thesis Section 3.6.2),
 noise seed 0 for the identification and 1 for the sweeps.
 """
@@ -26,6 +29,7 @@ noise seed 0 for the identification and 1 for the sweeps.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -35,6 +39,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from steertune_ros.config_paths import config_file  # noqa: E402
 from steertune_ros.core.adrc import ErrorAdrc  # noqa: E402
 from steertune_ros.core.controller_config import controller_from_parameters  # noqa: E402
 from steertune_ros.core.metrics import HFR_MAX  # noqa: E402
@@ -44,6 +49,7 @@ from steertune_ros.core.simulate import simulate_closed_loop  # noqa: E402
 from steertune_ros.core.tuning_search import SearchConfig  # noqa: E402
 from steertune_ros.multibody.vehicle import (  # noqa: E402
     TABLE_3_3, TABLE_A3, MultibodyConfig, MultibodyVehicle)
+from steertune_ros.nodes.sim_vehicle import load_plant_config  # noqa: E402
 
 NOISE = 0.002
 ID_SEED, SWEEP_SEED = 0, 1
@@ -65,8 +71,8 @@ THESIS_TABLE_3_5 = {
 }
 """Thesis Table 3.5: the mismatch pattern of each vehicle and its (NRMSE, HFR)."""
 
-CHAPTER_4 = dict(delay=0.17, solenoid_start=0.54, solenoid_stop=0.50)
-"""V0 with the real vehicle's transport delay and solenoid hysteresis (thesis Chapter 4)."""
+CHAPTER_4 = "vehicles/v0_chapter4.yaml"
+"""V0 with the real vehicle's transport delay and start/stop hysteresis (thesis Chapter 4)."""
 
 PIPELINES = {
     "thesis": dict(rule="thesis", fit_delay=False, search=None),
@@ -79,11 +85,14 @@ def scale_of(sign: str) -> float:
     return 1.2 if sign == "+" else 0.8
 
 
-def vehicle(vid: str, seed: int, **extra) -> MultibodyVehicle:
-    return MultibodyVehicle(MultibodyConfig(vehicle=vid, noise_sigma=NOISE, seed=seed, **extra))
+def vehicle(vid, seed: int, **extra) -> MultibodyVehicle:
+    """Vehicle `vid` of Table A.3 (or a `MultibodyConfig`) with the noise seed `seed`."""
+    base = vid if isinstance(vid, MultibodyConfig) else MultibodyConfig(vehicle=vid,
+                                                                        noise_sigma=NOISE)
+    return MultibodyVehicle(dataclasses.replace(base, seed=seed, **extra))
 
 
-def identify(vid: str, pipeline: str, **extra):
+def identify(vid, pipeline: str, **extra):
     """The pipeline's `TuningReport` on the vehicle, or the reason it refused."""
     try:
         return identify_offline(vehicle(vid, ID_SEED, **extra), seed=ID_SEED,
@@ -92,7 +101,7 @@ def identify(vid: str, pipeline: str, **extra):
         return str(exc)
 
 
-def sweep(vid: str, report, r, **extra) -> dict:
+def sweep(vid, report, r, **extra) -> dict:
     """NRMSE, HFR and saturation of the report's controller on the vehicle over the sweep."""
     params, comp = controller_from_parameters(report.controller_parameters())
     res = simulate_closed_loop(vehicle(vid, SWEEP_SEED, **extra), ErrorAdrc(params), r,
@@ -171,17 +180,19 @@ def table_3_5(vids, results, mismatched) -> None:
 
 
 def chapter_4(r) -> None:
+    config = load_plant_config(str(config_file(CHAPTER_4)))
     hr("=")
-    print("V0 with Chapter 4's transport delay (0.17 s) and solenoid hysteresis (start 0.54, "
-          "stop 0.50 of V_max)")
+    print(f"config/{CHAPTER_4}: V0 with Chapter 4's transport delay ({config.delay:g} s) and "
+          f"start/stop hysteresis (solenoid start {config.solenoid_start:g}, stop "
+          f"{config.solenoid_stop:g} of V_max)")
     hr("=")
     for name in PIPELINES:
-        rep = identify("V0", name, **CHAPTER_4)
+        rep = identify(config, name)
         if isinstance(rep, str):
             print(f"{name:8s} refused: {rep}")
             continue
         c = rep.controller_parameters()
-        m = sweep("V0", rep, r, **CHAPTER_4)
+        m = sweep(config, rep, r)
         ok = m["hfr"] <= HFR_MAX and m["saturation_fraction"] < 0.02
         print(f"{name:8s} d^ {c['deadband_pos']:.4f}/{c['deadband_neg']:.4f} stop "
               f"{c['deadband_stop_pos']:.4f}/{c['deadband_stop_neg']:.4f} K^ {rep.plant.K:.4f} "

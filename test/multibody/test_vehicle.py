@@ -8,7 +8,13 @@ import dataclasses
 
 import numpy as np
 import pytest
+import yaml
 from numpy.random import PCG64, Generator
+
+from steertune_ros.config_paths import config_file
+from steertune_ros.core.controller_config import controller_from_parameters
+from steertune_ros.core.reference import SineSweep, sine_sweep
+from steertune_ros.core.tuning_search import SearchConfig
 
 from steertune_ros.core.adrc import AdrcParams, ErrorAdrc
 from steertune_ros.core.pipeline import identify_offline
@@ -159,6 +165,27 @@ def test_v0_reproduces_table_3_3_within_ten_percent():
                                                                                          rel=0.1)
         assert report.plant.K == pytest.approx(K, rel=0.1)
         assert report.plant.tau == pytest.approx(tau, rel=0.1)
+
+
+@pytest.mark.slow
+def test_on_the_chapter_4_vehicle_the_thesis_rule_fails_and_ours_tracks():
+    """V0 with the real vehicle's delay and start/stop hysteresis: the thesis pipeline's loop
+    chatters and saturates (thesis Chapter 4); ours meets HFR <= 0.01 with better tracking."""
+    data = yaml.safe_load(config_file("vehicles/v0_chapter4.yaml").read_text())
+    config = MultibodyConfig.from_dict(data["plant"])
+    _, r = sine_sweep(config.Ts, duration=200.0)
+    metrics = {}
+    for name, how in (("thesis", dict(rule="thesis", fit_delay=False)),
+                      ("ours", dict(search=SearchConfig()))):
+        report = identify_offline(MultibodyVehicle(config), seed=0, **how)
+        adrc, comp = controller_from_parameters(report.controller_parameters())
+        vehicle = MultibodyVehicle(dataclasses.replace(config, seed=1))
+        metrics[name] = simulate_closed_loop(vehicle, ErrorAdrc(adrc), r,
+                                             compensator=comp).metrics(SineSweep().f_ref_max)
+    thesis, ours = metrics["thesis"], metrics["ours"]
+    assert thesis["hfr"] > 0.1 and thesis["saturation_fraction"] > 0.1, thesis
+    assert ours["hfr"] <= 0.01 and ours["saturation_fraction"] < 0.02, ours
+    assert ours["nrmse"] < 0.5 * thesis["nrmse"]
 
 
 def test_the_vehicle_parameters_are_the_modules_defaults():
