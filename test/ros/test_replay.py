@@ -42,12 +42,13 @@ GOLDEN = {p.name: p for p in BAGS}
 
 def test_the_golden_bags_are_there_and_small():
     names = set(GOLDEN)
-    assert {"golden_fast", "golden_slow", "golden_asymmetric", "golden_delay"} <= names
+    assert {"golden_fast", "golden_slow", "golden_asymmetric", "golden_delay",
+            "golden_multibody"} <= names
     size = sum(f.stat().st_size for p in BAGS for f in (p.rglob("*") if p.is_dir() else [p])
                if f.is_file())
-    # four bags of a probe and a slow ramp per direction and four steps per direction (the
-    # first twice as long; the fast vehicle's delay error takes eight): about 12 MB
-    assert size < 13e6, f"golden bags take {size / 1e6:.1f} MB"
+    # five bags of a probe and a slow ramp per direction and four steps per direction (the
+    # first twice as long; the fast vehicle's delay error takes eight): about 15 MB
+    assert size < 17e6, f"golden bags take {size / 1e6:.1f} MB"
 
 
 @pytest.mark.slow
@@ -91,6 +92,13 @@ def test_golden_bags_cover_both_orders_an_asymmetric_deadband_and_a_delay():
     assert d["d_pos"] - d["d_neg"] > 0.05
     assert summaries["golden_delay"]["plant"]["theta"] > 0.1
     assert summaries["golden_delay"]["controller"]["input_delay"] > 0
+
+
+def test_the_multibody_golden_bag_is_the_hydraulic_vehicle_v0():
+    summary = load_recording(GOLDEN["golden_multibody"]).summary
+    # the open-centre valve's flow is not linear past its recirculation zone: the tuner says so
+    assert any("flow not linear past the deadband" in w for w in summary["warnings"])
+    assert summary["deadband"]["d_pos"] == pytest.approx(0.387, rel=0.1)
 
 
 @pytest.fixture
