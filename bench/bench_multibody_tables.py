@@ -121,27 +121,28 @@ def table_3_3(vids, reports) -> None:
     hr("=")
     print("Table 3.3: identification and tuning at standstill (thesis beside ours)")
     hr("=")
-    print(f"{'ID':3s} {'pipeline':8s} {'d^':>7s} {'K^':>7s} {'tau^':>7s} {'theta^':>7s} "
+    print(f"{'ID':3s} {'':9s} {'d^':>7s} {'K^':>7s} {'tau^':>7s} {'theta^':>7s} "
           f"{'N':>2s} {'b0':>7s} {'w_CL':>6s} {'k':>4s} {'n':>3s}  errors vs thesis (d, K, tau)")
     for vid in vids:
         d, K, tau, N, b0, w = TABLE_3_3[vid]
-        print(f"{vid:3s} {'thesis':8s} {d:7.4f} {K:7.4f} {tau:7.4f} {'':>7s} {N:2d} "
+        print(f"{vid:3s} {'Table 3.3':9s} {d:7.4f} {K:7.4f} {tau:7.4f} {'':>7s} {N:2d} "
               f"{b0:7.4f} {w:6.3f} {5:4d}")
         for name in PIPELINES:
             rep = reports[vid][name]
             if isinstance(rep, str):
-                print(f"{'':3s} {name:8s} refused: {rep}")
+                print(f"{'':3s} {name:9s} refused: {rep}")
                 continue
             c = rep.controller_parameters()
             dd = (rep.deadband.start.d_pos + rep.deadband.start.d_neg) / 2.0
             p = rep.plant
             errors = (f"{100 * (dd / d - 1):+5.1f} % {100 * (p.K / K - 1):+5.1f} % "
                       f"{100 * (p.tau / tau - 1):+6.1f} %")
-            print(f"{'':3s} {name:8s} {dd:7.4f} {p.K:7.4f} {p.tau:7.4f} {p.theta:7.4f} "
+            print(f"{'':3s} {name:9s} {dd:7.4f} {p.K:7.4f} {p.tau:7.4f} {p.theta:7.4f} "
                   f"{c['order']:2d} {c['b0']:7.4f} {c['omega_cl']:6.3f} {c['k_eso']:4g} "
                   f"{c['input_delay']:3d}  {errors}")
-    print("d^: mean of the two sides' start half-widths [V_max]; theta^: the fitted transport "
-          "delay [s] (the thesis fits none); n: ESO input delay [samples]")
+    print("Table 3.3: the thesis's values; thesis: the thesis pipeline on this model; ours: our "
+          "default pipeline. d^: mean of the two sides' start half-widths [V_max]; theta^: the "
+          "fitted transport delay [s] (the thesis fits none); n: ESO input delay [samples]")
 
 
 def table_3_4(vids, results) -> None:

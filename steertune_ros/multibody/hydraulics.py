@@ -511,21 +511,13 @@ def _compiled_advance():
     return numba.njit(cache=True, nogil=True)(_advance)
 
 
-class Flows(NamedTuple):
-    """Mean flows of the last `HydraulicCircuit.step` [m^3/s], each positive as named."""
-
-    pump: float
-    relief: float
-    centre: float
-    p_to_a: float
-    b_to_tank: float
-    p_to_b: float
-    a_to_tank: float
-    leak_left: float
-    leak_right: float
+Flows = NamedTuple("Flows", [(name, float) for name in FLOW_NAMES])
+Flows.__doc__ = """Mean flows of the last `HydraulicCircuit.step` [m^3/s], each positive as named
+(`FLOW_NAMES`)."""
 
 
-class Volumes(NamedTuple):
+class Volumes(NamedTuple("_VolumeFields",
+                         [(name, float) for name in FLOW_NAMES + _EXTRA_NAMES])):
     """Volumes since `HydraulicCircuit.reset` [m^3], as the integrator accumulated them.
 
     The flow names of `Flows` hold their integrals. ``compression_*`` is the oil stored by
@@ -541,23 +533,7 @@ class Volumes(NamedTuple):
     holds to rounding (`node_residuals`).
     """
 
-    pump: float
-    relief: float
-    centre: float
-    p_to_a: float
-    b_to_tank: float
-    p_to_b: float
-    a_to_tank: float
-    leak_left: float
-    leak_right: float
-    compression_p: float
-    compression_a: float
-    compression_b: float
-    displacement_a: float
-    displacement_b: float
-    cavitation_p: float
-    cavitation_a: float
-    cavitation_b: float
+    __slots__ = ()
 
     def node_residuals(self) -> tuple[float, float, float]:
         """In minus out minus stored of nodes P, A, B [m^3] (zero to rounding)."""

@@ -229,7 +229,12 @@ class SimVehicle(SteertuneNode):
                 self._bus.send(frame)
             if not self._await_valve(counter, sent=out is not None):
                 return
-            angle = self.plant.step(self._current / self._v_max)
+            try:
+                angle = self.plant.step(self._current / self._v_max)
+            except ValueError as exc:     # PlantError, MultibodyError: the model cannot go on
+                self.get_logger().error(f"simulation stopped at t = {self._t:g} s: the vehicle "
+                                        f"model failed: {one_line(exc)}")
+                return
             self._k += 1
             self._t = round(self._t + self._Ts, 9)
 
