@@ -21,8 +21,8 @@ thesis sweep (NRMSE (3.11), HFR (3.12)); Table 3.5 the same controllers on the v
 mass and friction changed by 20 % in the thesis's +-M +-F pattern, with the difference to
 nominal. Then V0 with what Chapter 4 found on the real vehicle (``config/vehicles/
 v0_chapter4.yaml``: a 0.17 s transport delay and a start/stop hysteresis), where the thesis
-rule fails. Last, the wall time of one 200 s closed-loop sweep and the shares of
-MuJoCo and of the hydraulics in it. Sensor noise 0.002 rad throughout (thesis Section 3.6.2),
+rule fails. Last, the wall time of those 200 s closed-loop sweeps and the shares of MuJoCo
+and of the hydraulics in one. Sensor noise 0.002 rad throughout (thesis Section 3.6.2),
 noise seed 0 for the identification and 1 for the sweeps.
 """
 
@@ -101,11 +101,17 @@ def identify(vid, pipeline: str, **extra):
         return str(exc)
 
 
+SWEEP_WALLS: list = []
+"""Wall time of each closed-loop sweep run [s] (the speed section)."""
+
+
 def sweep(vid, report, r, **extra) -> dict:
     """NRMSE, HFR and saturation of the report's controller on the vehicle over the sweep."""
     params, comp = controller_from_parameters(report.controller_parameters())
-    res = simulate_closed_loop(vehicle(vid, SWEEP_SEED, **extra), ErrorAdrc(params), r,
-                               compensator=comp)
+    plant, controller = vehicle(vid, SWEEP_SEED, **extra), ErrorAdrc(params)
+    t0 = time.perf_counter()
+    res = simulate_closed_loop(plant, controller, r, compensator=comp)
+    SWEEP_WALLS.append(time.perf_counter() - t0)
     return res.metrics(SineSweep().f_ref_max)
 
 
@@ -205,16 +211,14 @@ def chapter_4(r) -> None:
 
 def speed(r) -> None:
     hr("=")
-    print(f"Speed: one {DURATION:g} s closed-loop sweep of V0 (open loop at the sweep's "
-          "commands, so only the vehicle is timed)")
+    print(f"Speed: the {len(SWEEP_WALLS)} closed-loop {DURATION:g} s sweeps above, and where "
+          "the time goes")
     hr("=")
-    u = 0.6 * np.sin(2 * np.pi * 0.2 * np.arange(r.size) * 0.01)
-    walls = []
-    for _ in range(3):
-        v = vehicle("V0", SWEEP_SEED)
-        t0 = time.perf_counter()
-        v.simulate(u)
-        walls.append(time.perf_counter() - t0)
+    steps = r.size * MultibodyConfig().substeps
+    walls = np.array(SWEEP_WALLS)
+    print(f"{r.size} samples, {steps} physics steps of 1 ms per sweep: wall median "
+          f"{np.median(walls):.2f} s ({walls.min():.2f}-{walls.max():.2f} s), "
+          f"{np.median(walls) / steps * 1e6:.1f} us per physics step")
     v = vehicle("V0", SWEEP_SEED)
     spent = {"mechanics": 0.0, "hydraulics": 0.0}
 
@@ -228,17 +232,14 @@ def speed(r) -> None:
 
     v.mechanics.step = timed("mechanics", v.mechanics.step)
     v.hydraulics.step = timed("hydraulics", v.hydraulics.step)
+    u = 0.6 * np.sin(2 * np.pi * 0.2 * np.arange(r.size) * 0.01)
     t0 = time.perf_counter()
     v.simulate(u)
     total = time.perf_counter() - t0
-    steps = r.size * v.config.substeps
-    print(f"{r.size} samples, {steps} physics steps of {v.config.dt * 1e3:g} ms: wall "
-          f"{np.median(walls):.2f} s (median of 3; {min(walls):.2f}-{max(walls):.2f} s), "
-          f"{np.median(walls) / steps * 1e6:.1f} us per physics step")
-    print(f"shares (an instrumented run, {total:.2f} s): MuJoCo and friction "
-          f"{100 * spent['mechanics'] / total:.0f} %, hydraulics "
-          f"{100 * spent['hydraulics'] / total:.0f} %, the rest (delay line, solenoid, "
-          f"reading the cylinders) {100 * (1 - sum(spent.values()) / total):.0f} %")
+    print(f"shares (V0 open loop under a 0.6 V_max sine at 0.2 Hz, each step timed: "
+          f"{total:.2f} s): MuJoCo and friction {100 * spent['mechanics'] / total:.0f} %, "
+          f"hydraulics {100 * spent['hydraulics'] / total:.0f} %, the rest (delay line, "
+          f"solenoid, reading the cylinders) {100 * (1 - sum(spent.values()) / total):.0f} %")
 
 
 def main(argv=None) -> int:
