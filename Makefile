@@ -37,8 +37,9 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 
 # Benchmarks and thesis reproductions, written to docs/benchmarks.md with their command, date,
-# revision, machine and load (about two hours in all: the identification robustness bench alone
-# runs 1000 identifications). BENCHMARKS="adrc_step autotune" runs some and keeps the others.
+# revision, machine and load (about two and a half hours in all: the identification robustness
+# bench alone runs 1000 identifications). BENCHMARKS="adrc_step autotune" runs some and keeps
+# the others.
 BENCHMARKS ?=
 bench: $(STAMP)
 	$(RUN) $(BIN)/python tools/run_benchmarks $(BENCHMARKS)
