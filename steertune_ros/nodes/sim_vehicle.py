@@ -100,6 +100,9 @@ def load_plant_config(path: str, overrides: dict | None = None):
             return PlantConfig.from_dict(plant)
         from ..multibody.vehicle import MultibodyConfig   # loads MuJoCo: only where used
         return MultibodyConfig.from_dict(plant)
+    except ImportError as exc:
+        raise ValueError(f"vehicle config {path}: model: multibody needs the mujoco package "
+                         f"(pip install mujoco): {exc}") from None
     except ValueError as exc:
         raise ValueError(f"vehicle config {path}: {exc}") from None
 

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import sys
+
+import pytest
+
 from steertune_ros.config_paths import config_file
 from steertune_ros.core.plant import SteeringPlant
 from steertune_ros.multibody.vehicle import MultibodyVehicle
-from steertune_ros.nodes.sim_vehicle import SimVehicle
+from steertune_ros.nodes.sim_vehicle import SimVehicle, load_plant_config
 
 
 def test_a_vehicle_config_builds_its_model(ros, can_channel):
@@ -40,3 +44,10 @@ def test_a_failing_model_stops_the_simulation_with_one_error_naming_it(ros, can_
     assert "the vehicle model failed: MuJoCo reset the simulation" in err, err
     assert "CAN bus failed" not in err and "Traceback" not in err
     assert sim.time == 1.0, "time must not advance past a failed step"
+
+
+def test_a_multibody_config_without_mujoco_is_one_line(monkeypatch):
+    monkeypatch.setitem(sys.modules, "steertune_ros.multibody.vehicle", None)
+    with pytest.raises(ValueError, match="needs the mujoco package") as refused:
+        load_plant_config(str(config_file("vehicles/v0.yaml")))
+    assert "\n" not in str(refused.value)
