@@ -137,7 +137,7 @@ class MultibodyConfig:
 
     def validate(self) -> None:
         """Check every field; raise `MultibodyError` naming the offending one."""
-        if self.vehicle not in TABLE_A3:
+        if not isinstance(self.vehicle, str) or self.vehicle not in TABLE_A3:
             raise MultibodyError(f"vehicle must be one of {', '.join(TABLE_A3)} (thesis Table "
                                  f"A.3), got {self.vehicle!r}")
         for name in ("mass", "friction", "Ts", "dt", "v_max"):
@@ -236,8 +236,12 @@ class MultibodyVehicle:
         if not isinstance(config, MultibodyConfig):
             raise MultibodyError(f"config must be a MultibodyConfig, got "
                                  f"{type(config).__name__}")
+        mechanics = mechanics or config.mechanics()
+        if mechanics.timestep != config.dt:
+            raise MultibodyError(f"the mechanics' timestep {mechanics.timestep} must be the "
+                                 f"config's physics step dt = {config.dt}")
         self.config = config
-        self.mechanics = Mechanics(mechanics or config.mechanics())
+        self.mechanics = Mechanics(mechanics)
         self.hydraulics = HydraulicCircuit(hydraulics or config.hydraulics(), dt=config.dt)
         self._substeps = config.substeps
         self._delay_steps = int(round(config.delay / config.dt))
@@ -260,6 +264,7 @@ class MultibodyVehicle:
         self.mechanics.reset(angle0)
         self.hydraulics.reset()
         self._energised = False
+        self._spool_command = 0.0
         self._line = deque([0.0] * self._delay_steps, maxlen=self._delay_steps) \
             if self._delay_steps else None
         self._rng = Generator(PCG64(int(seed)))
@@ -302,8 +307,6 @@ class MultibodyVehicle:
             forces = hyd.step(self._spool_command, mech.cylinder_lengths() - neutral,
                               mech.cylinder_velocities())
             mech.step(forces)
-
-    _spool_command = 0.0
 
     def measure(self) -> float:
         """Return a noisy measurement of the current angle (consumes one noise draw)."""

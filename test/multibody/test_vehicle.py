@@ -60,6 +60,7 @@ def test_the_mismatch_scalings_multiply_the_row():
 
 @pytest.mark.parametrize("data, says", [
     ({"vehicle": "V9"}, "vehicle must be one of"),
+    ({"vehicle": ["V0"]}, "vehicle must be one of"),
     ({"vehicle": "V0", "K": 0.1}, "unknown multibody vehicle keys ['K']"),
     ({"vehicle": "V0", "mass": 0.0}, "mass must be > 0"),
     ({"vehicle": "V0", "delay": -0.1}, "delay must be >= 0"),
@@ -134,6 +135,11 @@ def test_the_noise_is_the_seeded_stream_of_the_synthetic_plants():
     draws = Generator(PCG64(5)).standard_normal(4)
     got = [vehicle.measure() for _ in range(4)]
     np.testing.assert_allclose(got, 0.01 * draws, rtol=0, atol=1e-15)
+
+
+def test_mechanics_on_another_physics_step_than_the_config_are_refused():
+    with pytest.raises(MultibodyError, match="timestep"):
+        MultibodyVehicle(MultibodyConfig(), mechanics=MechanicsParameters(timestep=0.0005))
 
 
 def test_an_angle_outside_the_stops_or_a_bad_command_is_refused():
