@@ -103,7 +103,9 @@ def test_golden_bag_report_has_every_section_and_figure(bag):
         assert parsed.images[name] == pngs[name] and pngs[name].startswith(PNG)
         assert len(pngs[name]) > 10_000
     text = " ".join(parsed.text)
-    config = bag.name.replace("golden_", "sim_").replace("sim_delay", "sim_vehicle")
+    # the vehicle config each bag was recorded with (tools/make_golden_bags)
+    config = {"golden_delay": "sim_vehicle", "golden_multibody": "v0"}.get(
+        bag.name, bag.name.replace("golden_", "sim_"))
     assert data.vehicle == f"simulated ({config}.yaml, seed 7)" and data.vehicle in text
     bridge = data.diagnostics[BRIDGE_STATUS_NAME]
     assert data.latency.total == int(bridge["latency_samples"]) > 1000
