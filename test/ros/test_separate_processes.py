@@ -3,8 +3,9 @@ simulated vehicle (`sim_vehicle`) and autotune (bridge, recorder, and its node p
 three processes in one network namespace, joined only by python-can-remote on loopback and DDS.
 
 The simulated vehicle owns the time and runs in lockstep with the stack across the processes,
-so the run is the in-process run of the same vehicle and seed: the golden fast bag (recorded by
-autotune with the built-in simulator, `tools/make_golden_bags`) must come out identical.
+so the run is the in-process run of the same vehicle and seed: the golden bags of the fast
+synthetic plant and of the multibody vehicle V0 (recorded by autotune with the simulator in its
+process, `tools/make_golden_bags`) must come out identical.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import yaml
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[2]
-GOLDEN = ROOT / "test" / "data" / "golden_fast"
+DATA = ROOT / "test" / "data"
 HANG_GUARD = 1500.0   # wall seconds: only against a hang; autotune's phases bound themselves
 
 
@@ -35,7 +36,10 @@ def _stop(proc: subprocess.Popen) -> int:
     return proc.wait(timeout=60)
 
 
-def test_autotune_with_the_vehicle_and_bus_in_processes_of_their_own_tunes_as_in_one(tmp_path):
+@pytest.mark.parametrize("vehicle, golden", [("sim_fast.yaml", "golden_fast"),
+                                             ("vehicles/v0.yaml", "golden_multibody")])
+def test_autotune_with_the_vehicle_and_bus_in_processes_of_their_own_tunes_as_in_one(
+        tmp_path, vehicle, golden):
     bus_log = tmp_path / "sim_bus.log"
     with open(bus_log, "w") as log:
         bus = subprocess.Popen(_python("steertune_ros.canbus.sim_bus", "--port", "0"),
@@ -50,7 +54,7 @@ def test_autotune_with_the_vehicle_and_bus_in_processes_of_their_own_tunes_as_in
             sim = subprocess.Popen(_python(
                 "steertune_ros.nodes.sim_vehicle", "--ros-args", "-p", "interface:=remote",
                 "-p", f"channel:={channel}", "-p",
-                f"vehicle_config:={ROOT / 'config' / 'sim_fast.yaml'}", "-p", "seed:=7",
+                f"vehicle_config:={ROOT / 'config' / vehicle}", "-p", "seed:=7",
                 "-p", "clock_every:=10", "-p", "autostart:=false"),
                 stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
         run = subprocess.run(_python(
@@ -60,10 +64,10 @@ def test_autotune_with_the_vehicle_and_bus_in_processes_of_their_own_tunes_as_in
             capture_output=True, text=True, cwd=ROOT, timeout=HANG_GUARD)
         assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
         summary = yaml.safe_load((tmp_path / "run" / "autotune_summary.yaml").read_text())
-        golden = yaml.safe_load((GOLDEN / "autotune_summary.yaml").read_text())
-        for doc in (summary, golden):
+        recorded = yaml.safe_load((DATA / golden / "autotune_summary.yaml").read_text())
+        for doc in (summary, recorded):
             doc.pop("params_file")
-        assert summary == golden
+        assert summary == recorded
         assert _stop(sim) == 0
         sim_output = sim_log.read_text()
         assert "Traceback" not in sim_output and "ERROR" not in sim_output, sim_output[-2000:]
