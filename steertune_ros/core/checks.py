@@ -1,4 +1,5 @@
-"""Argument checks shared by the core modules: a number is a real number, finite, in range.
+"""Argument checks shared by the core modules: a number is a real number, finite, in range; a
+config mapping names only fields of its dataclass.
 
 Each module raises its own error type (``PlantError``, ``TuningError``, ...), so the caller
 passes it; the message is one line naming the argument and the value given.
@@ -6,10 +7,11 @@ passes it; the message is one line naming the argument and the value given.
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Collection, Mapping, Optional
 
-__all__ = ["real_number"]
+__all__ = ["real_number", "fields_from_mapping"]
 
 
 def real_number(name: str, value: Any, error: Callable[[str], Exception], *,
@@ -44,3 +46,22 @@ def real_number(name: str, value: Any, error: Callable[[str], Exception], *,
     if hi is not None and v > hi:
         raise error(f"{name} must be <= {hi:g}, got {value!r}")
     return v
+
+
+def fields_from_mapping(cls, data: Any, error: Callable[[str], Exception], what: str, *,
+                        as_is: Collection[str] = (), optional: Collection[str] = ()) -> dict:
+    """The keyword arguments of dataclass `cls` in `data` (e.g. parsed YAML), each a
+    `real_number` unless named in `as_is` (passed on for the dataclass to check) or in
+    `optional` and None; raise `error` for a non-mapping or a key `cls` has no field for.
+
+    `what` names the config in the messages (``"plant config"``: "unknown plant config keys
+    [...]; valid keys are [...]").
+    """
+    if not isinstance(data, Mapping):
+        raise error(f"{what} must be a mapping, got {type(data).__name__}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise error(f"unknown {what} keys {unknown}; valid keys are {sorted(names)}")
+    return {key: value if key in as_is or (key in optional and value is None)
+            else real_number(key, value, error) for key, value in data.items()}

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.random import PCG64, Generator
 from scipy.linalg import expm
 
-from .checks import real_number
+from .checks import fields_from_mapping, real_number
 from .kernels import valve, zoh_step
 
 __all__ = [
@@ -160,21 +160,8 @@ class PlantConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "PlantConfig":
         """Build a config from a mapping (e.g. parsed YAML); unknown keys are rejected."""
-        if not isinstance(data, Mapping):
-            raise PlantError(f"plant config must be a mapping, got {type(data).__name__}")
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise PlantError(f"unknown plant config keys {unknown}; valid keys are {sorted(names)}")
-        kwargs = {}
-        for key, value in data.items():
-            if key == "seed":
-                kwargs[key] = value
-            elif key in ("d_stop_pos", "d_stop_neg", "K_neg") and value is None:
-                kwargs[key] = None
-            else:
-                kwargs[key] = _finite(key, value)
-        return cls(**kwargs)
+        return cls(**fields_from_mapping(cls, data, PlantError, "plant config", as_is=("seed",),
+                                         optional=("d_stop_pos", "d_stop_neg", "K_neg")))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the fields as a plain dict (round-trips through `from_dict`)."""

@@ -30,7 +30,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 from numpy.random import PCG64, Generator
 
-from ..core.checks import real_number
+from ..core.checks import fields_from_mapping, real_number
 from .hydraulics import HydraulicCircuit, HydraulicParameters
 from .mechanics import Mechanics, MechanicsParameters
 
@@ -192,21 +192,8 @@ class MultibodyConfig:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "MultibodyConfig":
         """Build a config from a mapping (e.g. parsed YAML); unknown keys are refused."""
-        if not isinstance(data, Mapping):
-            raise MultibodyError(f"multibody vehicle config must be a mapping, got "
-                                 f"{type(data).__name__}")
-        names = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - names)
-        if unknown:
-            raise MultibodyError(f"unknown multibody vehicle keys {unknown}; valid keys are "
-                                 f"{sorted(names)}")
-        kwargs = {}
-        for key, value in data.items():
-            if key in ("vehicle", "seed") or (key == "solenoid_stop" and value is None):
-                kwargs[key] = value
-            else:
-                kwargs[key] = _finite(key, value)
-        return cls(**kwargs)
+        return cls(**fields_from_mapping(cls, data, MultibodyError, "multibody vehicle",
+                                         as_is=("vehicle", "seed"), optional=("solenoid_stop",)))
 
     def to_dict(self) -> dict[str, Any]:
         """Return the fields as a plain dict (round-trips through `from_dict`)."""

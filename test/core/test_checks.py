@@ -1,14 +1,17 @@
 """`checks.real_number`: what every core module accepts as a number, and the one-line refusal
-in the caller's own error type."""
+in the caller's own error type; `checks.fields_from_mapping`: a config mapping of a
+dataclass."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import pytest
 
-from steertune_ros.core.checks import real_number
+from steertune_ros.core.checks import fields_from_mapping, real_number
 
 
 class Refused(ValueError):
@@ -55,3 +58,31 @@ def test_the_error_may_be_a_factory():
     with pytest.raises(Refused, match=r"^\[code\] ts must be > 0"):
         real_number("ts", -1.0, factory, lo=0.0, lo_open=True)
     assert made == ["ts must be > 0, got -1.0"]
+
+
+@dataclass
+class _Config:
+    gain: float = 1.0
+    stop: Optional[float] = None
+    name: str = "a"
+
+
+def test_a_config_mapping_gives_numbers_names_as_they_are_and_optional_nones():
+    got = fields_from_mapping(_Config, {"gain": np.int64(2), "stop": None, "name": [1]},
+                              Refused, "toy config", as_is=("name",), optional=("stop",))
+    assert got == {"gain": 2.0, "stop": None, "name": [1]} and type(got["gain"]) is float
+    assert fields_from_mapping(_Config, {"stop": 0.5}, Refused, "toy config",
+                               optional=("stop",)) == {"stop": 0.5}
+
+
+@pytest.mark.parametrize("data, says", [
+    ([1], "toy config must be a mapping, got list"),
+    ({"gain": 1, "colour": 2}, "unknown toy config keys ['colour']; valid keys are "
+                               "['gain', 'name', 'stop']"),
+    ({"gain": None}, "gain must be a real number, got None"),
+    ({"stop": "x"}, "stop must be a real number, got 'x'"),
+])
+def test_a_bad_config_mapping_is_refused_in_one_line(data, says):
+    with pytest.raises(Refused) as refused:
+        fields_from_mapping(_Config, data, Refused, "toy config", optional=("stop",))
+    assert str(refused.value) == says
