@@ -77,6 +77,7 @@ __all__ = [
     "Volumes",
     "FLOW_NAMES",
     "edge_flow",
+    "cylinder_forces",
 ]
 
 COMPILED = importlib.util.find_spec("numba") is not None
@@ -391,6 +392,14 @@ def edge_flow(dp, g, r_lam, r_turb, p_tr, sq_tr):
     return q if dp >= 0.0 else -q
 
 
+def cylinder_forces(p_a, p_b, a_cap, a_rod, forces) -> None:
+    """Write the cylinders' extension-positive forces of the line pressures into `forces`:
+    :math:`F_L = p_B A_{cap} - p_A A_{rod}`, :math:`F_R = p_A A_{cap} - p_B A_{rod}` (the left
+    cap and right rod on line B, the right cap and left rod on line A)."""
+    forces[0] = p_b * a_cap - p_a * a_rod
+    forces[1] = p_a * a_cap - p_b * a_rod
+
+
 def _advance(state, par, n_sub, u, x_l, x_r, v_l, v_r, forces):
     """Advance the circuit by one call (`n_sub` sub-steps); 0, or an error code."""
     if not (math.isfinite(u) and math.isfinite(x_l) and math.isfinite(x_r)
@@ -496,8 +505,7 @@ def _advance(state, par, n_sub, u, x_l, x_r, v_l, v_r, forces):
     state[_PB] = p_b
     for i in range(_N_VOL):
         state[_CUM + i] += state[_LAST + i]
-    forces[0] = p_b * a_cap - p_a * a_rod
-    forces[1] = p_a * a_cap - p_b * a_rod
+    cylinder_forces(p_a, p_b, a_cap, a_rod, forces)
     return 0
 
 
@@ -508,6 +516,7 @@ def _compiled_advance():
     from numba.extending import register_jitable
 
     register_jitable(edge_flow)
+    register_jitable(cylinder_forces)
     return numba.njit(cache=True, nogil=True)(_advance)
 
 
@@ -701,9 +710,8 @@ class HydraulicCircuit:
         self._state[_PP] = self._params.neutral_pressure
         self._state[_PA] = self._params.precharge_pressure
         self._state[_PB] = self._params.precharge_pressure
-        p_a = p_b = self._params.precharge_pressure
-        self._forces[0] = p_b * self._params.cap_area - p_a * self._params.rod_area
-        self._forces[1] = p_a * self._params.cap_area - p_b * self._params.rod_area
+        p0 = self._params.precharge_pressure
+        cylinder_forces(p0, p0, self._params.cap_area, self._params.rod_area, self._forces)
 
     def step(self, command: float, extensions: Any, velocities: Any) -> np.ndarray:
         """Advance by `dt` under the held valve command; the cylinders' forces at its end.
