@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT))
 from steertune_ros.config_paths import config_file  # noqa: E402
 from steertune_ros.core.adrc import ErrorAdrc  # noqa: E402
 from steertune_ros.core.controller_config import controller_from_parameters  # noqa: E402
-from steertune_ros.core.metrics import HFR_MAX  # noqa: E402
+from steertune_ros.core.metrics import HFR_MAX, validation_misses  # noqa: E402
 from steertune_ros.core.pipeline import PipelineError, identify_offline  # noqa: E402
 from steertune_ros.core.reference import SineSweep, sine_sweep  # noqa: E402
 from steertune_ros.core.simulate import simulate_closed_loop  # noqa: E402
@@ -200,7 +200,7 @@ def chapter_4(r) -> None:
             continue
         c = rep.controller_parameters()
         m = sweep(config, rep, r)
-        ok = m["hfr"] <= HFR_MAX and m["saturation_fraction"] < 0.02
+        ok = not validation_misses({"hfr": m["hfr"], "saturation": m["saturation_fraction"]})
         print(f"{name:8s} d^ {c['deadband_pos']:.4f}/{c['deadband_neg']:.4f} stop "
               f"{c['deadband_stop_pos']:.4f}/{c['deadband_stop_neg']:.4f} K^ {rep.plant.K:.4f} "
               f"tau^ {rep.plant.tau:.4f} theta^ {rep.plant.theta:.4f} N {c['order']} b0 "
