@@ -53,7 +53,7 @@ from .nodes.node_process import NodeProcess, NodeProcessError, endpoints_matched
 from .nodes.ramp_experiment import RampExperimentNode
 from .nodes.recorder import Recorder, default_bag_name
 from .nodes.sim_vehicle import SimVehicle, load_plant_config
-from .nodes.spin import ExecutorThreads, destroy_nodes
+from .nodes.spin import ExecutorThreads, StopSignals, destroy_nodes
 from .nodes.step_experiment import StepExperimentNode
 from .nodes.tuner import Tuner
 from .nodes.vehicle import window_of
@@ -549,19 +549,12 @@ class Autotune:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(remove_ros_args(["autotune", *argv])[1:])
-    previous = None
-    if threading.current_thread() is threading.main_thread():
-        def on_term(signum, frame):
-            raise KeyboardInterrupt
-        previous = signal.signal(signal.SIGTERM, on_term)
     try:
-        result = Autotune(args, argv).run()
+        with StopSignals((signal.SIGTERM,)):     # SIGTERM interrupts a run as Ctrl-C does
+            result = Autotune(args, argv).run()
     except ConfigError as exc:                   # refused before anything was built
         print(f"autotune: {exc}", file=sys.stderr)
         return USAGE
-    finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
     if not args.quiet and result.bag:
         print(f"bag: {result.bag}")
         if result.params_file:

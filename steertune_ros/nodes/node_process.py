@@ -35,7 +35,7 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from ..cli import one_line
-from .spin import ExecutorThreads, destroy_nodes
+from .spin import ExecutorThreads, StopSignals, destroy_nodes
 
 __all__ = ["NodeProcess", "NodeProcessError", "endpoints_matched"]
 
@@ -68,15 +68,18 @@ def endpoints_matched(nodes, expect: dict) -> bool:
 
 
 def _serve(conn, init_args, groups, expect, timeout) -> None:
-    """Body of the node process (see the module docstring)."""
+    """The node process (see the module docstring): Ctrl-C is the parent's to handle, SIGTERM
+    interrupts."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with StopSignals((signal.SIGTERM,)):
+        _serve_nodes(conn, init_args, groups, expect, timeout)
+
+
+def _serve_nodes(conn, init_args, groups, expect, timeout) -> None:
+    """Build, spin and tear down the node groups, reporting to the parent over `conn`."""
     context = Context()
     nodes, executors = [], None
     building = ""                         # the node being built, for an error message
-
-    def on_term(signum, frame):
-        raise KeyboardInterrupt
-    signal.signal(signal.SIGTERM, on_term)
     try:
         rclpy.init(args=init_args, context=context,
                    signal_handler_options=SignalHandlerOptions.NO)

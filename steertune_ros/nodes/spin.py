@@ -14,7 +14,8 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..cli import NO_RESULT, OK, USAGE, one_line
 
-__all__ = ["spin_node", "ExecutorThreads", "destroy_nodes", "STOP_SIGNALS", "STOP_POLL"]
+__all__ = ["spin_node", "ExecutorThreads", "destroy_nodes", "StopSignals", "STOP_SIGNALS",
+           "STOP_POLL"]
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 STOP_POLL = 0.1
@@ -75,26 +76,28 @@ def destroy_nodes(nodes) -> list:
     return errors
 
 
-class _StopSignals:
-    """SIGINT and SIGTERM in a node executable's main thread, as Python handlers.
+class StopSignals:
+    """Stop signals (default SIGINT and SIGTERM) as Python handlers, while in the block, in the
+    main thread (elsewhere the handlers stay as they are).
 
     rclpy's own handlers (C, `rclpy.init`'s default) shut the context down from a thread of
     their own and wake the executor; under load they miss about one stop in twenty, and the
-    executor waits on with the process running. These handlers only record the signal, and
-    the spin loop, which wakes at least every `STOP_POLL`, ends on it. While the node is still
-    being built a signal raises KeyboardInterrupt instead, which ends a constructor blocked on,
-    say, a bus; once the loop has ended, further signals are recorded only, so the teardown
-    runs to its end.
+    executor waits on with the process running. These handlers record the signal in
+    `received`, and while `interrupting` raise KeyboardInterrupt where the main thread is:
+    that ends work blocked on, say, a bus. A node executable's spin loop (`spin_node`), which
+    wakes at least every `STOP_POLL`, turns `interrupting` off and ends on `received`, so that
+    later signals cannot cut its teardown short; autotune and its node process keep it on.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, signals=STOP_SIGNALS) -> None:
         self.received = threading.Event()
         self.interrupting = True
+        self._signals = tuple(signals)
         self._previous = {}
 
-    def __enter__(self) -> "_StopSignals":
+    def __enter__(self) -> "StopSignals":
         if threading.current_thread() is threading.main_thread():
-            for signum in STOP_SIGNALS:
+            for signum in self._signals:
                 self._previous[signum] = signal.signal(signum, self._on_signal)
         return self
 
@@ -130,7 +133,7 @@ def spin_node(factory, args=None) -> int:
     name = getattr(factory, "__name__", "node")
     node = None
     status = OK
-    with _StopSignals() as signals:
+    with StopSignals() as signals:
         try:
             try:
                 rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
