@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.fft
 
 from .checks import real_number
 
@@ -236,9 +237,12 @@ def hfr(u, Ts: float, f_c: float) -> float:
 
 
 def hfr_of_rows(U: np.ndarray, Ts: float, f_c: float) -> np.ndarray:
-    """:func:`hfr` of each row of `U` (shape (M, n), checked by the caller), shape (M,)."""
+    """:func:`hfr` of each row of `U` (shape (M, n), checked by the caller), shape (M,).
+
+    The rows' spectra are computed in parallel over the rows, on every core (scipy.fft).
+    """
     n = U.shape[1]
-    P = np.abs(np.fft.rfft(U, axis=1)) ** 2
+    P = np.abs(scipy.fft.rfft(U, axis=1, workers=-1)) ** 2
     w = np.full(P.shape[1], 2.0)
     w[0] = 1.0
     if n % 2 == 0:
