@@ -57,7 +57,7 @@ from .nodes.spin import ExecutorThreads, StopSignals, destroy_nodes
 from .nodes.step_experiment import StepExperimentNode
 from .nodes.tuner import Tuner
 from .nodes.vehicle import window_of
-from .topics import TunerStatus
+from .topics import CLOCK_EVERY, TunerStatus
 
 __all__ = ["AutotuneError", "ConfigError", "AutotuneResult", "Autotune", "build_parser",
            "main"]
@@ -131,7 +131,7 @@ def build_parser() -> ArgumentParser:
                              "reports progress is waited for up to this)")
     parser.add_argument("--params-file", default="",
                         help="ROS parameter YAML for the nodes (default config/steertune.yaml)")
-    parser.add_argument("--clock-every", type=int, default=10,
+    parser.add_argument("--clock-every", type=int, default=CLOCK_EVERY,
                         help="simulation: publish /clock every N samples (node timers then "
                              "tick at N samples of simulated time)")
     parser.add_argument("--quiet", action="store_true", help="no progress output")

@@ -28,6 +28,12 @@ CAN_RX_TOPIC = "/can/rx"                       # bag only: angle-sensor (and unk
 CAN_TX_TOPIC = "/can/tx"                       # bag only: valve frames
 BRIDGE_STATUS_NAME = "steertune/can_bridge"  # the bridge's DiagnosticStatus on /diagnostics
 
+CLOCK_EVERY = 10
+"""Samples between two ``/clock`` messages of a simulated or replayed run (the default of
+autotune's and replay's ``--clock-every``): node timers tick at that granularity of simulated
+time. Every ``/clock`` message is a callback in every node on simulated time, about half the
+cost of a replayed sample when sent with each one."""
+
 
 def node_topic(node: str, relative: str) -> str:
     """The absolute name of the private topic `relative` (``~/...``) of the node `node` in the

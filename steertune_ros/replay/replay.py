@@ -4,7 +4,8 @@ Two modes:
 
 ``can`` (default)
     The recorded angle-sensor frames (``/can/rx``) go back onto a python-can virtual bus with
-    their recorded timestamps, on simulated time (``/clock`` follows the frames). A real CAN
+    their recorded timestamps, on simulated time (``/clock`` follows the frames: the timestamp
+    of every `clock_every`-th frame, as the simulated vehicle publishes it). A real CAN
     bridge decodes them, the real ramp and step experiment nodes are started on the samples
     they were started on in the recording, with the recorded parameters, and compute their
     valve commands again; their data goes to a real tuner. Frames are played in lockstep: while
@@ -57,7 +58,7 @@ from ..nodes.spin import ExecutorThreads, destroy_nodes
 from ..nodes.step_experiment import StepExperimentNode
 from ..nodes.tuner import TUNING_PARAMETERS, Tuner
 from ..core.experiments import records_from_array, records_to_array
-from ..topics import TunerStatus
+from ..topics import CLOCK_EVERY, TunerStatus
 from .compare import TOLERANCES, Deviation, compare_data, compare_summaries, parse_tolerance
 from .recording import TUNED_STATUSES, Recording, ReplayError, load_recording
 
@@ -230,7 +231,7 @@ class _Session:
 
 
 def _play_frames(session: _Session, result: ReplayResult, rate: float,
-                 answer_timeout: float) -> dict:
+                 answer_timeout: float, clock_every: int) -> dict:
     """Play /can/rx in lockstep with the experiments; return the replayed data by name."""
     rec = session.recording
     starts = {round(e.start * 1e9): e.name for e in rec.experiments}
@@ -240,7 +241,7 @@ def _play_frames(session: _Session, result: ReplayResult, rate: float,
     started = []
     t_first = rec.frames[0].t
     wall_first = time.monotonic()
-    for frame in rec.frames:
+    for i, frame in enumerate(rec.frames):
         if len(started) == len(order) and not any(n.running for n in nodes.values()):
             break
         if rate > 0:
@@ -257,7 +258,8 @@ def _play_frames(session: _Session, result: ReplayResult, rate: float,
                 counter = protocol.decode_angle(msg).counter
             except ProtocolError:
                 counter = None
-        player.publish_clock(frame.t)
+        if i % clock_every == 0:
+            player.publish_clock(frame.t)
         bus.send(msg)
         result.frames += 1
         name = starts.get(round(frame.t * 1e9))
@@ -327,17 +329,20 @@ def _await_answer(bus, protocol, counter: int, timeout: float) -> bool:
 
 def replay_recording(recording: Recording, *, mode: str = "can", rate: float = 0.0,
                      tolerances: dict | None = None, dbc_file: str = "",
-                     timeout: float = 120.0, answer_timeout: float = 5.0) -> ReplayResult:
+                     timeout: float = 120.0, answer_timeout: float = 5.0,
+                     clock_every: int = CLOCK_EVERY) -> ReplayResult:
     """Replay a loaded recording and compare; see the module docstring."""
     if mode not in ("can", "tuner"):
         raise ValueError(f"mode must be 'can' or 'tuner', got {mode!r}")
+    if isinstance(clock_every, bool) or not isinstance(clock_every, int) or clock_every < 1:
+        raise ValueError(f"clock_every must be an int >= 1, got {clock_every!r}")
     result = ReplayResult(mode=mode)
     wall = time.monotonic()
     session = _Session(recording, mode, dbc_file, timeout)
     try:
         session.build()
         if mode == "can":
-            replayed = _play_frames(session, result, rate, answer_timeout)
+            replayed = _play_frames(session, result, rate, answer_timeout, clock_every)
             if replayed:
                 for exp in recording.experiments:
                     result.deviations += compare_data(exp.name, exp.data, replayed[exp.name])
@@ -382,6 +387,9 @@ def build_parser() -> ArgumentParser:
                              "tuner: recorded experiment data -> tuner")
     parser.add_argument("--rate", type=float, default=0.0,
                         help="play at this multiple of real time (0: as fast as possible)")
+    parser.add_argument("--clock-every", type=int, default=CLOCK_EVERY,
+                        help="can mode: publish /clock with every N-th frame (node timers "
+                             f"tick at N samples; default {CLOCK_EVERY}, as autotune's)")
     parser.add_argument("--tolerance", action="append", default=[], metavar="NAME=VALUE",
                         help="override a tolerance: NAME=ABS or NAME=REL%% (repeatable); "
                              f"names: {', '.join(TOLERANCES)}")
@@ -400,6 +408,9 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     if args.rate < 0:
         print("replay: --rate must be >= 0", file=sys.stderr)
+        return USAGE
+    if args.clock_every < 1:
+        print("replay: --clock-every must be >= 1", file=sys.stderr)
         return USAGE
     try:
         tolerances = dict(TOLERANCES)
@@ -421,7 +432,8 @@ def main(argv=None) -> int:
         print(f"replay: {args.bag} was damaged; replaying what could be recovered")
     try:
         result = replay_recording(recording, mode=args.mode, rate=args.rate,
-                                  tolerances=tolerances, dbc_file=dbc, timeout=args.timeout)
+                                  tolerances=tolerances, dbc_file=dbc, timeout=args.timeout,
+                                  clock_every=args.clock_every)
     except ReplayError as exc:
         print(f"replay: {args.bag}: {exc}", file=sys.stderr)
         return DATA

@@ -73,11 +73,12 @@ def test_every_bag_in_test_data_replays_through_the_tuner(bag):
 
 def test_rate_paces_the_frames_in_real_time():
     """--rate 0.5: one recorded second of frames takes at least two seconds of wall time (as
-    fast as possible it takes a fraction of that); a bag cut short says what did not run."""
+    fast as possible it takes a fraction of that), also with /clock on every frame; a bag cut
+    short says what did not run."""
     rec = load_recording(GOLDEN["golden_fast"])
     first = rec.experiments[0].start
     short = dataclasses.replace(rec, frames=[f for f in rec.frames if f.t <= first + 1.0])
-    result = replay.replay_recording(short, mode="can", rate=0.5)
+    result = replay.replay_recording(short, mode="can", rate=0.5, clock_every=1)
     assert result.frames == len(short.frames) and result.recorded_seconds >= 0.99
     assert result.wall_seconds >= result.recorded_seconds / 0.5
     assert not result.ok and "the frames ended before step_experiment started" in result.reason
@@ -237,6 +238,8 @@ def test_bad_command_line_values(capsys):
     assert "not a number" in _replay_fails_cleanly(capsys, bag, "--tolerance", "plant.K=abc",
                                                    **usage)
     assert "--rate must be >= 0" in _replay_fails_cleanly(capsys, bag, "--rate", "-1", **usage)
+    assert "--clock-every must be >= 1" in _replay_fails_cleanly(capsys, bag, "--clock-every",
+                                                                 "0", **usage)
     with pytest.raises(SystemExit) as exited:       # argparse, with the same status
         replay.main([str(bag), "--mode", "sideways"])
     assert exited.value.code == cli.USAGE
