@@ -23,6 +23,10 @@ from steertune_ros.nodes.sim_vehicle import load_plant_config
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 _RUNS = {}
+DATA = Path(__file__).resolve().parents[1] / "data"
+FAST = ("sim_fast", "--seed", "7", "--validation-duration", "200")
+"""The fast vehicle's run: the seed of its golden bag (tools/make_golden_bags), with the 200 s
+thesis sweep the golden bag leaves out."""
 
 
 def autotune(tmp_path_factory, vehicle: str, *extra: str):
@@ -53,7 +57,7 @@ def assert_search_configured(summary: dict) -> None:
 
 
 def test_fast_plant_order_1_meets_thesis_thresholds(tmp_path_factory):
-    result, plant = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
+    result, plant = autotune(tmp_path_factory, *FAST)
     assert result.ok, result.reason
     s = result.summary
     d = s["deadband"]
@@ -116,15 +120,17 @@ def test_delayed_vehicle_delay_aware_tracks_where_thesis_rule_fails(tmp_path_fac
     assert new.validation["nrmse"] < old.validation["nrmse"]
 
 
-def test_same_seed_same_tuning(tmp_path_factory):
-    a, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
-    b, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "0")
-    assert a.summary["controller"] == b.summary["controller"]
-    assert a.summary["plant"] == b.summary["plant"]
+def test_same_seed_same_tuning_as_the_recorded_run(tmp_path_factory):
+    """The same vehicle and seed tune exactly as the golden bag's run, made without the sweep."""
+    result, _ = autotune(tmp_path_factory, *FAST)
+    recorded = yaml.safe_load((DATA / "golden_fast" / "autotune_summary.yaml").read_text())
+    recorded = recorded["tuning"]
+    for key in ("deadband", "plant", "controller", "search"):
+        assert result.summary[key] == recorded[key], key
 
 
 def test_bag_holds_the_run(tmp_path_factory):
-    result, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
+    result, _ = autotune(tmp_path_factory, *FAST)
     reader = BagReader(result.bag)
     counts = reader.message_counts
     for topic in ("/steering/angle", "/steering/valve_cmd", "/can/rx", "/can/tx",
@@ -138,7 +144,7 @@ def test_the_run_leaves_its_report(tmp_path_factory):
     """report.html beside the bag, from the bag alone: the sweep the controller scored."""
     from steertune_ros.report.data import load_report_data
     from steertune_ros.report.render import FIGURES, SECTIONS
-    result, _ = autotune(tmp_path_factory, "sim_fast", "--validation-duration", "200")
+    result, _ = autotune(tmp_path_factory, *FAST)
     assert result.report and Path(result.report) == Path(result.bag) / "report.html"
     page = Path(result.report).read_text()
     for section in SECTIONS:
@@ -148,7 +154,7 @@ def test_the_run_leaves_its_report(tmp_path_factory):
     data = load_report_data(result.bag)
     # every armed control step of the experiments and the 200 s sweep, in the bridge's histogram
     assert data.latency.total > result.validation["samples"]
-    assert data.vehicle == "simulated (sim_fast.yaml, seed 0)"
+    assert data.vehicle == "simulated (sim_fast.yaml, seed 7)"
     assert data.verdict.kind == ("validated" if result.validated else "not_validated")
     assert data.sweep.t.size == result.validation["samples"]
     assert data.sweep.t[-1] == pytest.approx(200.0, abs=0.05)
