@@ -356,7 +356,14 @@ def candidate_grid(rule: AdrcTuning, K: float, tau: float, delay_samples,
 
 
 BLOCK = 256
-"""Candidate columns simulated per call (the search reports its progress after each)."""
+"""Candidate columns simulated per call that keeps their command histories for the HFR (8
+bytes per sample and column: 41 MB for the 200 s sweep). The search reports its progress after
+each call."""
+
+SCORE_BLOCK = 1024
+"""Candidate columns per call without command histories (NRMSE and saturation only, memory
+O(columns)): fewer and longer calls of the compiled loop, each of which first has to wake its
+threads."""
 
 
 class _Progress:
@@ -380,15 +387,17 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
               progress: Optional[_Progress] = None) -> dict:
     """Run candidate ``rows`` on ``plants`` (one plant for all rows, or one per row).
 
-    In blocks of `BLOCK` columns, each counted on `progress`; ``hfr=False`` skips the HFR (and
-    with it the storage of every command history), `stop_saturated` stops a column at that
-    fraction of saturated samples (`batch_closed_loop`).
+    In blocks of `BLOCK` columns (`SCORE_BLOCK` without the HFR), each counted on `progress`;
+    ``hfr=False`` skips the HFR (and with it the storage of every command history),
+    `stop_saturated` stops a column at that fraction of saturated samples
+    (`batch_closed_loop`).
     """
-    if len(rows) > BLOCK:
-        parts = [_simulate(plants if isinstance(plants, PlantConfig) else plants[a:a + BLOCK],
-                           rows[a:a + BLOCK], model, g, reference, half_gain, gain_scales,
+    block = BLOCK if hfr else SCORE_BLOCK
+    if len(rows) > block:
+        parts = [_simulate(plants if isinstance(plants, PlantConfig) else plants[a:a + block],
+                           rows[a:a + block], model, g, reference, half_gain, gain_scales,
                            hfr=hfr, stop_saturated=stop_saturated, progress=progress)
-                 for a in range(0, len(rows), BLOCK)]
+                 for a in range(0, len(rows), block)]
         return {key: np.concatenate([p[key] for p in parts]) for key in parts[0]}
     a = dict(zip(Candidate._fields, np.array(rows, dtype=float).T))
     scale = a['deadband_scale']
@@ -403,7 +412,7 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
                   half_gain=half_gain, g=effective_window(g, d_hat, d_hat_neg), d_hat=d_hat,
                   d_hat_neg=d_hat_neg, scale_pos=gain_scales[0], scale_neg=gain_scales[1],
                   **stops)
-    out = batch_closed_loop(plants, tun, reference, chunk=BLOCK, hfr=hfr,
+    out = batch_closed_loop(plants, tun, reference, chunk=block, hfr=hfr,
                             stop_saturated=stop_saturated)
     if progress is not None:
         progress.add(len(rows))
@@ -617,10 +626,10 @@ def search_tuning_in_subprocess(model: PlantConfig, rule: AdrcTuning, *,
                                 poll: float = 0.1, **kwargs) -> SearchResult:
     """Run :func:`search_tuning` in a fresh process and return its result.
 
-    The search is some 14 s of numpy calls from a Python loop; in the calling process it
-    would hold the GIL for most of that time, and a 100 Hz loop in another thread of the same
-    process (the CAN bridge, an experiment returning the vehicle to centre) would be late by up
-    to tens of milliseconds (``bench/bench_search_isolation.py``). In its own process it only
+    The search is seconds of the compiled loop on every core and of numpy and Python between
+    its calls; in the calling process a 100 Hz loop in another thread (the CAN bridge, an
+    experiment returning the vehicle to centre) would be late by up to tens of milliseconds
+    (``bench/bench_search_isolation.py``). In its own process it only
     takes a core. The result is the same object :func:`search_tuning` returns (same inputs,
     same code, same numbers).
 
