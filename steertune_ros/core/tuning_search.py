@@ -629,9 +629,9 @@ def search_tuning_in_subprocess(model: PlantConfig, rule: AdrcTuning, *,
     The search is seconds of the compiled loop on every core and of numpy and Python between
     its calls; in the calling process a 100 Hz loop in another thread (the CAN bridge, an
     experiment returning the vehicle to centre) would be late by up to tens of milliseconds
-    (``bench/bench_search_isolation.py``). In its own process it only
-    takes a core. The result is the same object :func:`search_tuning` returns (same inputs,
-    same code, same numbers).
+    (``bench/bench_search_isolation.py``). In its own process it shares the cores, not the
+    GIL. The result is the same object :func:`search_tuning` returns (same inputs, same code,
+    same numbers).
 
     Parameters
     ----------

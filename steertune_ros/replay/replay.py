@@ -5,7 +5,7 @@ Two modes:
 ``can`` (default)
     The recorded angle-sensor frames (``/can/rx``) go back onto a python-can virtual bus with
     their recorded timestamps, on simulated time (``/clock`` follows the frames: the timestamp
-    of every `clock_every`-th frame, as the simulated vehicle publishes it). A real CAN
+    of every `clock_every`-th frame, as autotune's simulated vehicle publishes it). A real CAN
     bridge decodes them, the real ramp and step experiment nodes are started on the samples
     they were started on in the recording, with the recorded parameters, and compute their
     valve commands again; their data goes to a real tuner. Frames are played in lockstep: while
