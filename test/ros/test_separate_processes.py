@@ -3,9 +3,11 @@ simulated vehicle (`sim_vehicle`) and autotune (bridge, recorder, and its node p
 three processes in one network namespace, joined only by python-can-remote on loopback and DDS.
 
 The simulated vehicle owns the time and runs in lockstep with the stack across the processes,
-so the run is the in-process run of the same vehicle and seed: the golden bags of the fast
-synthetic plant and of the multibody vehicle V0 (recorded by autotune with the simulator in its
-process, `tools/make_golden_bags`) must come out identical.
+so the run is the in-process run of the same vehicle and seed: the golden bag of the fast
+synthetic plant (recorded by autotune with the simulator in its process,
+`tools/make_golden_bags`) must come out identical. The vehicle's process builds either model
+through the same `load_plant_config` (test_sim_vehicle); the multibody V0 is checked against its
+golden bag in process (test_autotune_multibody).
 """
 
 from __future__ import annotations
@@ -36,8 +38,7 @@ def _stop(proc: subprocess.Popen) -> int:
     return proc.wait(timeout=60)
 
 
-@pytest.mark.parametrize("vehicle, golden", [("sim_fast.yaml", "golden_fast"),
-                                             ("vehicles/v0.yaml", "golden_multibody")])
+@pytest.mark.parametrize("vehicle, golden", [("sim_fast.yaml", "golden_fast")])
 def test_autotune_with_the_vehicle_and_bus_in_processes_of_their_own_tunes_as_in_one(
         tmp_path, vehicle, golden):
     bus_log = tmp_path / "sim_bus.log"
