@@ -14,11 +14,23 @@ from pathlib import Path
 
 import pytest
 import rclpy
+import yaml
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 _HERE = Path(__file__).resolve().parent
+DATA = _HERE.parent / "data"
+GOLDEN_SEED = 7
+"""The vehicles' seed in the golden bags (`tools/make_golden_bags`)."""
+
+
+def assert_tunes_as_recorded(summary: dict, golden: str) -> None:
+    """A run's tuning (autotune's summary) equals the golden bag's recorded one: deadband,
+    plant, controller and search."""
+    recorded = yaml.safe_load((DATA / golden / "autotune_summary.yaml").read_text())["tuning"]
+    for key in ("deadband", "plant", "controller", "search"):
+        assert summary[key] == recorded[key], key
 
 
 def pytest_collection_modifyitems(config, items):

@@ -20,13 +20,14 @@ from steertune_ros.core.tuning_rule import thesis_rule
 from steertune_ros.core.tuning_search import SearchConfig
 from steertune_ros.nodes.sim_vehicle import load_plant_config
 
+from .conftest import GOLDEN_SEED, assert_tunes_as_recorded
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 _RUNS = {}
-DATA = Path(__file__).resolve().parents[1] / "data"
-FAST = ("sim_fast", "--seed", "7", "--validation-duration", "200")
-"""The fast vehicle's run: the seed of its golden bag (tools/make_golden_bags), with the 200 s
-thesis sweep the golden bag leaves out."""
+FAST = ("sim_fast", "--seed", str(GOLDEN_SEED), "--validation-duration", "200")
+"""The fast vehicle's run: the seed of its golden bag, with the 200 s thesis sweep the golden
+bag leaves out."""
 
 
 def autotune(tmp_path_factory, vehicle: str, *extra: str):
@@ -123,10 +124,7 @@ def test_delayed_vehicle_delay_aware_tracks_where_thesis_rule_fails(tmp_path_fac
 def test_same_seed_same_tuning_as_the_recorded_run(tmp_path_factory):
     """The same vehicle and seed tune exactly as the golden bag's run, made without the sweep."""
     result, _ = autotune(tmp_path_factory, *FAST)
-    recorded = yaml.safe_load((DATA / "golden_fast" / "autotune_summary.yaml").read_text())
-    recorded = recorded["tuning"]
-    for key in ("deadband", "plant", "controller", "search"):
-        assert result.summary[key] == recorded[key], key
+    assert_tunes_as_recorded(result.summary, "golden_fast")
 
 
 def test_bag_holds_the_run(tmp_path_factory):
@@ -154,7 +152,7 @@ def test_the_run_leaves_its_report(tmp_path_factory):
     data = load_report_data(result.bag)
     # every armed control step of the experiments and the 200 s sweep, in the bridge's histogram
     assert data.latency.total > result.validation["samples"]
-    assert data.vehicle == "simulated (sim_fast.yaml, seed 7)"
+    assert data.vehicle == f"simulated (sim_fast.yaml, seed {GOLDEN_SEED})"
     assert data.verdict.kind == ("validated" if result.validated else "not_validated")
     assert data.sweep.t.size == result.validation["samples"]
     assert data.sweep.t[-1] == pytest.approx(200.0, abs=0.05)

@@ -11,7 +11,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-import yaml
 
 from steertune_ros.autotune import Autotune, build_parser
 from steertune_ros.bag.reader import BagReader
@@ -20,10 +19,9 @@ from steertune_ros.core.pipeline import identify_offline
 from steertune_ros.multibody.vehicle import TABLE_3_3, MultibodyVehicle
 from steertune_ros.nodes.sim_vehicle import load_plant_config
 
+from .conftest import GOLDEN_SEED, assert_tunes_as_recorded
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-DATA = Path(__file__).resolve().parents[1] / "data"
-SEED = 7
-"""The seed of V0's golden bag, golden_multibody (tools/make_golden_bags)."""
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +29,7 @@ def run(tmp_path_factory):
     out = tmp_path_factory.mktemp("runs")
     path = str(config_file("vehicles/v0.yaml"))
     args = build_parser().parse_args(["--vehicle-config", path, "--output-dir", str(out),
-                                      "--seed", str(SEED), "--validation-duration", "60",
+                                      "--seed", str(GOLDEN_SEED), "--validation-duration", "60",
                                       "--quiet"])
     return Autotune(args).run(), load_plant_config(path)
 
@@ -46,7 +44,7 @@ def test_v0_is_tuned_and_validated_through_the_node_stack(run):
 def test_the_node_stack_identifies_v0_as_the_offline_pipeline_and_the_thesis_do(run):
     result, config = run
     s = result.summary
-    offline = identify_offline(MultibodyVehicle(config), seed=SEED)
+    offline = identify_offline(MultibodyVehicle(config), seed=GOLDEN_SEED)
     d_thesis, K_thesis = TABLE_3_3["V0"][:2]
     p, d = s["plant"], s["deadband"]
     for side in ("d_pos", "d_neg"):
@@ -62,9 +60,7 @@ def test_the_node_stack_identifies_v0_as_the_offline_pipeline_and_the_thesis_do(
 def test_v0_tunes_exactly_as_its_recorded_run(run):
     """The same vehicle and seed tune as the golden bag's run, made without the sweep."""
     result, _ = run
-    recorded = yaml.safe_load((DATA / "golden_multibody" / "autotune_summary.yaml").read_text())
-    for key in ("deadband", "plant", "controller", "search"):
-        assert result.summary[key] == recorded["tuning"][key], key
+    assert_tunes_as_recorded(result.summary, "golden_multibody")
 
 
 def test_the_bag_and_report_hold_the_run(run):
@@ -76,5 +72,5 @@ def test_the_bag_and_report_hold_the_run(run):
         assert counts.get(topic, 0) > 0, (topic, counts)
     assert Path(result.report).is_file()
     data = load_report_data(result.bag)
-    assert data.vehicle == f"simulated (v0.yaml, seed {SEED})"
+    assert data.vehicle == f"simulated (v0.yaml, seed {GOLDEN_SEED})"
     assert data.verdict.kind == "validated"

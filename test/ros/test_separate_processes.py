@@ -20,10 +20,11 @@ from pathlib import Path
 import pytest
 import yaml
 
+from .conftest import DATA, GOLDEN_SEED
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 ROOT = Path(__file__).resolve().parents[2]
-DATA = ROOT / "test" / "data"
 HANG_GUARD = 1500.0   # wall seconds: only against a hang; autotune's phases bound themselves
 
 
@@ -55,7 +56,7 @@ def test_autotune_with_the_vehicle_and_bus_in_processes_of_their_own_tunes_as_in
             sim = subprocess.Popen(_python(
                 "steertune_ros.nodes.sim_vehicle", "--ros-args", "-p", "interface:=remote",
                 "-p", f"channel:={channel}", "-p",
-                f"vehicle_config:={ROOT / 'config' / vehicle}", "-p", "seed:=7",
+                f"vehicle_config:={ROOT / 'config' / vehicle}", "-p", f"seed:={GOLDEN_SEED}",
                 "-p", "clock_every:=10", "-p", "autostart:=false"),
                 stdout=log, stderr=subprocess.STDOUT, cwd=ROOT)
         run = subprocess.run(_python(
