@@ -1,5 +1,5 @@
 """Argument checks shared by the core modules: a number is a real number, finite, in range; a
-config mapping names only fields of its dataclass.
+noise seed is a non-negative integer; a config mapping names only fields of its dataclass.
 
 Each module raises its own error type (``PlantError``, ``TuningError``, ...), so the caller
 passes it; the message is one line naming the argument and the value given.
@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from numbers import Integral
 from typing import Any, Callable, Collection, Mapping, Optional
 
-__all__ = ["real_number", "fields_from_mapping"]
+__all__ = ["real_number", "noise_seed", "fields_from_mapping"]
 
 
 def real_number(name: str, value: Any, error: Callable[[str], Exception], *,
@@ -46,6 +47,14 @@ def real_number(name: str, value: Any, error: Callable[[str], Exception], *,
     if hi is not None and v > hi:
         raise error(f"{name} must be <= {hi:g}, got {value!r}")
     return v
+
+
+def noise_seed(value: Any, error: Callable[[str], Exception], name: str = "seed") -> int:
+    """Return `value` as an int, or raise `error`: a noise seed is a non-negative integer
+    (Python or numpy), not a bool."""
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < 0:
+        raise error(f"{name} must be a non-negative int, got {value!r}")
+    return int(value)
 
 
 def fields_from_mapping(cls, data: Any, error: Callable[[str], Exception], what: str, *,

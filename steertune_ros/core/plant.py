@@ -23,7 +23,7 @@ import numpy as np
 from numpy.random import PCG64, Generator
 from scipy.linalg import expm
 
-from .checks import fields_from_mapping, real_number
+from .checks import fields_from_mapping, noise_seed, real_number
 from .kernels import valve, zoh_step
 
 __all__ = [
@@ -137,10 +137,7 @@ class PlantConfig:
             raise PlantError(f"gamma_min={g_min} must be < gamma_max={g_max}")
         if sigma < 0.0:
             raise PlantError(f"noise_sigma must be >= 0, got {sigma}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
-            raise PlantError(f"seed must be an int, got {self.seed!r}")
-        if self.seed < 0:
-            raise PlantError(f"seed must be >= 0, got {self.seed}")
+        noise_seed(self.seed, PlantError)
 
     @property
     def neg_gain_ratio(self) -> float:
@@ -318,8 +315,7 @@ class SteeringPlant:
                 f"angle0={angle0} outside the mechanical stops [{self._g_min}, {self._g_max}]")
         if seed is None:
             seed = self.config.seed
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise PlantError(f"seed must be a non-negative int, got {seed!r}")
+        noise_seed(seed, PlantError)
         self._x1, self._x2 = angle0, 0.0
         self._open_pos = self._open_neg = False
         self._u_lti = 0.0

@@ -26,7 +26,7 @@ from numpy.random import PCG64, Generator
 
 from . import kernels
 from .adrc import ErrorAdrc, batch_coefficients, params_from_arrays
-from .checks import real_number
+from .checks import noise_seed, real_number
 from .deadband import PRACTICAL_G, inverse_band
 from .metrics import half_period_windows, hfr, hfr_cutoff, hfr_of_rows, nrmse
 from .plant import PlantConfig, valve_band, zoh_coefficients, zoh_delay_matrices
@@ -619,8 +619,7 @@ def batch_closed_loop(plant_config, tunings, reference, *,
             raise SimulationError(f'g must lie in (0, 1), got range [{g.min()}, {g.max()}]')
     seeds = [seed] if seed is not None else sorted({c.seed for c in configs})
     for s in seeds:
-        if isinstance(s, bool) or not isinstance(s, (Integral, np.integer)) or s < 0:
-            raise SimulationError(f'seed must be a non-negative int, got {s!r}')
+        noise_seed(s, SimulationError)
     if isinstance(chunk, bool) or not isinstance(chunk, Integral) or chunk < 1:
         raise SimulationError(f'chunk must be a positive int, got {chunk!r}')
     f_c = hfr_cutoff(f_ref_max)

@@ -33,6 +33,7 @@ from typing import Callable, NamedTuple, Optional
 
 import numpy as np
 
+from .checks import noise_seed
 from .deadband import PRACTICAL_G, effective_window
 from .plant import PlantConfig
 from .plant_id import THETA_MAX
@@ -142,8 +143,7 @@ class SearchConfig:
         if isinstance(self.n_robust, bool) or not isinstance(self.n_robust, int) \
                 or self.n_robust < 1:
             raise SearchError(f'n_robust must be a positive int, got {self.n_robust!r}')
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise SearchError(f'seed must be a non-negative int, got {self.seed!r}')
+        noise_seed(self.seed, SearchError)
         if not (isinstance(self.sweep_duration, (int, float)) and self.sweep_duration >= 20.0):
             raise SearchError(f'sweep_duration must be >= 20 s, got {self.sweep_duration!r}')
 

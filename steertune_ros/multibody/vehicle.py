@@ -30,7 +30,7 @@ from typing import Any, Mapping, Optional
 import numpy as np
 from numpy.random import PCG64, Generator
 
-from ..core.checks import fields_from_mapping, real_number
+from ..core.checks import fields_from_mapping, noise_seed, real_number
 from .hydraulics import HydraulicCircuit, HydraulicParameters
 from .mechanics import Mechanics, MechanicsParameters
 
@@ -156,10 +156,7 @@ class MultibodyConfig:
         if not 0.0 <= stop <= start:
             raise MultibodyError(f"solenoid_stop must be in [0, solenoid_start={start}], got "
                                  f"{self.solenoid_stop}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
-            raise MultibodyError(f"seed must be an int, got {self.seed!r}")
-        if self.seed < 0:
-            raise MultibodyError(f"seed must be >= 0, got {self.seed}")
+        noise_seed(self.seed, MultibodyError)
 
     @property
     def row(self) -> VehicleRow:
@@ -246,8 +243,7 @@ class MultibodyVehicle:
             raise MultibodyError(f"angle0={angle0} outside the mechanical stops +-{limit}")
         if seed is None:
             seed = self.config.seed
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise MultibodyError(f"seed must be a non-negative int, got {seed!r}")
+        noise_seed(seed, MultibodyError)
         self.mechanics.reset(angle0)
         self.hydraulics.reset()
         self._energised = False

@@ -1,6 +1,6 @@
 """`checks.real_number`: what every core module accepts as a number, and the one-line refusal
-in the caller's own error type; `checks.fields_from_mapping`: a config mapping of a
-dataclass."""
+in the caller's own error type; `checks.noise_seed`: a seed; `checks.fields_from_mapping`: a
+config mapping of a dataclass."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from typing import Optional
 import numpy as np
 import pytest
 
-from steertune_ros.core.checks import fields_from_mapping, real_number
+from steertune_ros.core.checks import fields_from_mapping, noise_seed, real_number
 
 
 class Refused(ValueError):
@@ -65,6 +65,38 @@ class _Config:
     gain: float = 1.0
     stop: Optional[float] = None
     name: str = "a"
+
+
+@pytest.mark.parametrize("value", [0, 7, np.int64(3), np.uint8(2), 2**70])
+def test_non_negative_integers_of_every_kind_are_seeds(value):
+    out = noise_seed(value, Refused)
+    assert type(out) is int and out == int(value)
+
+
+@pytest.mark.parametrize("value", [-1, np.int32(-2), True, 1.0, "1", None, np.array(3)])
+def test_what_is_not_a_seed_is_refused_in_one_line(value):
+    with pytest.raises(Refused, match=r"^seed must be a non-negative int, got ") as info:
+        noise_seed(value, Refused)
+    assert "\n" not in str(info.value)
+
+
+def test_every_seeded_model_refuses_a_bad_seed_in_its_own_error():
+    from steertune_ros.core.plant import PlantConfig, PlantError, SteeringPlant
+    from steertune_ros.core.simulate import SimulationError, batch_closed_loop
+    from steertune_ros.core.tuning_search import SearchConfig, SearchError
+    from steertune_ros.multibody.vehicle import MultibodyConfig, MultibodyError
+
+    with pytest.raises(PlantError, match="seed must be a non-negative int"):
+        PlantConfig(seed=-1).validate()
+    with pytest.raises(PlantError, match="seed must be a non-negative int"):
+        SteeringPlant(PlantConfig()).reset(seed=True)
+    with pytest.raises(SearchError, match="seed must be a non-negative int"):
+        SearchConfig(seed=-3).validate()
+    with pytest.raises(MultibodyError, match="seed must be a non-negative int"):
+        MultibodyConfig(vehicle="V0", seed=-1).validate()
+    with pytest.raises(SimulationError, match="seed must be a non-negative int"):
+        batch_closed_loop(PlantConfig(), {"order": 1, "b0": 1.0, "omega_cl": 1.0,
+                                          "k_eso": 5.0}, np.zeros(50), seed=-1)
 
 
 def test_a_config_mapping_gives_numbers_names_as_they_are_and_optional_nones():

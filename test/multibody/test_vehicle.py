@@ -67,7 +67,7 @@ def test_the_mismatch_scalings_multiply_the_row():
     ({"vehicle": "V0", "delay": "long"}, "delay must be a real number"),
     ({"vehicle": "V0", "solenoid_start": 0.5, "solenoid_stop": 0.6}, "solenoid_stop must be"),
     ({"vehicle": "V0", "Ts": 0.0105}, "whole multiple of dt"),
-    ({"vehicle": "V0", "seed": -1}, "seed must be >= 0"),
+    ({"vehicle": "V0", "seed": -1}, "seed must be a non-negative int"),
 ])
 def test_a_bad_config_is_refused_in_one_line(data, says):
     with pytest.raises(MultibodyError) as refused:
