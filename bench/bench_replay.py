@@ -19,9 +19,11 @@ Prints a table; not part of the test suite.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import statistics
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -46,6 +48,24 @@ def _offline(rec) -> float:
                                           Ts=Ts, deadband=deadband_from_ramp(ramp))
     tune(deadband, plant, rule=p.get("rule", "delay_aware"), g=float(p.get("g", 0.1)), Ts=Ts)
     return time.perf_counter() - t0
+
+
+@contextlib.contextmanager
+def _node_logs_held(held: list):
+    """The nodes' log lines (written by rcutils to file descriptor 2) go to `held` instead of
+    into the table; the caller prints them where a replay fails."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            held.append(sink.read().decode(errors="replace"))
 
 
 def main(argv=None) -> int:
@@ -76,7 +96,12 @@ def main(argv=None) -> int:
         line = (f"{bag.name:20s} {span:8.1f}s {wall:12.3f}s {span / wall:7.0f}x "
                 f"{base:9.3f}s {span / base:7.0f}x {wall / base:10.1f}x")
         if args.can:
-            result = replay_recording(rec, mode="can")
+            logs = []
+            with _node_logs_held(logs):
+                result = replay_recording(rec, mode="can")
+            if not result.ok:
+                print(f"{bag.name}: CAN replay failed: {result.reason}\n{logs[0]}")
+                return 1
             speed = result.recorded_seconds / result.wall_seconds
             line += f" {result.wall_seconds:10.1f}s {speed:6.1f}x"
         print(line)
