@@ -16,6 +16,8 @@ import time
 
 import can
 
+from ..thread_names import name_os_thread
+
 __all__ = [
     "BoundedReceiver",
     "BusConfigError",
@@ -213,6 +215,7 @@ class BoundedReceiver:
             thread.start()
 
     def _read(self) -> None:
+        name_os_thread()
         while not self._stopped.is_set():
             try:
                 msg = self._bus.recv(timeout=0.05)
@@ -232,6 +235,7 @@ class BoundedReceiver:
                 self._ready.notify()
 
     def _handle(self) -> None:
+        name_os_thread()
         while True:
             with self._ready:
                 while not self._queue and not self._stopped.is_set():

@@ -188,6 +188,11 @@ class NodeProcess:
         if self.error is not None:
             raise NodeProcessError(self.error, self.config)
 
+    @property
+    def pid(self):
+        """The child's process id (for ``top -H -p``, ``/proc``)."""
+        return self._proc.pid
+
     def reported(self, kind: str) -> bool:
         """True once the process reported `kind` ("ready", "angle"); raises on a failure."""
         self.check()

@@ -36,6 +36,7 @@ from ..cli import one_line
 from ..canbus.bus import open_bus, release_bus
 from ..canbus.protocol import ProtocolError, SteeringProtocol
 from ..core.plant import PlantConfig, SteeringPlant
+from ..thread_names import name_os_thread
 from .spin import spin_node
 from .interfaces import NO_QOS_EVENTS_PUB, sec_to_stamp
 from .vehicle import V_MAX_MA
@@ -211,6 +212,7 @@ class SimVehicle(SteertuneNode):
     def run(self) -> None:
         """Simulation loop until `stop` is called, or the bus fails (one ERROR line; the
         simulated vehicle stands still: nothing moves it without a bus)."""
+        name_os_thread()
         try:
             self._simulate()
         except Exception as exc:  # noqa: BLE001 - any bus library's failure ends the loop

@@ -13,6 +13,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from ..cli import NO_RESULT, OK, USAGE, one_line
+from ..thread_names import name_os_thread
 
 __all__ = ["spin_node", "ExecutorThreads", "destroy_nodes", "StopSignals", "STOP_SIGNALS",
            "STOP_POLL"]
@@ -44,6 +45,7 @@ class ExecutorThreads:
             thread.start()
 
     def _spin(self, executor) -> None:
+        name_os_thread()
         try:
             executor.spin()
         except ExternalShutdownException:

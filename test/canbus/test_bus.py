@@ -1,9 +1,11 @@
 """Tests for steertune_ros.canbus.bus on python-can's virtual interface."""
 
 import logging
+import sys
 import threading
 import time
 import uuid
+from pathlib import Path
 
 import can
 import pytest
@@ -174,6 +176,26 @@ def test_bounded_receiver_reports_receive_errors_and_keeps_reading():
     finally:
         receiver.stop()
     assert [type(e).__name__ for e in errors] == ["CanOperationError"] and len(handled) == 1
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="thread names in /proc")
+def test_bounded_receiver_threads_carry_their_names_in_the_os():
+    """``top -H`` and ``ps -L`` tell the CAN receive threads from the executors."""
+    from steertune_ros.canbus.bus import BoundedReceiver
+
+    handled = []
+    bus = _ScriptedBus([can.Message(arbitration_id=0x181, data=bytes(8))])
+    receiver = BoundedReceiver(bus, handled.append, lambda exc: None)
+    try:
+        deadline = time.monotonic() + 10.0
+        while not handled and time.monotonic() < deadline:
+            time.sleep(0.005)
+        # both threads named themselves before reading and handling the frame
+        names = {(task / "comm").read_text().strip()
+                 for task in Path("/proc/self/task").iterdir()}
+    finally:
+        receiver.stop()
+    assert handled and {"can-rx", "can-rx-handler"} <= names, names
 
 
 class _StuckBus:

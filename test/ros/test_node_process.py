@@ -40,6 +40,11 @@ def test_ready_only_once_matched_then_angle_once_a_sample_arrived(ros):
         wait_for(lambda: angle.get_subscription_count() >= 1, "the writer's match", 30.0)
         angle.publish(angle_message(sec_to_stamp(1.0), 0.0, 0.0, 0.0))
         wait_for(lambda: proc.reported("angle"), "angle", 30.0)
+        if sys.platform.startswith("linux"):
+            # the executor named its thread before it took the sample: `top -H` tells it apart
+            names = {(task / "comm").read_text().strip()
+                     for task in Path(f"/proc/{proc.pid}/task").iterdir()}
+            assert "node_process0" in names, names
     finally:
         assert proc.stop(timeout=20.0)      # stopped on request, not terminated
 
