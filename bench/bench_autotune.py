@@ -9,7 +9,9 @@ recorder in this process, the experiment, controller and tuner nodes in autotune
 process): ramp, deadband, step, plant fit, tuning, validation sweep, all through the nodes' ROS
 interfaces on a python-can virtual bus, the simulator advancing one sample per answered valve
 frame. The simulated time covered is the result bag's duration; the lockstep samples are the
-bag's ``/steering/angle`` messages (one per simulated sample).
+bag's ``/steering/angle`` messages (one per simulated sample). Where the run's time goes: the
+CPU time of each thread of this process and of autotune's node process (Linux ``/proc``, the
+threads named as the nodes name them), per simulated sample.
 
 The baseline is the same work without ROS, CAN or bag: `identify_offline` on the plant of
 ``config/sim_vehicle.yaml`` (with the tuning search, as the tuner runs it, unless
@@ -21,11 +23,13 @@ untimed pass. Prints a table; not part of the test suite.
 from __future__ import annotations
 
 import argparse
+import collections
 import math
 import os
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -97,6 +101,77 @@ def offline_samples(plant_config) -> int:
 
 
 # ---------------------------------------------------------------------------------------- ROS
+class ThreadCpu:
+    """CPU seconds of every thread of this process and of its child processes, read from
+    ``/proc`` every `period` s while a run lasts (the last reading of a thread counts: the node
+    process's threads end with the run). Linux only; elsewhere it reads nothing."""
+
+    def __init__(self, period: float = 0.5):
+        self.period = period
+        self._tick = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        self._start = self._read()          # this process's threads before the run
+        self._last: dict = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="bench-cpu", daemon=True)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+        self._last.update(self._read())
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period):
+            self._last.update(self._read())
+
+    def _read(self) -> dict:
+        """``{(process, tid): (thread name, cpu s)}`` of this process and its descendants."""
+        me = os.getpid()
+        # this process's threads that the OS knows only by the executable (the main thread,
+        # python-can's notifier) by their Python names
+        python_names = {t.native_id: t.name.split(" for ")[0] for t in threading.enumerate()}
+        out = {}
+        for pid, process in [(me, "autotune")] + [(c, "node process") for c in _children(me)]:
+            for task in Path(f"/proc/{pid}/task").glob("*"):
+                try:
+                    name = (task / "comm").read_text().strip()
+                    fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+                except OSError:
+                    continue            # the thread ended meanwhile
+                if pid == me and name == Path(sys.executable).name[:15]:
+                    name = python_names.get(int(task.name), "(unnamed)")
+                cpu = (int(fields[11]) + int(fields[12])) / self._tick   # utime + stime
+                out[(process, pid, task.name)] = (name, cpu)
+        return out
+
+    def by_thread(self) -> list:
+        """``[(process, thread name, cpu s)]``, largest first; threads of one name summed."""
+        total = collections.Counter()
+        for key, (name, cpu) in self._last.items():
+            before = self._start.get(key, (name, 0.0))[1]
+            total[(key[0], name)] += cpu - before
+        return [(process, name, cpu) for (process, name), cpu in total.most_common()]
+
+
+def _children(pid: int) -> list:
+    """The processes descended from `pid` (``/proc/*/stat`` parent ids)."""
+    parent = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            parent[int(stat.parent.name)] = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+    found, frontier = [], [pid]
+    while frontier:
+        kids = [p for p, pp in parent.items() if pp in frontier]
+        found += kids
+        frontier = kids
+    return found
+
+
 def ros_run(duration, search):
     """One in-process autotune run; return wall time, simulated time, samples and the result."""
     from steertune_ros.autotune import Autotune, build_parser
@@ -107,15 +182,18 @@ def ros_run(duration, search):
                                           "--output-dir", tmp] + ([] if search else
                                                                   ["--no-search"]))
         t0 = time.perf_counter()
-        # the nodes' INFO lines (bag paths of this run's temporary directory) stay out of the output
-        result = Autotune(args, ["--ros-args", "--log-level", "warn"]).run()
+        with ThreadCpu() as cpu:
+            # the nodes' INFO lines (bag paths of this run's temporary directory) stay out of
+            # the output
+            result = Autotune(args, ["--ros-args", "--log-level", "warn"]).run()
         wall = time.perf_counter() - t0
         sim, samples = float("nan"), 0
         if result.bag:
             bag = BagReader(result.bag)
             sim = bag.duration * 1e-9
             samples = bag.message_counts.get("/steering/angle", 0)
-    return {"wall": wall, "sim": sim, "samples": samples, "result": result}
+    return {"wall": wall, "sim": sim, "samples": samples, "result": result,
+            "cpu": cpu.by_thread()}
 
 
 def main(argv=None):
@@ -186,6 +264,23 @@ def main(argv=None):
           f"per sample x{(wall / samples) / (base['t'] / base['samples']):.0f} "
           f"({wall / samples * 1e6:.0f} us vs {base['t'] / base['samples'] * 1e6:.1f} us "
           "per sample)")
+
+    print()
+    per_thread = collections.Counter()
+    for r in runs:
+        for process, name, seconds in r["cpu"]:
+            per_thread[(process, name)] += seconds
+    all_samples = sum(r["samples"] for r in runs)
+    if per_thread and all_samples:
+        print(f"CPU per simulated sample by thread, {len(runs)} run(s); wall "
+              f"{sum(r['wall'] for r in runs) / all_samples * 1e6:.0f} us per sample")
+        print(f"{'process':<14} {'thread':<16} {'cpu s':>8} {'us/sample':>10}")
+        for (process, name), seconds in per_thread.most_common():
+            if seconds >= 0.005 * sum(per_thread.values()):
+                print(f"{process:<14} {name:<16} {seconds:8.1f} "
+                      f"{seconds / all_samples * 1e6:10.0f}")
+        total = sum(per_thread.values())
+        print(f"{'all threads':<31} {total:8.1f} {total / all_samples * 1e6:10.0f}")
 
     # Same work? Compare what both derived (the ROS sweep starts where the step test left the
     # plant, the offline one from rest, so the metrics agree only roughly).
