@@ -7,6 +7,7 @@ plain-Python suite alone. Run these inside a private network namespace, e.g.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 import uuid
@@ -25,12 +26,40 @@ GOLDEN_SEED = 7
 """The vehicles' seed in the golden bags (`tools/make_golden_bags`)."""
 
 
+ROUNDING = 1e-9
+"""Relative difference a float may show between two runs of the same code and seed on
+different computers: BLAS and numpy pick their kernels by CPU (AVX2, AVX-512), whose last bits
+differ. Every other value (int, bool, string, structure) must be equal."""
+
+
+def assert_equal_to_rounding(new, old, where: str = "") -> None:
+    """``new`` equals ``old`` (nested dicts and lists) up to `ROUNDING` in every float."""
+    if isinstance(old, dict):
+        assert isinstance(new, dict) and new.keys() == old.keys(), where
+        for key in old:
+            assert_equal_to_rounding(new[key], old[key], f"{where}.{key}")
+    elif isinstance(old, list):
+        assert isinstance(new, list) and len(new) == len(old), where
+        for i, (a, b) in enumerate(zip(new, old)):
+            assert_equal_to_rounding(a, b, f"{where}[{i}]")
+    elif isinstance(old, float) and type(new) in (float, int):
+        assert math.isclose(new, old, rel_tol=ROUNDING, abs_tol=1e-12) or (
+            math.isnan(new) and math.isnan(old)), (where, new, old)
+    else:
+        assert type(new) is type(old) and new == old, (where, new, old)
+
+
+def recorded_summary(golden: str) -> dict:
+    """The golden bag's autotune summary."""
+    return yaml.safe_load((DATA / golden / "autotune_summary.yaml").read_text())
+
+
 def assert_tunes_as_recorded(summary: dict, golden: str) -> None:
-    """A run's tuning (autotune's summary) equals the golden bag's recorded one: deadband,
-    plant, controller and search."""
-    recorded = yaml.safe_load((DATA / golden / "autotune_summary.yaml").read_text())["tuning"]
+    """A run's tuning (autotune's summary) equals the golden bag's recorded one, to rounding:
+    deadband, plant, controller and search."""
+    recorded = recorded_summary(golden)["tuning"]
     for key in ("deadband", "plant", "controller", "search"):
-        assert summary[key] == recorded[key], key
+        assert_equal_to_rounding(summary[key], recorded[key], key)
 
 
 def pytest_collection_modifyitems(config, items):

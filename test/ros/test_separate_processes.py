@@ -5,9 +5,9 @@ three processes in one network namespace, joined only by python-can-remote on lo
 The simulated vehicle owns the time and runs in lockstep with the stack across the processes,
 so the run is the in-process run of the same vehicle and seed: the golden bag of the fast
 synthetic plant (recorded by autotune with the simulator in its process,
-`tools/make_golden_bags`) must come out identical. The vehicle's process builds either model
-through the same `load_plant_config` (test_sim_vehicle); the multibody V0 is checked against its
-golden bag in process (test_autotune_multibody).
+`tools/make_golden_bags`) must come out identical, to rounding. The vehicle's process builds
+either model through the same `load_plant_config` (test_sim_vehicle); the multibody V0 is
+checked against its golden bag in process (test_autotune_multibody).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from .conftest import DATA, GOLDEN_SEED
+from .conftest import GOLDEN_SEED, assert_equal_to_rounding, recorded_summary
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -66,10 +66,10 @@ def test_autotune_with_the_vehicle_and_bus_in_processes_of_their_own_tunes_as_in
             capture_output=True, text=True, cwd=ROOT, timeout=HANG_GUARD)
         assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
         summary = yaml.safe_load((tmp_path / "run" / "autotune_summary.yaml").read_text())
-        recorded = yaml.safe_load((DATA / golden / "autotune_summary.yaml").read_text())
+        recorded = recorded_summary(golden)
         for doc in (summary, recorded):
             doc.pop("params_file")
-        assert summary == recorded
+        assert_equal_to_rounding(summary, recorded)
         assert _stop(sim) == 0
         sim_output = sim_log.read_text()
         assert "Traceback" not in sim_output and "ERROR" not in sim_output, sim_output[-2000:]
