@@ -122,7 +122,8 @@ def test_delayed_vehicle_delay_aware_tracks_where_thesis_rule_fails(tmp_path_fac
 
 
 def test_same_seed_same_tuning_as_the_recorded_run(tmp_path_factory):
-    """The same vehicle and seed tune exactly as the golden bag's run, made without the sweep."""
+    """The same vehicle and seed tune as the golden bag's run (to rounding), made without the
+    sweep."""
     result, _ = autotune(tmp_path_factory, *FAST)
     assert_tunes_as_recorded(result.summary, "golden_fast")
 

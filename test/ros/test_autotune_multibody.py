@@ -57,8 +57,9 @@ def test_the_node_stack_identifies_v0_as_the_offline_pipeline_and_the_thesis_do(
     assert lag == pytest.approx(offline.plant.theta + offline.plant.tau, abs=0.005)
 
 
-def test_v0_tunes_exactly_as_its_recorded_run(run):
-    """The same vehicle and seed tune as the golden bag's run, made without the sweep."""
+def test_v0_tunes_as_its_recorded_run(run):
+    """The same vehicle and seed tune as the golden bag's run (to rounding), made without the
+    sweep."""
     result, _ = run
     assert_tunes_as_recorded(result.summary, "golden_multibody")
 
