@@ -62,6 +62,23 @@ def assert_tunes_as_recorded(summary: dict, golden: str) -> None:
         assert_equal_to_rounding(summary[key], recorded[key], key)
 
 
+QUICK_EXPERIMENTS = {"ramp_experiment": {"slope": 0.06},
+                     "step_experiment": {"repeats": 2, "repeats_max": 2}}
+"""Experiment parameters for the runs whose tuning a test does not check (a signal, a full disk,
+the installed executable): a ramp four times as steep and two steps per direction. The default
+simulated vehicle is still identified and tuned, on less than half the simulated time."""
+
+
+def quick_params_file(directory: Path, base: Path) -> Path:
+    """Write the params file `base` with `QUICK_EXPERIMENTS` into `directory`; return its path."""
+    params = yaml.safe_load(Path(base).read_text())
+    for node, values in QUICK_EXPERIMENTS.items():
+        params[node]["ros__parameters"].update(values)
+    path = Path(directory) / "quick_experiments.yaml"
+    path.write_text(yaml.safe_dump(params, sort_keys=False))
+    return path
+
+
 def pytest_collection_modifyitems(config, items):
     """Mark the tests of this directory (and only those) with ``ros``."""
     for item in items:

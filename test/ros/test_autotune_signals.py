@@ -17,6 +17,9 @@ from steertune_ros import cli
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import SteeringProtocol
+from steertune_ros.config_paths import config_file
+
+from .conftest import quick_params_file
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -45,6 +48,7 @@ def _read_until(proc, text: str) -> str:
 
 
 PHASES = {  # phase -> (progress line that says the valve is being driven, validation length)
+    # (the runs of these tests take QUICK_EXPERIMENTS: the phases, not the tuning, are tested)
     "ramp": ("[ramp_experiment] ramp_up", "0"),
     "step": ("[step_experiment] step ", "0"),
     "validation": ("validation: sine sweep", "60"),
@@ -64,7 +68,8 @@ def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
     # give it the default disposition a user's terminal gives it.
     proc = subprocess.Popen(
         [sys.executable, "-m", "steertune_ros.autotune", "--output-dir", str(tmp_path),
-         "--validation-duration", validation],
+         "--validation-duration", validation, "--params-file",
+         str(quick_params_file(tmp_path, config_file("steertune.yaml")))],
         stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
@@ -131,7 +136,8 @@ def test_disk_full_mid_run_keeps_the_loop_safe_reports_and_refuses_the_next_expe
     tap = open_bus("virtual", channel)                   # sees every frame on the bus
     try:
         assert main(["--output-dir", str(out_dir), "--validation-duration", "0",
-                     "--channel", channel]) == 1
+                     "--channel", channel, "--params-file",
+                     str(quick_params_file(tmp_path, config_file("steertune.yaml")))]) == 1
         frames = []
         while (msg := tap.recv(timeout=0.0)) is not None:
             frames.append(msg)

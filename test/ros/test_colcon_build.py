@@ -21,6 +21,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from .conftest import quick_params_file
+
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -146,8 +148,11 @@ def test_installed_autotune_runs_the_simulated_pipeline(workspace, tmp_path):
     exe = ws.prefix / "lib" / PACKAGE / "autotune"
     # No wall-clock limit here: autotune bounds each phase itself (--phase-timeout) and a busy
     # computer may take several times longer than an idle one.
+    # the installed params file, with experiments short enough for a test of the installation
+    params = quick_params_file(tmp_path, ws.prefix / "share" / PACKAGE / "config" /
+                               "steertune.yaml")
     done = subprocess.run([str(exe), "--rule", "thesis", "--validation-duration", "0",
-                           "--output-dir", str(out), "--quiet"],
+                           "--params-file", str(params), "--output-dir", str(out), "--quiet"],
                           cwd=tmp_path, env=ws.env(), capture_output=True, text=True)
     assert done.returncode == 0, done.stdout[-4000:] + done.stderr[-4000:]
     (bag,) = out.iterdir()
