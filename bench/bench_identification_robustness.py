@@ -21,6 +21,8 @@ sensor noise sigma        0.0005-0.01 rad, log-uniform
 
 It prints the success rate, the reasons of every failure, the error percentiles of K (per
 side), tau, theta and each half-width against the truth, the runs with the largest errors,
+what the steps can tell (the fits' own standard errors, how often the delay could not be
+separated from the lag, and the steps a run would need for a 2.5 % standard error of tau),
 how often hysteresis was reported on plants without one, and, for the first ``--nrmse-runs``
 successful runs, the cost of the identification error: the tuning the search chose on the
 identified plant and the one the same search chooses on the true plant, both validated on the
@@ -55,6 +57,7 @@ from steertune_ros.core.tuning_search import SearchConfig  # noqa: E402
 FAMILY_SEED = 20261217
 WORST_SHOWN = 3   # runs listed per error, largest first
 TS = 0.01
+TAU_SE_GOAL = 0.025   # a standard error of 2.5 %: about 5 % at two of them (the p95 goal)
 
 
 def draw_family(n: int, seed: int = FAMILY_SEED) -> list:
@@ -125,6 +128,9 @@ def run(job):
            "tau_z": z_score(pl.tau - plant.tau, pl.tau_se),
            "theta_z": z_score(pl.theta - plant.delay, pl.theta_se),
            "split_resolved": pl.split_resolved,
+           "tau_rse": pl.tau_se / plant.tau, "theta_se": pl.theta_se,
+           "repeats": min(sum(1 for key in pl.fits if key.split("_")[0] == side)
+                          for side in ("pos", "neg")),
            "hyst_true": plant.d_stop_pos is not None, "hyst_found": db.hysteresis,
            "warnings": list(report.warnings)}
     if len(k_side) == 2:
@@ -141,6 +147,26 @@ def run(job):
         out.update(nrmse_ident=ident["nrmse"], nrmse_true=best["nrmse"],
                    hfr_ident=ident["hfr"], sat_ident=ident["saturation"])
     return out
+
+
+def information(ok: list) -> None:
+    """Print what the steps can tell: the fits' own standard errors (the linearised Cramér-Rao
+    bound at the fit, which the errors above follow) and the steps a run would need for
+    `TAU_SE_GOAL` at 1/sqrt(n)."""
+    fitted = [r for r in ok if math.isfinite(r["theta_se"])]
+    lag_only = [r for r in ok if not math.isfinite(r["theta_se"])]
+    print(f"\nthe fits' own standard errors (p50 / p95 / max): tau SE / tau [%] "
+          f"{percentiles([r['tau_rse'] for r in ok], 100)}; theta SE [ms] "
+          f"{percentiles([r['theta_se'] for r in fitted], 1000)} where the delay was fitted")
+    print(f"lag-only fits (delay and lag not separable, the delay taken into the lag) on "
+          f"{len(lag_only)} of {len(ok)} runs: tau [%] "
+          f"{percentiles([r['tau'] for r in lag_only], 100)}")
+    short = [r for r in ok if r["tau_rse"] > TAU_SE_GOAL]
+    need = [math.ceil(r["repeats"] * (r["tau_rse"] / TAU_SE_GOAL) ** 2) for r in short]
+    print(f"own tau SE above {100 * TAU_SE_GOAL:g} % (no estimator on these steps reaches a tau "
+          f"error p95 of {200 * TAU_SE_GOAL:g} % there) on {len(short)} of {len(ok)} runs; steps "
+          f"per direction in their fit: {percentiles([r['repeats'] for r in short])}, would "
+          f"need at 1/sqrt(n): {percentiles(need)}")
 
 
 def z_score(error: float, se: float) -> float:
@@ -212,6 +238,7 @@ def main(argv=None) -> int:
     print("error / own standard error (p50 / p95 / max): tau "
           f"{percentiles([r['tau_z'] for r in ok if math.isfinite(r['tau_z'])])}, theta "
           f"{percentiles([r['theta_z'] for r in ok if math.isfinite(r['theta_z'])])}")
+    information(ok)
     no_hyst = [r for r in ok if not r["hyst_true"]]
     false_h = sum(r["hyst_found"] for r in no_hyst)
     with_h = [r for r in ok if r["hyst_true"]]
