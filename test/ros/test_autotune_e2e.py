@@ -2,7 +2,10 @@
 
 Every run goes through real rclpy nodes on one executor pair, a python-can virtual bus, the DBC,
 simulated time in lockstep and a real MCAP bag. Tolerances are a few standard errors of the
-identification at the simulated noise (sigma = 0.002 rad), see test/core/test_pipeline.py.
+identification at the simulated noise (sigma = 0.002 rad), see test/core/test_pipeline.py. The
+fast vehicle's run takes the default experiments (it must tune as its golden bag); the slow and
+the delayed vehicle's runs take `QUICK_EXPERIMENTS` (a steeper ramp, two steps per direction),
+which the same tolerances hold for.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from steertune_ros.core.tuning_rule import thesis_rule
 from steertune_ros.core.tuning_search import SearchConfig
 from steertune_ros.nodes.sim_vehicle import load_plant_config
 
-from .conftest import GOLDEN_SEED, assert_tunes_as_recorded
+from .conftest import GOLDEN_SEED, assert_tunes_as_recorded, quick_params_file
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -40,6 +43,12 @@ def autotune(tmp_path_factory, vehicle: str, *extra: str):
                                           "--quiet", *extra])
         _RUNS[key] = (Autotune(args).run(), load_plant_config(path))
     return _RUNS[key]
+
+
+def quick(tmp_path_factory) -> tuple:
+    """The arguments that run `QUICK_EXPERIMENTS` (one params file for the whole session)."""
+    path = quick_params_file(tmp_path_factory.getbasetemp(), config_file("steertune.yaml"))
+    return ("--params-file", str(path))
 
 
 def assert_search_configured(summary: dict) -> None:
@@ -82,7 +91,8 @@ def test_fast_plant_order_1_meets_thesis_thresholds(tmp_path_factory):
 
 
 def test_slow_plant_order_2(tmp_path_factory):
-    result, plant = autotune(tmp_path_factory, "sim_slow", "--validation-duration", "60")
+    result, plant = autotune(tmp_path_factory, "sim_slow", "--validation-duration", "60",
+                             *quick(tmp_path_factory))
     assert result.ok, result.reason
     p, c, v = result.summary["plant"], result.summary["controller"], result.validation
     assert abs(p["K"] - plant.K) < 0.05 * plant.K
@@ -101,10 +111,11 @@ def test_slow_plant_order_2(tmp_path_factory):
 
 
 def test_delayed_vehicle_delay_aware_tracks_where_thesis_rule_fails(tmp_path_factory):
-    new, plant = autotune(tmp_path_factory, "sim_vehicle", "--validation-duration", "60")
-    # the thesis's pipeline: Table 3.2 as it is, no search
+    new, plant = autotune(tmp_path_factory, "sim_vehicle", "--validation-duration", "60",
+                          *quick(tmp_path_factory))
+    # the thesis's pipeline on the same experiments: Table 3.2 as it is, no search
     old, _ = autotune(tmp_path_factory, "sim_vehicle", "--validation-duration", "60",
-                      "--rule", "thesis", "--no-search")
+                      "--rule", "thesis", "--no-search", *quick(tmp_path_factory))
     assert new.ok and old.ok, (new.reason, old.reason)
     p = new.summary["plant"]
     assert abs(p["theta"] - plant.delay) < 0.03
