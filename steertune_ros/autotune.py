@@ -441,13 +441,16 @@ class Autotune:
             result.reason = "interrupted"
             self._say("autotune interrupted: valve to zero, bag finalised")
         finally:
+            self.stop()
+        try:
+            if result.ok:
+                validating = self.args.validation_duration > 0
+                result.status = NOT_VALIDATED if validating and not result.validated else OK
+            if result.bag:
+                self._write_summary(result)
+                result.report = self._write_report(result)
+        finally:
             self.shutdown()
-        if result.ok:
-            validating = self.args.validation_duration > 0
-            result.status = NOT_VALIDATED if validating and not result.validated else OK
-        if result.bag:
-            self._write_summary(result)
-            result.report = self._write_report(result)
         return result
 
     def _require_recording(self) -> None:
@@ -506,8 +509,10 @@ class Autotune:
                   f"{100 * validation['saturation']:.1f}% of samples")
         return validation
 
-    def shutdown(self) -> None:
-        """Valve to zero, stop everything, finalise the bag (idempotent)."""
+    def stop(self) -> None:
+        """Valve to zero, stop everything, finalise the bag (idempotent): what the run's
+        summary and report need, before any node is destroyed (a middleware that fails while
+        nodes are destroyed then loses nothing)."""
         if self.bridge is not None:
             self.bridge.close()          # zero current now, ignore later commands
         if self.sim is not None:
@@ -517,6 +522,12 @@ class Autotune:
         if self.executors is not None:
             for name in self.executors.stop(timeout=10.0):
                 print(f"autotune: {name} did not stop", file=sys.stderr)
+        if self.recorder is not None:
+            self.recorder.close()
+
+    def shutdown(self) -> None:
+        """`stop`, then destroy the nodes and shut rclpy's context down (idempotent)."""
+        self.stop()
         for name, exc in destroy_nodes(self.nodes):
             print(f"autotune: error while destroying {name}: {exc}", file=sys.stderr)
         self.nodes = []

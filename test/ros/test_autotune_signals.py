@@ -12,6 +12,7 @@ from pathlib import Path
 
 import can
 import pytest
+import yaml
 
 from steertune_ros import cli
 from steertune_ros.bag.reader import BagReader
@@ -269,3 +270,31 @@ def test_node_process_dying_mid_ramp_stops_the_run_at_zero_current(tmp_path):
     assert max(abs(c) for c in valve) > 100.0 and valve[-1] == 0.0
     reader = BagReader(result.bag)                        # finalised: no recovery needed
     assert reader.message_counts["/can/tx"] > 100
+
+
+def test_a_crash_while_nodes_are_destroyed_loses_nothing(tmp_path):
+    """The middleware may crash while nodes are destroyed (rmw_fastrtps did once here, right
+    after a node process was killed): by then the valve is at zero, the bag finalised and the
+    run's summary and report written."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    params = quick_params_file(tmp_path, config_file("steertune.yaml"))
+    crash = ("import os, sys; import steertune_ros.autotune as a; "
+             "a.destroy_nodes = lambda nodes: os._exit(139); "
+             "sys.exit(a.main(sys.argv[1:]))")
+    done = subprocess.run([sys.executable, "-c", crash, "--output-dir", str(tmp_path / "runs"),
+                           "--validation-duration", "0", "--no-search", "--params-file",
+                           str(params), "--quiet"], capture_output=True, text=True, env=env,
+                          cwd=ROOT)
+    assert done.returncode == 139, done.stdout[-3000:] + done.stderr[-3000:]
+    (bag,) = (tmp_path / "runs").iterdir()
+    reader = BagReader(bag)                              # strict: finalised, no recovery needed
+    assert reader.message_counts["/tuner/summary"] >= 1
+    protocol = SteeringProtocol()
+    currents = [protocol.decode_valve(can.Message(
+        arbitration_id=frame.id, data=bytes(frame.data)[:frame.dlc],
+        is_extended_id=frame.is_extended)).current_ma
+        for _, frame in reader.decoded(["/can/tx"])]
+    assert currents[-1] == 0.0
+    summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())
+    assert summary["ok"] is True and summary["tuning"]["status"] == "applied"
+    assert "<section" in (bag / "report.html").read_text()
