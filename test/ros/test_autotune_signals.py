@@ -273,9 +273,9 @@ def test_node_process_dying_mid_ramp_stops_the_run_at_zero_current(tmp_path):
 
 
 def test_a_crash_while_nodes_are_destroyed_loses_nothing(tmp_path):
-    """The middleware may crash while nodes are destroyed (rmw_fastrtps did once here, right
-    after a node process was killed): by then the valve is at zero, the bag finalised and the
-    run's summary and report written."""
+    """The middleware may crash while nodes are destroyed (rmw_fastrtps can, right after a peer
+    process was killed on a loaded machine): by then the valve is at zero, the bag finalised
+    and the run's summary and report written."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     params = quick_params_file(tmp_path, config_file("steertune.yaml"))
     crash = ("import os, sys; import steertune_ros.autotune as a; "
