@@ -39,6 +39,8 @@ Commands (the arming handshake names the commander):
   the sensor's), a stamp of no recent sample (``rejected_unknown_stamp``) or one older than
   ``cmd_timeout`` (``rejected_stale_command``) gets zero current.
 - no trusted angle, an unverified period or an active fault: zero (``blocked_untrusted``).
+- the newest sample older than ``sensor_timeout`` when the command is decided (the sensor fell
+  silent and the command is late for its last sample): zero (``blocked_silent_sensor``).
 - the articulation window: within ``margin`` of a mechanical end, a current that drives further
   toward it is zeroed (``window_blocked``), whoever commands it; toward the centre passes.
 """
@@ -140,17 +142,20 @@ class ValveSupervisor:
         The articulation window.
     cmd_timeout : float
         A holder command older than this (against the newest sample) is stale [s].
+    sensor_timeout : float
+        A newest sample older than this when a command is decided: the sensor is silent [s].
     status_names : dict
         Raw sensor status -> name (DBC value table); only 'OK' is usable.
     """
 
     def __init__(self, cycle_time: float, window: Window, cmd_timeout: float,
-                 status_names: dict):
+                 sensor_timeout: float, status_names: dict):
         if not (math.isfinite(cycle_time) and cycle_time > 0.0):
             raise ValueError(f"sensor cycle time must be positive, got {cycle_time}")
         self.cycle_time = float(cycle_time)
         self.window = window
         self.cmd_timeout = float(cmd_timeout)
+        self.sensor_timeout = float(sensor_timeout)
         self._status_names = dict(status_names)
         self.counts = collections.Counter()
         self.holder = None             # (source, name) of the armed commander
@@ -323,8 +328,11 @@ class ValveSupervisor:
         """Stamp of the holder's newest accepted command [s], or None."""
         return self._last_command
 
-    def command(self, source, stamp_ns: int, u: float) -> CommandDecision:
-        """Decide one command: from whom, answering which sample, and what may pass."""
+    def command(self, source, stamp_ns: int, u: float, now: float) -> CommandDecision:
+        """Decide one command: from whom, answering which sample, and what may pass.
+
+        `now` is the time of the decision in the sensor's time base [s].
+        """
         if self.holder is None or self.holder[0] != source:
             self.counts["rejected_foreign_command"] += 1
             return CommandDecision(send=False)
@@ -345,6 +353,8 @@ class ValveSupervisor:
         self._last_command = stamp if counter is not None else self._last_command
         if u != 0.0 and not self.trusted:
             return self._zero("blocked_untrusted", counter)
+        if u != 0.0 and now - newest[0] > self.sensor_timeout:
+            return self._zero("blocked_silent_sensor", counter)
         if abs(u) > 1.0:
             self.counts["clipped_command"] += 1
             u = max(-1.0, min(1.0, u))

@@ -11,13 +11,19 @@ sample the bridge published, within the articulation window (``angle_min``, ``an
 
 The bridge also sends zero current when the holder's newest command is older than
 ``cmd_timeout`` (checked on every angle frame and by a watchdog timer), when no angle frame
-arrived for ``sensor_timeout``, on a non-finite command, and on shutdown. Nothing but zero goes
-out until a commander holds the arm. The safety parameters are read-only, except the two
-timeouts, which may only be tightened at run time. All timing is on the node clock, so
-``use_sim_time`` works. Only the control-step latency reported on /diagnostics (from an angle
-frame's arrival to the valve frame answering it, `steertune_ros.canbus.latency`) is taken on
-the monotonic wall clock, for samples that arrive while a commander holds the arm: a
-measurement of the computer, nothing decides on it.
+arrived for ``sensor_timeout`` (and for every command decided then), on a non-finite command,
+and on shutdown. Nothing but zero goes out until a commander holds the arm. The safety
+parameters are read-only, except the two timeouts, which may only be tightened at run time.
+All timing is on the node clock, so ``use_sim_time`` works. Only the control-step latency
+reported on /diagnostics (from an angle frame's arrival to the valve frame answering it,
+`steertune_ros.canbus.latency`) is taken on the monotonic wall clock, for samples that arrive
+while a commander holds the arm: a measurement of the computer, nothing decides on it.
+
+Valve decisions and the frames that carry them are one step (``_valve_lock``): the command a
+commander sent, a fault the receive thread detects, the watchdog's zero and the zero on close
+are each decided and sent before another of them is decided. So a command decided before a
+fault cannot reach the valve after the fault's zero current, and nothing follows the zero on
+close.
 
 A bus that fails (receive raises, e.g. the interface went down or bus-off; or ``SEND_FAILURES``
 sends in a row fail) is reported on /diagnostics as an ERROR with the cause; the bridge tries
@@ -61,8 +67,8 @@ TIGHTEN_ONLY = ("cmd_timeout", "sensor_timeout")  # safety timeouts: run-time ch
 SAFETY_EVENTS = (
     "rejected_foreign_command", "rejected_claim", "rejected_release", "rejected_future_stamp",
     "rejected_unknown_stamp", "rejected_stale_command", "rejected_command_nan",
-    "rejected_command_shape", "blocked_untrusted", "window_blocked", "arm_revoked",
-    "counter_conflict", "counter_jump", "counter_backward", "foreign_valve_frame",
+    "rejected_command_shape", "blocked_untrusted", "blocked_silent_sensor", "window_blocked",
+    "arm_revoked", "counter_conflict", "counter_jump", "counter_backward", "foreign_valve_frame",
     "period_fault", "rejected_late", "rejected_bad_crc", "rejected_bad_dlc",
     "rejected_out_of_range", "rejected_status_fault", "rejected_not_finite",
     "rejected_decode_error", "sensor_silent_zero", "stale_command_zero", "rx_dropped",
@@ -124,9 +130,12 @@ class CanBridge(SteertuneNode):
         cycle = self._protocol.angle_cycle_time
         if cycle is None:
             raise ValueError("the DBC gives the angle frame no GenMsgCycleTime")
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()        # state shared by the receive and executor threads
+        # Held from a valve decision to its frame being sent (outside `_lock`, never inside it).
+        self._valve_lock = threading.RLock()
         self._supervisor = ValveSupervisor(
-            cycle, window_of(self), p("cmd_timeout").value, self._protocol.status_choices)
+            cycle, window_of(self), p("cmd_timeout").value, p("sensor_timeout").value,
+            self._protocol.status_choices)
         self._counts = self._supervisor.counts       # one set of counters for the node
         self._reported = collections.Counter()      # counts at the previous diagnostics
         self._last_counter = None
@@ -224,7 +233,7 @@ class CanBridge(SteertuneNode):
             self.get_logger().warning(f"CAN bus re-open failed: {exc}",
                                       throttle_duration_sec=5.0)
             return
-        with self._lock:
+        with self._valve_lock, self._lock:
             self._bus_failure = ""
             self._send_failures = 0
             self._last_angle = None      # the sensor must prove itself alive again
@@ -243,6 +252,7 @@ class CanBridge(SteertuneNode):
     def _timeouts_changed(self) -> None:
         with self._lock:
             self._supervisor.cmd_timeout = self.get_parameter("cmd_timeout").value
+            self._supervisor.sensor_timeout = self.get_parameter("sensor_timeout").value
 
     # ---------------------------------------------------------------------------- frames in
     def _now(self) -> float:
@@ -260,9 +270,11 @@ class CanBridge(SteertuneNode):
             self._counts["error_frames"] += 1
             return
         if msg.arbitration_id == self._protocol.valve_frame_id:
-            with self._lock:          # the bridge does not receive its own frames
-                self._supervisor.on_foreign_valve_frame()
-            self._after_fault()
+            with self._valve_lock:
+                with self._lock:          # the bridge does not receive its own frames
+                    self._supervisor.on_foreign_valve_frame()
+                self._zero_while_untrusted()
+            self._announce_arm_events()
             return
         if msg.arbitration_id != self._protocol.angle_frame_id:
             self._counts["unknown_id"] += 1     # only where the bus filter lets it through
@@ -277,33 +289,35 @@ class CanBridge(SteertuneNode):
             self._counts["rejected_late"] += 1   # taken longer than the sensor timeout: stale
             return
         t = sample.timestamp if self._stamp_from_frame else self._now()
-        with self._lock:
-            rate = self._supervisor.on_angle(sample.counter, bytes(msg.data), sample.status, t,
-                                             sample.angle)
-            if rate is not None:
-                self._last_counter = sample.counter
-                if self._supervisor.holder is not None:    # a control step, not an idle wait
-                    self._received[sample.counter] = received
-                else:                                      # an older sample's, never answered
-                    self._received.pop(sample.counter, None)
-                self._last_angle = (t, sample.angle)
-                self._counts["angle_frames"] += 1
-                valve = self._last_cmd
-                stale = self._command_stale(t)
+        with self._valve_lock:
+            with self._lock:
+                rate = self._supervisor.on_angle(sample.counter, bytes(msg.data), sample.status,
+                                                 t, sample.angle)
+                if rate is not None:
+                    self._last_counter = sample.counter
+                    if self._supervisor.holder is not None:  # a control step, not an idle wait
+                        self._received[sample.counter] = received
+                    else:                                    # an older sample's, never answered
+                        self._received.pop(sample.counter, None)
+                    self._last_angle = (t, sample.angle)
+                    self._counts["angle_frames"] += 1
+                    valve = self._last_cmd
+            if rate is None:
+                self._zero_while_untrusted(sample.counter)
         if rate is None:
-            self._after_fault(sample.counter)
+            self._announce_arm_events()
             return
         self._angle_pub.publish(angle_message(sec_to_stamp(t), sample.angle, rate, valve))
-        if stale:
-            self._send_zero_once()
+        with self._valve_lock:
+            if self._command_stale(t):
+                self._send_zero_once()
 
-    def _after_fault(self, counter=None) -> None:
-        """Answer a withheld frame: zero current while the supervisor distrusts the sensor
-        (every such frame, so a lockstep simulator advances and an amplifier stays at zero);
-        announce arm changes."""
+    def _zero_while_untrusted(self, counter=None) -> None:
+        """Answer a withheld frame (caller holds `_valve_lock`): zero current while the
+        supervisor distrusts the sensor (every such frame, so a lockstep simulator advances and
+        an amplifier stays at zero)."""
         if not self._supervisor.trusted and (counter is not None or self._last_cmd != 0.0):
             self._send(0.0, counter)
-        self._announce_arm_events()
 
     def _command_stale(self, t: float) -> bool:
         last = self._supervisor.last_command
@@ -322,12 +336,17 @@ class CanBridge(SteertuneNode):
             self._counts["commands"] += 1
 
     def _handle_command(self, msg: JointState, info) -> None:
-        if self._closed:
-            return
         if len(msg.effort) != 1:
             self._counts["rejected_command_shape"] += 1
             return
-        source = _source(info)
+        with self._valve_lock:
+            if not self._closed:
+                self._decide_and_send(msg, _source(info))
+        self._announce_arm_events()
+
+    def _decide_and_send(self, msg: JointState, source: bytes) -> None:
+        """Pass one command, claim or release through the supervisor and send what it allows
+        (caller holds `_valve_lock`: no fault's zero can come between decision and frame)."""
         kind = msg.header.frame_id
         if kind in (CLAIM, RELEASE):
             name = msg.name[0] if len(msg.name) == 1 else "?"
@@ -336,12 +355,11 @@ class CanBridge(SteertuneNode):
                     self._supervisor.claim(source, name)
                 else:
                     self._supervisor.release(source)
-            self._announce_arm_events()
             return
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         with self._lock:
-            decision = self._supervisor.command(source, stamp_ns, float(msg.effort[0]))
-        self._announce_arm_events()
+            decision = self._supervisor.command(source, stamp_ns, float(msg.effort[0]),
+                                                self._now())
         if not decision.send:
             return
         if decision.u != 0.0:
@@ -366,7 +384,12 @@ class CanBridge(SteertuneNode):
         """Send a valve frame; its counter names the angle frame it answers (default: latest).
 
         While the bus is failed only zero frames go out, and only when `force`d (reconnect).
+        Frames go out one at a time in the order they were decided (`_valve_lock`).
         """
+        with self._valve_lock:
+            self._send_locked(u, counter, force)
+
+    def _send_locked(self, u: float, counter, force: bool) -> None:
         with self._lock:
             if self._bus_failure and not (force and u == 0.0):
                 return
@@ -404,15 +427,16 @@ class CanBridge(SteertuneNode):
         if self._bus_failure:
             self._reconnect(now)
             return
-        with self._lock:
-            silent = (self._last_angle is not None and
-                      now - self._last_angle[0] > self.get_parameter("sensor_timeout").value)
-            stale = self._command_stale(self._last_angle[0] if self._last_angle else now)
-        if silent:
-            self._counts["sensor_silent_zero"] += 1
-            self._send(0.0)
-        elif stale:
-            self._send(0.0)
+        with self._valve_lock:
+            with self._lock:
+                silent = (self._last_angle is not None and
+                          now - self._last_angle[0] > self.get_parameter("sensor_timeout").value)
+                stale = self._command_stale(self._last_angle[0] if self._last_angle else now)
+            if silent:
+                self._counts["sensor_silent_zero"] += 1
+                self._send(0.0)
+            elif stale:
+                self._send(0.0)
 
     # -------------------------------------------------------------------------- reporting
     def counts(self) -> dict:
@@ -466,13 +490,14 @@ class CanBridge(SteertuneNode):
 
     def close(self) -> None:
         """Send zero current and release the bus (idempotent)."""
-        if self._closed:
-            return
-        self._closed = True
-        try:
-            self._send(0.0, force=True)
-        except Exception:  # noqa: BLE001 - a failed zero must not prevent releasing the bus
-            pass
+        with self._valve_lock:       # no command decided before the close follows its zero
+            if self._closed:
+                return
+            self._closed = True
+            try:
+                self._send(0.0, force=True)
+            except Exception:  # noqa: BLE001 - a failed zero must not prevent releasing the bus
+                pass
         self._release()
 
     def teardown(self) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from steertune_ros.bag.msgdefs import message_definition
@@ -308,6 +309,91 @@ def test_bridge_reports_the_latency_of_each_answered_sample_on_diagnostics(ros, 
         rig.command(0.1)
         rig.recv_valve()
         assert rig.bridge._latency.total == 20
+    finally:
+        rig.close()
+
+
+def test_a_command_late_for_a_silent_sensor_is_zero(ros, can_channel):
+    """Once the watchdog found the sensor silent (no angle frame for ``sensor_timeout``), a
+    command answering the last sample (a commander late on a busy computer) is zero current,
+    counted: the valve never moves on an angle older than the sensor timeout."""
+    rig = Rig(ros, can_channel)
+    bridge = rig.bridge
+    try:
+        for _ in range(PERIOD_MIN_FRAMES + 1):
+            rig.send_angle(0.1)
+            rig.wait_angles(len(rig.angles) + 1)
+        rig.claim()
+        rig.ros.wait_for(lambda: bridge.supervisor.holder is not None, "the arm")
+        rig.command(0.2)
+        assert rig.recv_valve()[1].current_ma == pytest.approx(110.0, abs=0.1)
+        # tightened at run time: the sensor, which sends no more, is silent within 5 ms
+        assert bridge.set_parameters([Parameter("sensor_timeout", value=0.005)])[0].successful
+        rig.ros.wait_for(lambda: bridge.counts().get("sensor_silent_zero"), "silence found")
+        commands = bridge.counts()["commands"]
+        rig.command(0.2)
+        rig.ros.wait_for(lambda: bridge.counts()["commands"] == commands + 1, "the command")
+        while (frame := rig.bus.recv(timeout=0.0)) is not None:
+            if frame.arbitration_id == PROTOCOL.valve_frame_id:
+                assert PROTOCOL.decode_valve(frame).current_ma == 0.0, "the valve moved"
+        assert bridge.counts()["blocked_silent_sensor"] == 1
+    finally:
+        rig.close()
+
+
+# A slow send gives another thread this long to act; where the bridge serialises decisions
+# and frames correctly, nothing can act during the send and the test waits this long in vain.
+SLOW_SEND = 1.0
+
+
+def _fault_frame(rig, fault: str) -> can.Message:
+    if fault == "counter_conflict":       # the newest sample's counter again, another payload
+        return rig.angle_frame(0.3, counter=(rig.counter - 1) % 256)
+    return PROTOCOL.encode_valve(100.0, 0, enable=True, timestamp=rig.t)   # a second valve
+
+
+@pytest.mark.parametrize("fault", ["counter_conflict", "foreign_valve_frame"])
+def test_a_fault_during_a_commands_send_is_the_last_word_on_the_valve(ros, can_channel,
+                                                                       monkeypatch, fault):
+    """A fault the receive thread detects while an armed, non-zero command is on its way to
+    the bus (a slow send: a full transmit queue) is answered after that command: the fault's
+    zero current follows it and is never overtaken by a command decided before the fault."""
+    rig = Rig(ros, can_channel)
+    bridge = rig.bridge
+    try:
+        for _ in range(PERIOD_MIN_FRAMES + 1):
+            rig.send_angle(0.1)
+            rig.wait_angles(len(rig.angles) + 1)
+        rig.claim()
+        rig.ros.wait_for(lambda: bridge.supervisor.holder is not None, "the arm")
+        rig.command(0.2)
+        assert rig.recv_valve()[1].current_ma == pytest.approx(110.0, abs=0.1)
+
+        bus_send, paused = bridge._bus.send, []
+
+        def slow_send(frame, timeout=None):
+            if not paused and PROTOCOL.decode_valve(frame).current_ma != 0.0:
+                paused.append(frame)            # the fault arrives while this frame waits
+                rig.send(_fault_frame(rig, fault))
+                deadline = time.monotonic() + SLOW_SEND
+                while not bridge.counts().get(fault) and time.monotonic() < deadline:
+                    time.sleep(0.001)
+            bus_send(frame, timeout=timeout)
+
+        monkeypatch.setattr(bridge._bus, "send", slow_send)
+        rig.command(0.3)
+        rig.ros.wait_for(lambda: bridge.counts().get(fault) == 1, f"the {fault}")
+        assert paused and bridge.supervisor.holder is None
+        # The next sample, withheld while the sensor is distrusted, is answered with zero:
+        # every valve frame before that answer is on the bus.
+        sentinel = PROTOCOL.decode_angle(rig.send_angle(0.1)).counter
+        currents = []
+        while True:
+            _, valve = rig.recv_valve()
+            if valve.counter == sentinel and not valve.enable:
+                break
+            currents.append(round(valve.current_ma, 1))
+        assert currents == [165.0, 0.0], "a command decided before the fault followed its zero"
     finally:
         rig.close()
 
