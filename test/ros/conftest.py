@@ -20,6 +20,8 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from steertune_ros.config_paths import config_file
+
 _HERE = Path(__file__).resolve().parent
 DATA = _HERE.parent / "data"
 GOLDEN_SEED = 7
@@ -69,8 +71,10 @@ the installed executable): a ramp four times as steep and two steps per directio
 simulated vehicle is still identified and tuned, on less than half the simulated time."""
 
 
-def quick_params_file(directory: Path, base: Path) -> Path:
-    """Write the params file `base` with `QUICK_EXPERIMENTS` into `directory`; return its path."""
+def quick_params_file(directory: Path, base: Path | None = None) -> Path:
+    """Write the params file `base` (default: the project's ``config/steertune.yaml``) with
+    `QUICK_EXPERIMENTS` into `directory`; return its path."""
+    base = config_file("steertune.yaml") if base is None else base
     params = yaml.safe_load(Path(base).read_text())
     for node, values in QUICK_EXPERIMENTS.items():
         params[node]["ros__parameters"].update(values)

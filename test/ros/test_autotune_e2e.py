@@ -47,7 +47,7 @@ def autotune(tmp_path_factory, vehicle: str, *extra: str):
 
 def quick(tmp_path_factory) -> tuple:
     """The arguments that run `QUICK_EXPERIMENTS` (one params file for the whole session)."""
-    path = quick_params_file(tmp_path_factory.getbasetemp(), config_file("steertune.yaml"))
+    path = quick_params_file(tmp_path_factory.getbasetemp())
     return ("--params-file", str(path))
 
 

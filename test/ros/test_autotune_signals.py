@@ -18,7 +18,6 @@ from steertune_ros import cli
 from steertune_ros.bag.reader import BagReader
 from steertune_ros.canbus.bus import open_bus
 from steertune_ros.canbus.protocol import SteeringProtocol
-from steertune_ros.config_paths import config_file
 
 from .conftest import quick_params_file
 
@@ -26,6 +25,20 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 STALL_SECONDS = 60.0   # autotune prints progress at least every 2 s; this much silence: hung
+PROTOCOL = SteeringProtocol()
+
+
+def _valve_currents(frames) -> list[float]:
+    """The currents [mA] of the valve frames among the CAN frames `frames`, in order."""
+    return [PROTOCOL.decode_valve(m).current_ma for m in frames
+            if m.arbitration_id == PROTOCOL.valve_frame_id]
+
+
+def _recorded_currents(reader: BagReader) -> list[float]:
+    """The currents [mA] of the valve frames a bag recorded on /can/tx, in order."""
+    return _valve_currents(can.Message(arbitration_id=frame.id, data=bytes(frame.data)[:frame.dlc],
+                                       is_extended_id=frame.is_extended)
+                           for _, frame in reader.decoded(["/can/tx"]))
 
 
 def _read_until(proc, text: str) -> str:
@@ -70,7 +83,7 @@ def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
     proc = subprocess.Popen(
         [sys.executable, "-m", "steertune_ros.autotune", "--output-dir", str(tmp_path),
          "--validation-duration", validation, "--params-file",
-         str(quick_params_file(tmp_path, config_file("steertune.yaml")))],
+         str(quick_params_file(tmp_path))],
         stdout=subprocess.PIPE, stderr=errlog, text=True, env=env, cwd=ROOT,
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
@@ -88,11 +101,7 @@ def test_signal_mid_run_zeroes_valve_and_finalises_bag(tmp_path, signum, phase):
     reader = BagReader(bags[0])              # strict: finalised, no recovery needed
     counts = reader.message_counts
     assert counts["/steering/angle"] > 100 and counts["/can/tx"] > 100
-    protocol = SteeringProtocol()
-    currents = [protocol.decode_valve(can.Message(
-        arbitration_id=frame.id, data=bytes(frame.data)[:frame.dlc],
-        is_extended_id=frame.is_extended)).current_ma
-        for _, frame in reader.decoded(["/can/tx"])]
+    currents = _recorded_currents(reader)
     assert max(abs(c) for c in currents) > 100.0       # the ramp was driving the valve
     assert currents[-1] == 0.0                          # and the last word was zero current
     # what was measured up to the interruption, and why it stopped, in the run's report
@@ -138,15 +147,13 @@ def test_disk_full_mid_run_keeps_the_loop_safe_reports_and_refuses_the_next_expe
     try:
         assert main(["--output-dir", str(out_dir), "--validation-duration", "0",
                      "--channel", channel, "--params-file",
-                     str(quick_params_file(tmp_path, config_file("steertune.yaml")))]) == 1
+                     str(quick_params_file(tmp_path))]) == 1
         frames = []
         while (msg := tap.recv(timeout=0.0)) is not None:
             frames.append(msg)
     finally:
         tap.shutdown()
-    protocol = SteeringProtocol()
-    valve = [protocol.decode_valve(m).current_ma for m in frames
-             if m.arbitration_id == protocol.valve_frame_id]
+    valve = _valve_currents(frames)
     assert max(abs(c) for c in valve) > 100.0 and valve[-1] == 0.0
     out = capsys.readouterr().out
     assert "ramp_experiment: done" in out                 # the loop kept running safely
@@ -241,7 +248,6 @@ def test_node_process_dying_mid_ramp_stops_the_run_at_zero_current(tmp_path):
     out = {}
     thread = threading.Thread(target=lambda: out.update(result=run.run()), daemon=True)
     thread.start()
-    protocol = SteeringProtocol()
     frames, driven = [], 0
     try:
         deadline = time.monotonic() + 120.0
@@ -249,8 +255,8 @@ def test_node_process_dying_mid_ramp_stops_the_run_at_zero_current(tmp_path):
             msg = tap.recv(timeout=0.5)
             if msg is not None:
                 frames.append(msg)
-                if msg.arbitration_id == protocol.valve_frame_id \
-                        and abs(protocol.decode_valve(msg).current_ma) > 100.0:
+                if msg.arbitration_id == PROTOCOL.valve_frame_id \
+                        and abs(PROTOCOL.decode_valve(msg).current_ma) > 100.0:
                     driven += 1
                     if driven >= 200:
                         break
@@ -265,8 +271,7 @@ def test_node_process_dying_mid_ramp_stops_the_run_at_zero_current(tmp_path):
         tap.shutdown()
     result = out["result"]
     assert not result.ok and "node process ended" in result.reason
-    valve = [protocol.decode_valve(m).current_ma for m in frames
-             if m.arbitration_id == protocol.valve_frame_id]
+    valve = _valve_currents(frames)
     assert max(abs(c) for c in valve) > 100.0 and valve[-1] == 0.0
     reader = BagReader(result.bag)                        # finalised: no recovery needed
     assert reader.message_counts["/can/tx"] > 100
@@ -277,7 +282,7 @@ def test_a_crash_while_nodes_are_destroyed_loses_nothing(tmp_path):
     process was killed on a loaded machine): by then the valve is at zero, the bag finalised
     and the run's summary and report written."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    params = quick_params_file(tmp_path, config_file("steertune.yaml"))
+    params = quick_params_file(tmp_path)
     crash = ("import os, sys; import steertune_ros.autotune as a; "
              "a.destroy_nodes = lambda nodes: os._exit(139); "
              "sys.exit(a.main(sys.argv[1:]))")
@@ -289,11 +294,7 @@ def test_a_crash_while_nodes_are_destroyed_loses_nothing(tmp_path):
     (bag,) = (tmp_path / "runs").iterdir()
     reader = BagReader(bag)                              # strict: finalised, no recovery needed
     assert reader.message_counts["/tuner/summary"] >= 1
-    protocol = SteeringProtocol()
-    currents = [protocol.decode_valve(can.Message(
-        arbitration_id=frame.id, data=bytes(frame.data)[:frame.dlc],
-        is_extended_id=frame.is_extended)).current_ma
-        for _, frame in reader.decoded(["/can/tx"])]
+    currents = _recorded_currents(reader)
     assert currents[-1] == 0.0
     summary = yaml.safe_load((bag / "autotune_summary.yaml").read_text())
     assert summary["ok"] is True and summary["tuning"]["status"] == "applied"
