@@ -100,6 +100,20 @@ class Rig:
         self.cmd_pub.publish(valve_arm_message(self.angles[-1].header.stamp, CLAIM,
                                                self.node.get_fully_qualified_name()))
 
+    def arm_on_a_trusted_sensor(self) -> None:
+        """Send angle frames one by one until the sensor period is verified, then arm."""
+        for _ in range(PERIOD_MIN_FRAMES + 1):
+            self.send_angle(0.1)
+            self.wait_angles(len(self.angles) + 1)
+        self.claim()
+        self.ros.wait_for(lambda: self.bridge.supervisor.holder is not None, "the arm")
+
+    def drive_armed(self, u: float) -> None:
+        """Arm on a trusted sensor and see command `u` reach the valve."""
+        self.arm_on_a_trusted_sensor()
+        self.command(u)
+        assert self.recv_valve()[1].current_ma == pytest.approx(u * V_MAX_MA, abs=0.1)
+
     def command(self, u: float, stamp=None) -> None:
         stamp = stamp if stamp is not None else self.angles[-1].header.stamp
         self.cmd_pub.publish(valve_command_message(stamp, u))
@@ -261,11 +275,7 @@ def test_bridge_reports_the_latency_of_each_answered_sample_on_diagnostics(ros, 
     rig.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: statuses.extend(
         s for s in m.status if s.name == BRIDGE_STATUS_NAME), 10)
     try:
-        for _ in range(PERIOD_MIN_FRAMES + 1):
-            rig.send_angle(0.1)
-            rig.wait_angles(len(rig.angles) + 1)
-        rig.claim()
-        rig.ros.wait_for(lambda: rig.bridge.supervisor.holder is not None, "the arm")
+        rig.arm_on_a_trusted_sensor()
         rig.command(0.1)                            # answers the sample from before the claim
         rig.recv_valve()
         round_trips = []
@@ -320,13 +330,7 @@ def test_a_command_late_for_a_silent_sensor_is_zero(ros, can_channel):
     rig = Rig(ros, can_channel)
     bridge = rig.bridge
     try:
-        for _ in range(PERIOD_MIN_FRAMES + 1):
-            rig.send_angle(0.1)
-            rig.wait_angles(len(rig.angles) + 1)
-        rig.claim()
-        rig.ros.wait_for(lambda: bridge.supervisor.holder is not None, "the arm")
-        rig.command(0.2)
-        assert rig.recv_valve()[1].current_ma == pytest.approx(110.0, abs=0.1)
+        rig.drive_armed(0.2)
         # tightened at run time: the sensor, which sends no more, is silent within 5 ms
         assert bridge.set_parameters([Parameter("sensor_timeout", value=0.005)])[0].successful
         rig.ros.wait_for(lambda: bridge.counts().get("sensor_silent_zero"), "silence found")
@@ -361,13 +365,7 @@ def test_a_fault_during_a_commands_send_is_the_last_word_on_the_valve(ros, can_c
     rig = Rig(ros, can_channel)
     bridge = rig.bridge
     try:
-        for _ in range(PERIOD_MIN_FRAMES + 1):
-            rig.send_angle(0.1)
-            rig.wait_angles(len(rig.angles) + 1)
-        rig.claim()
-        rig.ros.wait_for(lambda: bridge.supervisor.holder is not None, "the arm")
-        rig.command(0.2)
-        assert rig.recv_valve()[1].current_ma == pytest.approx(110.0, abs=0.1)
+        rig.drive_armed(0.2)
 
         bus_send, paused = bridge._bus.send, []
 
