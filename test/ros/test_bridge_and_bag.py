@@ -19,6 +19,7 @@ import can
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Time
+from rosgraph_msgs.msg import Clock
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
@@ -37,9 +38,12 @@ from steertune_ros.nodes.recorder import CAN_RX_TOPIC, CAN_TX_TOPIC, Recorder
 from steertune_ros.topics import BRIDGE_STATUS_NAME
 
 V_MAX_MA = 550.0
-# Watchdog limits far above any scheduling hiccup: these tests never rely on wall-clock timing.
+# The bridge runs on the rig's clock (/clock at each angle frame's time, `Rig.publish_clock`),
+# so no outcome depends on how fast the machine runs the test; its watchdog limits are far above
+# the few samples a test step takes.
 BRIDGE_PARAMS = {"interface": "virtual", "v_max_ma": V_MAX_MA, "cmd_timeout": 5.0,
-                 "sensor_timeout": 5.0}
+                 "sensor_timeout": 5.0, "use_sim_time": True}
+T0 = 1000.0     # simulated time of the rig's first angle frame [s]
 PROTOCOL = SteeringProtocol()
 
 
@@ -53,7 +57,7 @@ def _stamp(t: float) -> Time:
 
 
 class Rig:
-    """Bridge + test node (angle subscriber, command publisher) + sensor/valve bus."""
+    """Bridge + test node (angle subscriber, command publisher, clock) + sensor/valve bus."""
 
     def __init__(self, ros, channel, extra_nodes=(), n_subscribers=1, n_cmd_subscribers=1):
         self.ros = ros
@@ -62,20 +66,30 @@ class Rig:
         self.angles = []
         self.node.create_subscription(JointState, ANGLE_TOPIC, self.angles.append, CONTROL_QOS)
         self.cmd_pub = self.node.create_publisher(JointState, VALVE_CMD_TOPIC, CONTROL_QOS)
+        self.clock_pub = self.node.create_publisher(Clock, "/clock", 10)
         self.bus = open_bus("virtual", channel, preserve_timestamps=True)
         self.counter = 0
-        self.t = time.time()   # frame time base = node clock (system time), as on socketcan
+        self.t = T0 - 0.01       # time of the newest angle frame
+        self.clock = 0.0         # newest time on /clock (it never goes back)
         ros.spin(self.bridge, self.node, *extra_nodes)
         ros.wait_for(lambda: self.bridge._angle_pub.get_subscription_count() >= n_subscribers
-                     and self.cmd_pub.get_subscription_count() >= n_cmd_subscribers,
+                     and self.cmd_pub.get_subscription_count() >= n_cmd_subscribers
+                     and self.clock_pub.get_subscription_count() >= 1,
                      "bridge topics to match")
 
     def close(self):
         self.bus.shutdown()
 
     # ------------------------------------------------------------------ sensor side
+    def publish_clock(self, t: float) -> None:
+        """Move the bridge's clock to `t` (never back)."""
+        self.clock = max(self.clock, t)
+        self.clock_pub.publish(Clock(clock=_stamp(self.clock)))
+
     def angle_frame(self, angle, counter=None) -> can.Message:
+        """The next angle frame, 10 ms after the previous one; the clock moves to its time."""
         self.t += 0.01
+        self.publish_clock(self.t)
         counter = self.counter if counter is None else counter
         return PROTOCOL.encode_angle(angle, counter, timestamp=self.t)
 
@@ -295,6 +309,7 @@ def test_bridge_reports_the_latency_of_each_answered_sample_on_diagnostics(ros, 
             values = {kv.key: kv.value for kv in statuses[-1].values} if statuses else {}
             return values if values.get("latency_samples") == "20" else None
 
+        rig.publish_clock(rig.t + 1.0)              # diagnostics come once a second
         values = rig.ros.wait_for(reported, "the 20 latencies on /diagnostics")
         hist = decode(values[HISTOGRAM_KEY])
         assert hist.total == 20 and 0.0 < hist.max_ms <= 1e3 * max(round_trips)
@@ -331,8 +346,9 @@ def test_a_command_late_for_a_silent_sensor_is_zero(ros, can_channel):
     bridge = rig.bridge
     try:
         rig.drive_armed(0.2)
-        # tightened at run time: the sensor, which sends no more, is silent within 5 ms
+        # tightened at run time; the sensor sends no more while 0.1 s pass: silent
         assert bridge.set_parameters([Parameter("sensor_timeout", value=0.005)])[0].successful
+        rig.publish_clock(rig.t + 0.1)
         rig.ros.wait_for(lambda: bridge.counts().get("sensor_silent_zero"), "silence found")
         commands = bridge.counts()["commands"]
         rig.command(0.2)
@@ -409,9 +425,9 @@ def _plain(value):
         return value.item()
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
-    if dataclasses.is_dataclass(value):
+    if dataclasses.is_dataclass(value):       # rosbags: not its __msgtype__, nor constants
         return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)
-                if not f.name.startswith("__")}  # rosbags' __msgtype__
+                if not f.name.startswith("__") and not f.name.isupper()}
     slots = getattr(type(value), "__slots__", None)
     if slots:
         return {name: _plain(getattr(value, name)) for name in slots}
