@@ -30,6 +30,7 @@ __all__ = [
     "G_MIN",
     "effective_window",
     "direction_gain",
+    "direction_gain_limits",
     "inverse_band",
 ]
 
@@ -262,6 +263,16 @@ def direction_gain(u_comp: Any, scale_pos: float = 1.0, scale_neg: float = 1.0):
     """
     u = _as_signal("u_comp", u_comp)
     return _each(kernels.direction_scale, u, scale_pos, scale_neg)
+
+
+def direction_gain_limits(scale_pos: float = 1.0, scale_neg: float = 1.0) -> tuple:
+    """``(u_min, u_max)``: the command range that `direction_gain` passes unclipped.
+
+    A side scaled up (``s > 1``, the weaker side of the valve) reaches the full valve at
+    ``|u| = 1 / s``; a controller limited there (2.36) knows when the valve is saturated, and
+    its observer is fed the command the valve applies.
+    """
+    return -min(1.0, 1.0 / scale_neg), min(1.0, 1.0 / scale_pos)
 
 
 class HysteresisInverse:

@@ -25,7 +25,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import tuning_rule, tuning_search
-from .deadband import PRACTICAL_G, Deadband
+from .deadband import PRACTICAL_G, Deadband, direction_gain_limits
 from .deadband_id import DeadbandIdentificationError, identify_apos, identify_flow_line
 from .experiments import (MAX_STEP_REPEATS, RampConfig, RampExperiment, Segment, StepConfig,
                           StepExperiment)
@@ -710,6 +710,7 @@ class TuningReport:
         """
         stop = self.deadband.effective_stop
         c = self.deadband_scale
+        u_min, u_max = direction_gain_limits(*self.plant.gain_scales)
         return {
             "order": int(self.tuning.order),
             "b0": float(self.tuning.b0),
@@ -724,6 +725,8 @@ class TuningReport:
             "g": float(self.g),
             "gain_scale_pos": float(self.plant.gain_scales[0]),
             "gain_scale_neg": float(self.plant.gain_scales[1]),
+            "u_min": float(u_min),
+            "u_max": float(u_max),
         }
 
     def as_dict(self) -> dict:

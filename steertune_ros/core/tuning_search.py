@@ -34,7 +34,7 @@ from typing import Callable, NamedTuple, Optional
 import numpy as np
 
 from .checks import noise_seed
-from .deadband import PRACTICAL_G, effective_window
+from .deadband import PRACTICAL_G, direction_gain_limits, effective_window
 from .plant import PlantConfig
 from .plant_id import THETA_MAX
 from .reference import sine_sweep
@@ -407,8 +407,10 @@ def _simulate(plants, rows, model: PlantConfig, g: float, reference: np.ndarray,
         stops = {'d_stop': np.minimum(compensated(model.stop_pos, scale), d_hat),
                  'd_stop_neg': np.minimum(compensated(model.stop_neg, scale), d_hat_neg)}
     # the window the controller runs with (`controller_config.compensator`)
+    u_min, u_max = direction_gain_limits(*gain_scales)
     tun = Tunings(order=a['order'].astype(int), b0=a['b0'], omega_cl=a['omega_cl'],
                   k_eso=a['k_eso'], input_delay=a['input_delay'].astype(int),
+                  u_min=u_min, u_max=u_max,
                   half_gain=half_gain, g=effective_window(g, d_hat, d_hat_neg), d_hat=d_hat,
                   d_hat_neg=d_hat_neg, scale_pos=gain_scales[0], scale_neg=gain_scales[1],
                   **stops)

@@ -7,7 +7,8 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from steertune_ros.core.deadband import Deadband, DeadbandError, HysteresisInverse, direction_gain
+from steertune_ros.core.deadband import (Deadband, DeadbandError, HysteresisInverse, direction_gain,
+                                         direction_gain_limits)
 
 EPS = np.finfo(float).eps
 PROPS = settings(max_examples=60, derandomize=True, deadline=None)
@@ -404,3 +405,17 @@ def test_direction_gain_scales_each_side_and_clips(u, s_pos, s_neg):
 def test_direction_gain_rejects_non_finite():
     with pytest.raises(DeadbandError):
         direction_gain(float("nan"), 1.0, 1.0)
+
+
+@pytest.mark.parametrize("scales", [(1.0, 1.0), (1.25, 0.8), (0.7, 1.6), (1.0 / 0.9, 0.9)])
+def test_direction_gain_limits_are_where_the_scaled_command_reaches_the_full_valve(scales):
+    u_min, u_max = direction_gain_limits(*scales)
+    assert -1.0 <= u_min < 0.0 < u_max <= 1.0
+    # the side scaled up reaches the full valve there; the one scaled down its scaled range
+    assert direction_gain(u_max, *scales) == pytest.approx(min(1.0, scales[0]), abs=1e-15)
+    assert direction_gain(u_min, *scales) == pytest.approx(-min(1.0, scales[1]), abs=1e-15)
+    inside = np.linspace(u_min, u_max, 101)
+    np.testing.assert_allclose(direction_gain(inside, *scales),
+                               inside * np.where(inside > 0, scales[0], scales[1]), atol=1e-15)
+    # a side scaled down keeps the whole command range
+    assert (u_min == -1.0) == (scales[1] <= 1.0) and (u_max == 1.0) == (scales[0] <= 1.0)

@@ -86,6 +86,34 @@ def test_rule_is_kept_when_nothing_qualifies(rule):
     assert "no candidate met HFR" in res.reason and math.isnan(res.rule_nrmse)
 
 
+def test_a_valve_scaled_by_direction_saturates_where_the_controller_does():
+    """A valve weaker to the right is scaled up there (`deadband.direction_gain`): the
+    controller's output is limited where the scaled command reaches the full valve, so every
+    sample at full valve counts as saturated (the observer is fed what the valve applies), and
+    the search runs that controller."""
+    model = dataclasses.replace(MODEL, K=0.12, K_neg=0.16, delay=0.0, tau=0.05, d_pos=0.2,
+                                d_neg=0.2)
+    scales = (0.14 / 0.12, 0.14 / 0.16)
+    rule = thesis_rule(0.14, model.tau)
+    values = dict(order=rule.order, b0=rule.b0, omega_cl=3.0 * rule.omega_cl,
+                  k_eso=rule.k_eso, half_gain=rule.half_gain, input_delay=0, g=0.1,
+                  deadband_pos=0.2, deadband_neg=0.2, gain_scale_pos=scales[0],
+                  gain_scale_neg=scales[1], u_min=-1.0, u_max=1.0 / scales[0],
+                  hysteresis_compensation=False)
+    _, r = sine_sweep(0.01, duration=40.0)
+    run = batch_closed_loop(model, tunings_of(values), 2.0 * r, return_signals=True)
+    full = run["u_valve"][:, 0] >= 1.0 - 1e-12
+    counted = run["u_comp"][:, 0] >= values["u_max"] * (1.0 - 1e-3)   # `saturation_fraction`
+    assert full.mean() > 0.01 and np.all(counted[full])
+    assert run["saturation"][0] >= full.mean()
+    res = search_tuning(model, rule, config=SMALL, gain_scales=scales, reference=2.0 * r)
+    best = dict(values, b0=res.tuning.b0, omega_cl=res.tuning.omega_cl, k_eso=res.tuning.k_eso,
+                input_delay=res.tuning.input_delay,
+                deadband_pos=0.2 * res.deadband_scale, deadband_neg=0.2 * res.deadband_scale)
+    again = batch_closed_loop(model, tunings_of(best), 2.0 * r, seed=SMALL.seed + 1)
+    assert again["nrmse"][0] == res.nrmse_nominal     # the search ran the limited controller
+
+
 def test_result_dict_is_plain(result):
     d = result.as_dict()
     assert set(d) >= {"deadband_scale", "nrmse", "nrmse_worst", "hfr", "saturation",

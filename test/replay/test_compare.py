@@ -8,6 +8,8 @@ import numpy as np
 import pytest
 from hypothesis import assume, example, given, strategies as st
 
+from steertune_ros.core.deadband import Deadband
+from steertune_ros.core.pipeline import DeadbandResult, PlantResult, tune
 from steertune_ros.replay.compare import (TOLERANCES, Tolerance, compare_data,
                                           compare_summaries, parse_tolerance)
 
@@ -109,3 +111,16 @@ def test_tolerance_is_symmetric_around_the_recorded_value(old, a, r):
     assert tol.allows(old, old + 0.999 * width) and tol.allows(old, old - 0.999 * width)
     if width > 0:
         assert not tol.allows(old, old + 1.001 * width + 1e-9)
+
+
+def test_replay_compares_every_controller_parameter_the_tuner_sets():
+    """A controller value the tuner sets but replay does not compare could move unnoticed."""
+    deadband = DeadbandResult(Deadband(0.4, 0.35, 1.0), Deadband(0.4, 0.35, 1.0),
+                              se={k: 1e-4 for k in ("start_pos", "start_neg", "stop_pos",
+                                                    "stop_neg")})
+    plant = PlantResult(0.2, 0.1, 0.05, 1e-4, 1e-4, 1e-3,
+                        side_gains={"pos": (0.16, 1e-4), "neg": (0.24, 1e-4)})
+    params = tune(deadband, plant).controller_parameters()
+    assert params["u_max"] < 1.0           # the gains differ by direction: a limited side
+    compared = {name.split(".", 1)[1] for name in TOLERANCES if name.startswith("controller.")}
+    assert set(params) <= compared, set(params) - compared

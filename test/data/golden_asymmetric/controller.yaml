@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.9511801187500448
-    deadband_neg: 0.4198909474161721
-    deadband_pos: 0.5411275211464451
-    deadband_stop_neg: 0.4198909474161721
-    deadband_stop_pos: 0.5411275211464451
+    b0: 0.9511801187500452
+    deadband_neg: 0.4198909474161722
+    deadband_pos: 0.5411275211464442
+    deadband_stop_neg: 0.4198909474161722
+    deadband_stop_pos: 0.5411275211464442
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
@@ -13,3 +13,5 @@ controller:
     k_eso: 2.0
     omega_cl: 10.168478675187778
     order: 1
+    u_max: 1.0
+    u_min: -1.0

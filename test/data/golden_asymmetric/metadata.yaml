@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 155510000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 62970
+  message_count: 62967
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -270,7 +270,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 21
+    message_count: 18
   - topic_metadata:
       name: /can_bridge/config
       type: std_msgs/msg/String
@@ -368,6 +368,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 155510000000
-    message_count: 62970
+    message_count: 62967
   custom_data: {}
   ros_distro: ''

@@ -1,10 +1,10 @@
 controller:
   ros__parameters:
-    b0: 0.4918265731452647
-    deadband_neg: 0.47289441995655357
-    deadband_pos: 0.4741114121547703
-    deadband_stop_neg: 0.47289441995655357
-    deadband_stop_pos: 0.4741114121547703
+    b0: 0.49182657314526484
+    deadband_neg: 0.4728944199565539
+    deadband_pos: 0.4741114121547709
+    deadband_stop_neg: 0.4728944199565539
+    deadband_stop_pos: 0.4741114121547709
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
@@ -13,3 +13,5 @@ controller:
     k_eso: 2.5
     omega_cl: 7.965793368643143
     order: 1
+    u_max: 1.0
+    u_min: -1.0

@@ -5,7 +5,7 @@ rosbag2_bagfile_information:
     nanoseconds: 225720000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 91580
+  message_count: 91569
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -270,7 +270,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 40
+    message_count: 29
   - topic_metadata:
       name: /can_bridge/config
       type: std_msgs/msg/String
@@ -368,6 +368,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 225720000000
-    message_count: 91580
+    message_count: 91569
   custom_data: {}
   ros_distro: ''

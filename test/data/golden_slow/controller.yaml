@@ -1,15 +1,17 @@
 controller:
   ros__parameters:
-    b0: 0.31630920619867775
-    deadband_neg: 0.49015566259557586
-    deadband_pos: 0.4893987114465817
-    deadband_stop_neg: 0.49015566259557586
-    deadband_stop_pos: 0.4893987114465817
+    b0: 0.316309206198714
+    deadband_neg: 0.4901556625955691
+    deadband_pos: 0.489398711446518
+    deadband_stop_neg: 0.4901556625955691
+    deadband_stop_pos: 0.489398711446518
     g: 0.1
     gain_scale_neg: 1.0
     gain_scale_pos: 1.0
     half_gain: true
     input_delay: 0
     k_eso: 3.0
-    omega_cl: 1.1054775448718448
+    omega_cl: 1.1054775448719183
     order: 2
+    u_max: 1.0
+    u_min: -1.0
