@@ -17,9 +17,11 @@ then run on a set of perturbed plants (:func:`perturbed_plants`: K, the delay/la
 sum, the deadband and the hysteresis moved by the identification uncertainty, other noise
 realisations). A tuning qualifies only if it meets HFR <= 0.01 and < 2 % saturation, with a
 margin, on every one of them; among those the one with the lowest mean NRMSE over them wins.
-The rule's own tuning is always a candidate, so the search never returns a tuning that does
-worse than the rule on those plants; if nothing qualifies the rule's tuning is kept and the
-result says why.
+Where none of the best candidates qualifies (a plant at the edge of saturating on the sweep,
+whose fastest tunings all saturate on the low-gain corner), the next best ones in nominal order
+are checked, until one qualifies or none is left. The rule's own tuning is always a candidate,
+so the search never returns a tuning that does worse than the rule on those plants; if nothing
+qualifies the rule's tuning is kept and the result says why.
 """
 
 from __future__ import annotations
@@ -106,7 +108,8 @@ class SearchConfig:
         After the grid, also check the tunings half a grid step around the winner (in b0,
         omega_CL and the deadband scale) on the perturbed plants.
     n_robust : int
-        Best nominal candidates checked on the perturbed plants (the rule's tuning is added).
+        Best nominal candidates checked on the perturbed plants (the rule's tuning is added);
+        where none of them qualifies, the next `n_robust` in nominal order, and so on.
     seed : int
         Noise seed of the nominal plant; the perturbed plants use ``seed + 1, seed + 2, ...``.
     sweep_duration : float
@@ -499,19 +502,28 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     ok = nom['saturation'] < margin * sat_max
     landscape = _landscape(rows, nom['nrmse'], ok)
     ok[0] = False                       # the rule is checked regardless, below
-    order = np.flatnonzero(ok)[np.argsort(nom['nrmse'][ok], kind='stable')]
-    checked = [0]
-    for a in itertools.count(0, 2 * config.n_robust):
-        block = [int(j) for j in order[a:a + 2 * config.n_robust]]
-        if not block or len(checked) > config.n_robust:
-            break
-        if a:
-            count.total += len(block)
-        spectra = _simulate(nominal, [rows[j] for j in block], model, g, reference,
-                            rule.half_gain, gain_scales, progress=count)
-        passed = [j for j, h in zip(block, spectra['hfr']) if h <= margin * hfr_max]
-        checked += passed[:config.n_robust + 1 - len(checked)]
-    # 2. the rule and the best nominal candidates on every perturbed plant, in one batch
+    order = iter(int(j) for j in np.flatnonzero(ok)[np.argsort(nom['nrmse'][ok], kind='stable')])
+    passed: list = []                   # passed the nominal HFR, not yet checked robustly
+    blocks = itertools.count()
+
+    def next_qualified(count_needed: int) -> list:
+        # the next candidates in nominal NRMSE order that meet the HFR on the nominal plant,
+        # their spectra simulated 2 n_robust at a time
+        while len(passed) < count_needed:
+            block = list(itertools.islice(order, 2 * config.n_robust))
+            if not block:
+                break
+            if next(blocks):            # the estimate holds one block
+                count.total += len(block)
+            spectra = _simulate(nominal, [rows[j] for j in block], model, g, reference,
+                                rule.half_gain, gain_scales, progress=count)
+            passed.extend(j for j, h in zip(block, spectra['hfr']) if h <= margin * hfr_max)
+        taken = passed[:count_needed]
+        del passed[:count_needed]
+        return taken
+
+    # 2. the rule and the best nominal candidates on every perturbed plant, in one batch; where
+    # none of them qualifies there, the next best nominal ones, until one does or none is left
     rm = config.robust_margin
 
     def robust(cands):
@@ -522,9 +534,20 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
             (per['saturation'].max(axis=1) < rm * sat_max)
         return per, ok
 
+    checked = [0] + next_qualified(config.n_robust)
     cands = [rows[j] for j in checked]
     per, ok = robust(cands)
     rule_nrmse = float(per['nrmse'][0].mean()) if ok[0] else float('nan')
+    while not ok[1:].any():
+        more = next_qualified(config.n_robust)
+        if not more:
+            break
+        count.total += len(plants) * len(more)
+        per_m, ok_m = robust([rows[j] for j in more])
+        checked += more
+        cands += [rows[j] for j in more]
+        per = {key: np.vstack([per[key], per_m[key]]) for key in per}
+        ok = np.concatenate([ok, ok_m])
     # 3. refine around the winner: b0, omega_CL and the deadband scale half a grid step either way
     if ok[1:].any() and config.refine:
         i = 1 + int(np.flatnonzero(ok[1:])[np.argmin(per['nrmse'][1:][ok[1:]].mean(axis=1))])

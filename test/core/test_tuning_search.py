@@ -86,6 +86,24 @@ def test_rule_is_kept_when_nothing_qualifies(rule):
     assert "no candidate met HFR" in res.reason and math.isnan(res.rule_nrmse)
 
 
+def test_where_the_best_nominal_candidates_fail_the_perturbed_plants_the_next_are_checked(rule):
+    """With one candidate checked at a time and a tight robust margin, the best nominal
+    candidate (and the rule) fail on a perturbed plant: the search goes on down the nominal
+    order until a candidate qualifies, instead of keeping the rule that failed too."""
+    tight = dataclasses.replace(SMALL, n_robust=1, robust_margin=0.7, refine=False)
+    res = search_tuning(MODEL, rule, delay_samples=17, config=tight)
+    assert not res.from_rule and res.reason == "", res.reason
+    qualified = [c[5] for c in res.checked]
+    assert len(qualified) > 2 and qualified == [False] * (len(qualified) - 1) + [True]
+    # an independent re-run of the winner on the plants it was checked on
+    _, r = sine_sweep(0.01, duration=tight.sweep_duration)
+    out = batch_closed_loop(perturbed_plants(MODEL, res.uncertainty, tight.seed + 1),
+                            rows_of(res), r)
+    assert np.all(out["hfr"] <= tight.robust_margin * tight.hfr_max)
+    assert np.all(out["saturation"] < tight.robust_margin * tight.saturation_max)
+    assert res.nrmse == pytest.approx(float(np.mean(out["nrmse"])), rel=1e-12)
+
+
 def test_a_valve_scaled_by_direction_saturates_where_the_controller_does():
     """A valve weaker to the right is scaled up there (`deadband.direction_gain`): the
     controller's output is limited where the scaled command reaches the full valve, so every
