@@ -26,7 +26,7 @@ separated from the lag, and the steps a run would need for a 2.5 % standard erro
 how often hysteresis was reported on plants without one, and, for the first ``--nrmse-runs``
 successful runs, the cost of the identification error: the tuning the search chose on the
 identified plant and the one the same search chooses on the true plant, both validated on the
-true plant (NRMSE over the thesis sweep).
+true plant (the mean NRMSE over the thesis sweep on `VALIDATION_NOISE_DRAWS` noise realisations).
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ import math
 import multiprocessing
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,7 @@ FAMILY_SEED = 20261217
 WORST_SHOWN = 3   # runs listed per error, largest first
 TS = 0.01
 TAU_SE_GOAL = 0.025   # a standard error of 2.5 %: about 5 % at two of them (the p95 goal)
+VALIDATION_NOISE_DRAWS = 8   # noise realisations each tuning is validated on
 
 
 def draw_family(n: int, seed: int = FAMILY_SEED) -> list:
@@ -87,10 +89,12 @@ def draw_family(n: int, seed: int = FAMILY_SEED) -> list:
 
 
 def evaluate(report: TuningReport, plant: PlantConfig, reference, seed: int) -> dict:
-    """NRMSE, HFR and saturation of the controller of `report` on the true `plant`."""
-    out = batch_closed_loop(plant, tunings_of(report.controller_parameters()), reference,
-                            seed=seed)
-    return {k: float(v[0]) for k, v in out.items()}
+    """NRMSE, HFR and saturation of the controller of `report` on the true `plant`, each the
+    mean over `VALIDATION_NOISE_DRAWS` noise realisations (seeds from `seed` on): on a plant
+    with a deep hysteresis one realisation can move the NRMSE by a third."""
+    plants = [replace(plant, seed=seed + k) for k in range(VALIDATION_NOISE_DRAWS)]
+    out = batch_closed_loop(plants, tunings_of(report.controller_parameters()), reference)
+    return {k: float(np.mean(v)) for k, v in out.items()}
 
 
 def true_plant_tuning(plant: PlantConfig, search: SearchConfig) -> TuningReport:
@@ -141,9 +145,9 @@ def run(job):
         out["stop_neg"] = db.stop.d_neg - plant.stop_neg
     if with_nrmse:
         _, reference = sine_sweep(TS, duration=200.0)
-        ident = evaluate(report, plant, reference, seed=1000 + seed)
-        best = evaluate(true_plant_tuning(plant, SearchConfig()), plant, reference,
-                        seed=1000 + seed)
+        draws = 1000 + VALIDATION_NOISE_DRAWS * seed
+        ident = evaluate(report, plant, reference, seed=draws)
+        best = evaluate(true_plant_tuning(plant, SearchConfig()), plant, reference, seed=draws)
         out.update(nrmse_ident=ident["nrmse"], nrmse_true=best["nrmse"],
                    hfr_ident=ident["hfr"], sat_ident=ident["saturation"])
     return out
