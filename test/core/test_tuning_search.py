@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from steertune_ros.core.controller_config import tunings_of
+from steertune_ros.core.deadband import direction_gain_limits
 from steertune_ros.core.plant import PlantConfig
 from steertune_ros.core.plant_id import THETA_MAX
 from steertune_ros.core.reference import sine_sweep
@@ -116,8 +117,8 @@ def test_a_valve_scaled_by_direction_saturates_where_the_controller_does():
     values = dict(order=rule.order, b0=rule.b0, omega_cl=3.0 * rule.omega_cl,
                   k_eso=rule.k_eso, half_gain=rule.half_gain, input_delay=0, g=0.1,
                   deadband_pos=0.2, deadband_neg=0.2, gain_scale_pos=scales[0],
-                  gain_scale_neg=scales[1], u_min=-1.0, u_max=1.0 / scales[0],
-                  hysteresis_compensation=False)
+                  gain_scale_neg=scales[1], hysteresis_compensation=False)
+    values["u_min"], values["u_max"] = direction_gain_limits(*scales)
     _, r = sine_sweep(0.01, duration=40.0)
     run = batch_closed_loop(model, tunings_of(values), 2.0 * r, return_signals=True)
     full = run["u_valve"][:, 0] >= 1.0 - 1e-12
