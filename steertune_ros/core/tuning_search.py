@@ -526,36 +526,36 @@ def search_tuning(model: PlantConfig, rule: AdrcTuning, *, delay_samples: int = 
     # none of them qualifies there, the next best nominal ones, until one does or none is left
     rm = config.robust_margin
 
-    def robust(cands):
-        res = _simulate([p for _ in cands for p in plants], [c for c in cands for _ in plants],
+    cands: list = []                    # the tunings checked there, in order
+    per: dict = {}                      # their NRMSE, HFR and saturation, one row per tuning
+    ok = np.zeros(0, dtype=bool)        # whether each met the constraints on every plant
+
+    def check(new: list) -> None:
+        # run the tunings `new` on every perturbed plant and append them to cands, per, ok
+        nonlocal per, ok
+        res = _simulate([p for _ in new for p in plants], [c for c in new for _ in plants],
                         model, g, reference, rule.half_gain, gain_scales, progress=count)
-        per = {key: res[key].reshape(len(cands), len(plants)) for key in res}
-        ok = (per['hfr'].max(axis=1) <= rm * hfr_max) & \
-            (per['saturation'].max(axis=1) < rm * sat_max)
-        return per, ok
+        rows_new = {key: res[key].reshape(len(new), len(plants)) for key in res}
+        cands.extend(new)
+        per = {key: np.vstack([per[key], value]) if per else value
+               for key, value in rows_new.items()}
+        ok = np.concatenate([ok, (rows_new['hfr'].max(axis=1) <= rm * hfr_max)
+                             & (rows_new['saturation'].max(axis=1) < rm * sat_max)])
 
     checked = [0] + next_qualified(config.n_robust)
-    cands = [rows[j] for j in checked]
-    per, ok = robust(cands)
+    check([rows[j] for j in checked])
     rule_nrmse = float(per['nrmse'][0].mean()) if ok[0] else float('nan')
     while not ok[1:].any():
         more = next_qualified(config.n_robust)
         if not more:
             break
         count.total += len(plants) * len(more)
-        per_m, ok_m = robust([rows[j] for j in more])
         checked += more
-        cands += [rows[j] for j in more]
-        per = {key: np.vstack([per[key], per_m[key]]) for key in per}
-        ok = np.concatenate([ok, ok_m])
+        check([rows[j] for j in more])
     # 3. refine around the winner: b0, omega_CL and the deadband scale half a grid step either way
     if ok[1:].any() and config.refine:
         i = 1 + int(np.flatnonzero(ok[1:])[np.argmin(per['nrmse'][1:][ok[1:]].mean(axis=1))])
-        local = _neighbours(cands[i], config)
-        per_l, ok_l = robust(local)
-        cands += local
-        per = {key: np.vstack([per[key], per_l[key]]) for key in per}
-        ok = np.concatenate([ok, ok_l])
+        check(_neighbours(cands[i], config))
     mean = per['nrmse'].mean(axis=1)
     if ok.any():
         # constraints on the worst plant, objective the mean: robust, not the most pessimistic
