@@ -14,7 +14,8 @@ import dataclasses
 from typing import Any, Callable, Mapping
 
 from .adrc import AdrcParams
-from .deadband import G_MIN, Deadband, HysteresisInverse, direction_gain, effective_window
+from .deadband import (G_MIN, Deadband, HysteresisInverse, direction_gain, direction_gain_limits,
+                       effective_window)
 from .simulate import Tunings
 
 __all__ = ["G_MIN", "ScaledInverse", "adrc_params", "compensator", "controller_from_parameters",
@@ -42,16 +43,23 @@ def adrc_params(values: Mapping[str, Any]) -> AdrcParams:
     """The ADRC parameters of `values` (``order``, ``b0``, ``omega_cl``, ``k_eso``,
     ``half_gain``, ``input_delay``; ``Ts``, ``u_min``, ``u_max`` default as in `AdrcParams`).
 
+    ``u_min``/``u_max`` are the user's output limits. The controller runs within them and within
+    the range its direction scaling passes unclipped (``gain_scale_pos``/``_neg``,
+    `deadband.direction_gain_limits`): on a side scaled up, a command beyond ``1 / scale``
+    would open the valve fully without the anti-windup (2.36) or the observer knowing.
+
     Raises
     ------
     AdrcError
         A value `AdrcParams` refuses.
     """
     v = {**_ADRC_DEFAULTS, **values}
+    low, high = direction_gain_limits(float(v.get("gain_scale_pos", 1.0)),
+                                      float(v.get("gain_scale_neg", 1.0)))
     return AdrcParams(order=int(v["order"]), b0=float(v["b0"]), omega_cl=float(v["omega_cl"]),
                       k_eso=float(v["k_eso"]), Ts=float(v["Ts"]),
-                      half_gain=bool(v["half_gain"]), u_min=float(v["u_min"]),
-                      u_max=float(v["u_max"]), input_delay=int(v["input_delay"]))
+                      half_gain=bool(v["half_gain"]), u_min=max(float(v["u_min"]), low),
+                      u_max=min(float(v["u_max"]), high), input_delay=int(v["input_delay"]))
 
 
 def _compensator_settings(values: Mapping[str, Any]):

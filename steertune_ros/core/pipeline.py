@@ -25,7 +25,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from . import tuning_rule, tuning_search
-from .deadband import PRACTICAL_G, Deadband, direction_gain_limits
+from .deadband import PRACTICAL_G, Deadband
 from .deadband_id import DeadbandIdentificationError, identify_apos, identify_flow_line
 from .experiments import (MAX_STEP_REPEATS, RampConfig, RampExperiment, Segment, StepConfig,
                           StepExperiment)
@@ -706,11 +706,12 @@ class TuningReport:
         The compensator half-widths are the identified ones times `deadband_scale`. The stop
         half-widths differ from the start ones only where the hysteresis is significant
         (`DeadbandResult.effective_stop`): switching between two nearly equal maps would only add
-        high-frequency steps to the valve current.
+        high-frequency steps to the valve current. The output limits ``u_min``/``u_max`` are
+        the user's and not tuned: the controller keeps a side scaled up by the gain scaling
+        where its command opens the valve fully (`controller_config.adrc_params`).
         """
         stop = self.deadband.effective_stop
         c = self.deadband_scale
-        u_min, u_max = direction_gain_limits(*self.plant.gain_scales)
         return {
             "order": int(self.tuning.order),
             "b0": float(self.tuning.b0),
@@ -725,8 +726,6 @@ class TuningReport:
             "g": float(self.g),
             "gain_scale_pos": float(self.plant.gain_scales[0]),
             "gain_scale_neg": float(self.plant.gain_scales[1]),
-            "u_min": float(u_min),
-            "u_max": float(u_max),
         }
 
     def as_dict(self) -> dict:

@@ -64,8 +64,6 @@ TOLERANCES = {
     "controller.g": Tolerance(),
     "controller.gain_scale_pos": Tolerance(rel=0.01),
     "controller.gain_scale_neg": Tolerance(rel=0.01),
-    "controller.u_min": Tolerance(rel=0.01),
-    "controller.u_max": Tolerance(rel=0.01),
     "search.from_rule": Tolerance(),
     "search.deadband_scale": Tolerance(abs=1e-9),
     "rule": Tolerance(),

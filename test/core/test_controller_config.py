@@ -34,6 +34,27 @@ def test_adrc_parameters_with_the_unset_ones_as_adrc_params_defaults():
         adrc_params({**TUNED, "b0": -1.0})
 
 
+@pytest.mark.parametrize("scales, limits, expected", [
+    ((1.0, 1.0), (-1.0, 1.0), (-1.0, 1.0)),
+    ((1.25, 0.8), (-1.0, 1.0), (-1.0, 0.8)),       # the weaker positive side scaled up
+    ((0.8, 2.0), (-0.7, 1.0), (-0.5, 1.0)),        # the scaled side is tighter than the user
+    ((0.8, 2.0), (-0.3, 0.9), (-0.3, 0.9)),        # the user's limits are tighter
+])
+def test_the_output_is_limited_by_the_user_and_where_a_scaled_side_opens_the_valve(
+        scales, limits, expected):
+    values = {**TUNED, "gain_scale_pos": scales[0], "gain_scale_neg": scales[1],
+              "u_min": limits[0], "u_max": limits[1]}
+    p = adrc_params(values)
+    assert (p.u_min, p.u_max) == expected
+    t = tunings_of(values)
+    assert (t.u_min, t.u_max) == expected
+    # at the limit the scaled command is the full valve at most, and reaches it where it binds
+    for u, limit in ((p.u_min, limits[0]), (p.u_max, limits[1])):
+        scaled = float(direction_gain(u, *scales))
+        assert abs(scaled) <= 1.0
+        assert abs(scaled) == 1.0 or u == limit
+
+
 def test_the_compensator_is_the_hysteresis_inverse_of_start_and_stop():
     expected = HysteresisInverse(Deadband(0.55, 0.5, 1.0), Deadband(0.5, 0.45, 1.0), 0.1)
     sweep = np.concatenate([U, U[::-1], U])         # up, down, up: both branches of each side

@@ -711,7 +711,9 @@ def test_tune_direction_gain_warning_combines_the_repeats():
 PARAM_TYPES = {"order": int, "b0": float, "omega_cl": float, "k_eso": float, "half_gain": bool,
                "input_delay": int, "deadband_pos": float, "deadband_neg": float,
                "deadband_stop_pos": float, "deadband_stop_neg": float, "g": float,
-               "gain_scale_pos": float, "gain_scale_neg": float, "u_min": float, "u_max": float}
+               "gain_scale_pos": float, "gain_scale_neg": float}
+"""The tuned controller parameters: never the output limits ``u_min``/``u_max``, which are the
+user's (a tuning applied to a running controller must not widen them)."""
 
 
 @pytest.mark.parametrize("name, fit_delay", [("thesis", True), ("thesis", False), ("hyst", True)])

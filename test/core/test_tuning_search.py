@@ -118,11 +118,11 @@ def test_a_valve_scaled_by_direction_saturates_where_the_controller_does():
                   k_eso=rule.k_eso, half_gain=rule.half_gain, input_delay=0, g=0.1,
                   deadband_pos=0.2, deadband_neg=0.2, gain_scale_pos=scales[0],
                   gain_scale_neg=scales[1], hysteresis_compensation=False)
-    values["u_min"], values["u_max"] = direction_gain_limits(*scales)
+    _, u_max = direction_gain_limits(*scales)
     _, r = sine_sweep(0.01, duration=40.0)
     run = batch_closed_loop(model, tunings_of(values), 2.0 * r, return_signals=True)
     full = run["u_valve"][:, 0] >= 1.0 - 1e-12
-    counted = run["u_comp"][:, 0] >= values["u_max"] * (1.0 - 1e-3)   # `saturation_fraction`
+    counted = run["u_comp"][:, 0] >= u_max * (1.0 - 1e-3)   # `saturation_fraction`
     assert full.mean() > 0.01 and np.all(counted[full])
     assert run["saturation"][0] >= full.mean()
     res = search_tuning(model, rule, config=SMALL, gain_scales=scales, reference=2.0 * r)

@@ -121,6 +121,6 @@ def test_replay_compares_every_controller_parameter_the_tuner_sets():
     plant = PlantResult(0.2, 0.1, 0.05, 1e-4, 1e-4, 1e-3,
                         side_gains={"pos": (0.16, 1e-4), "neg": (0.24, 1e-4)})
     params = tune(deadband, plant).controller_parameters()
-    assert params["u_max"] < 1.0           # the gains differ by direction: a limited side
+    assert params["gain_scale_pos"] > 1.0      # the gains differ by direction: a scaled side
     compared = {name.split(".", 1)[1] for name in TOLERANCES if name.startswith("controller.")}
     assert set(params) <= compared, set(params) - compared

@@ -230,3 +230,30 @@ def test_atomic_set_applies_all_or_nothing(client):
     assert (p.omega_cl, p.k_eso) == (3.0, 6.0)
     assert ctl._compensator.start.d_pos == 0.08
     assert ctl._compensator.stop.d_pos == 0.04
+
+
+def test_a_side_scaled_up_is_limited_where_it_opens_the_valve_and_a_users_limit_is_kept(client):
+    """The command the controller reports never leaves the user's output limits, nor, on a side
+    the direction scaling scales up (``ros2 param set`` or the tuner's atomic set, which names
+    no limit), the command at which that side's valve opens fully (``1 / scale``): beyond it
+    the valve would be saturated without the anti-windup or the observer knowing."""
+    ctl = client.controller
+    assert client.set("u_min", -0.9).successful and client.set("u_max", 0.6).successful
+    result = client.set_atomically({"omega_cl": 4.0, "gain_scale_pos": 0.8,
+                                    "gain_scale_neg": 2.0})
+    assert result.successful, result.reason
+    client.start()
+    for _ in range(600):
+        client.sample()
+        if client.outputs[max(client.outputs)]["u_comp"] <= -0.5:
+            break
+    u_comp = [o["u_comp"] for o in client.outputs.values()]
+    assert min(u_comp) == -0.5                      # held at 1 / 2.0 on the negative side
+    assert client.sample() == ctl._compensator(-0.5) == -1.0    # the full valve, not beyond
+    assert client.set("gain_scale_neg", 1.0).successful          # by hand: the user's limit
+    for _ in range(600):
+        client.sample()
+        if client.outputs[max(client.outputs)]["u_comp"] <= -0.9:
+            break
+    assert min(o["u_comp"] for o in client.outputs.values()) == -0.9
+    assert client.get("u_min", "u_max") == [-0.9, 0.6]

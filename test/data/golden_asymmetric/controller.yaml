@@ -13,5 +13,3 @@ controller:
     k_eso: 2.0
     omega_cl: 10.168478675187778
     order: 1
-    u_max: 1.0
-    u_min: -1.0

@@ -173,8 +173,6 @@ tuning:
     g: 0.1
     gain_scale_pos: 1.0
     gain_scale_neg: 1.0
-    u_min: -1.0
-    u_max: 1.0
   warnings: []
   search:
     deadband_scale: 1.1

@@ -13,5 +13,3 @@ controller:
     k_eso: 2.5
     omega_cl: 7.050429332435452
     order: 1
-    u_max: 1.0
-    u_min: -1.0

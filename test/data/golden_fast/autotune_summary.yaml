@@ -245,8 +245,6 @@ tuning:
     g: 0.1
     gain_scale_pos: 1.0
     gain_scale_neg: 1.0
-    u_min: -1.0
-    u_max: 1.0
   warnings:
   - identified delay 0.005 s (standard error 0.003 s) is not significant; tuned as
     0

@@ -208,8 +208,6 @@ tuning:
     g: 0.1
     gain_scale_pos: 1.0
     gain_scale_neg: 1.0
-    u_min: -1.0
-    u_max: 1.0
   warnings:
   - 'neg side: the steps'' flow line starts at 0.4669 of V_max and the ramp gives
     0.3859, 57.4 standard errors apart; kept the ramp''s (flow not linear past the

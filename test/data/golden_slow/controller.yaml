@@ -13,5 +13,3 @@ controller:
     k_eso: 3.0
     omega_cl: 1.1054775448719183
     order: 2
-    u_max: 1.0
-    u_min: -1.0
