@@ -63,8 +63,10 @@ TUNING = {
                        "of a valve whose gain differs by direction)", 0.25, 4.0),
     "gain_scale_neg": (1.0, "Command scale on the negative side before the inverse (K / K-)",
                        0.25, 4.0),
-    "u_min": (AdrcParams.u_min, "Lower limit of the controller output", -1.0, 0.0),
-    "u_max": (AdrcParams.u_max, "Upper limit of the controller output", 0.0, 1.0),
+    "u_min": (AdrcParams.u_min, "Lower limit of the controller output (the tuner never sets "
+              "it; a negative side scaled up is held to -1/gain_scale_neg as well)", -1.0, 0.0),
+    "u_max": (AdrcParams.u_max, "Upper limit of the controller output (the tuner never sets "
+              "it; a positive side scaled up is held to 1/gain_scale_pos as well)", 0.0, 1.0),
     "reference_min": (-0.45, "Lowest reference passed to the controller [rad]", -3.2, 0.0),
     "reference_max": (0.45, "Highest reference passed to the controller [rad]", 0.0, 3.2),
 }
