@@ -22,9 +22,10 @@ information per second of experiment.
   deadband inverse, so the valve jumps across the deadband at each switch) every ``H (tau +
   theta)``, at least `MIN_HALF_PERIOD`, from rest, for `SQUARE_DURATION`; the initial angle
   and each direction's gain are free (an error of one side's half-width scales that side's
-  input, which its gain absorbs). A real run would take the half-period from the steps' own
-  estimate of the delay plus lag. The angle moves back and forth over ``K A H (tau + theta)``:
-  the peak-to-peak column says how far.
+  input, which its gain absorbs). The angle moves back and forth over ``K A`` times the
+  half-period, so the half-period is shortened where that would exceed the step experiment's
+  `StepConfig.travel_limit` (0.3 rad); the last column says on how many plants. A real run
+  would take the half-period from the steps' own estimate of the delay plus lag.
 
 Printed per excitation: the information per second against the steps' (tau and theta, the
 ratio of the variance bounds per second; median and percentiles over the family), and the share
@@ -105,10 +106,14 @@ def _shape_and_derivatives(x: np.ndarray, tau: float):
 
 def square_wave_information(plant, amplitude: float, half_period_lags: float) -> tuple:
     """Fisher information per second of a square wave of `amplitude` switching every
-    `half_period_lags` (tau + theta): ``(2-vector, peak-to-peak angle [rad])``."""
+    `half_period_lags` (tau + theta), at most the travel limit's worth: ``(2-vector, whether
+    the travel limit shortened the half-period)``."""
     tau, theta, sigma = plant.tau, plant.delay, plant.noise_sigma
     gains = (plant.K, plant.K_neg or plant.K)
     half = max(MIN_HALF_PERIOD, half_period_lags * (tau + theta))
+    travel_half = StepConfig().travel_limit / (max(gains) * amplitude)
+    capped = travel_half < half
+    half = min(half, travel_half)
     t = np.arange(0.0, SQUARE_DURATION, plant.Ts)
     sides = np.zeros((2, t.size))          # response to the positive and the negative part
     d_tau, d_theta = np.zeros(t.size), np.zeros(t.size)
@@ -130,8 +135,7 @@ def square_wave_information(plant, amplitude: float, half_period_lags: float) ->
     A, B = own.T @ own, own.T @ shared
     info = (shared.T @ shared - B.T @ np.linalg.solve(A, B)) / sigma ** 2
     cov = np.linalg.inv(info)
-    peak_to_peak = max(gains) * amplitude * half
-    return _information(*np.sqrt(np.diag(cov))) / SQUARE_DURATION, peak_to_peak
+    return _information(*np.sqrt(np.diag(cov))) / SQUARE_DURATION, capped
 
 
 def run(plant):
@@ -182,21 +186,20 @@ def main(argv=None) -> int:
     print(f"  (the steps as run, for their own time:  {100 * tau_run:5.1f} % / "
           f"{100 * theta_run:5.1f} %)")
     print()
-    print("excitation                  information per second / steps'   share at "
-          f"{budget:g} s     peak-to-peak [rad]")
-    print("                            tau p5 / p50 / p95  theta p5 / p50 / p95  tau / theta"
-          "       p50 / p95 / max")
+    print("excitation                         information per second / steps'     share at "
+          f"{budget:g} s  travel-")
+    print("                                   tau p5 / p50 / p95  theta p5 / p50 / p95  "
+          "tau / theta      capped")
     for i, (a, h) in enumerate(SQUARE_WAVES):
         info = np.array([w[i][0] for _, _, w in done])
         ratio = info / step_info
-        pp = np.array([w[i][1] for _, _, w in done])
+        capped = np.mean([w[i][1] for _, _, w in done])
         tau_ok, theta_ok = _goal_share(info, kept, budget)
         rt = np.percentile(ratio[:, 0], [5, 50, 95])
         rh = np.percentile(ratio[:, 1], [5, 50, 95])
-        print(f"square +-{a:g}, half {h:g}(tau+theta)  {rt[0]:5.2f} /{rt[1]:6.2f} /{rt[2]:6.2f}"
+        print(f"square +-{a:g}, half {h:g}(tau+theta)  {rt[0]:6.2f} /{rt[1]:6.2f} /{rt[2]:6.2f}"
               f"  {rh[0]:6.2f} /{rh[1]:6.2f} /{rh[2]:6.2f}  {100 * tau_ok:5.1f} / "
-              f"{100 * theta_ok:5.1f} %  {np.median(pp):.3f} / {np.percentile(pp, 95):.3f} / "
-              f"{pp.max():.3f}")
+              f"{100 * theta_ok:5.1f} %  {100 * capped:5.1f} %")
     return 0
 
 
