@@ -237,7 +237,6 @@ def test_a_side_scaled_up_is_limited_where_it_opens_the_valve_and_a_users_limit_
     the direction scaling scales up (``ros2 param set`` or the tuner's atomic set, which names
     no limit), the command at which that side's valve opens fully (``1 / scale``): beyond it
     the valve would be saturated without the anti-windup or the observer knowing."""
-    ctl = client.controller
     assert client.set("u_min", -0.9).successful and client.set("u_max", 0.6).successful
     result = client.set_atomically({"omega_cl": 4.0, "gain_scale_pos": 0.8,
                                     "gain_scale_neg": 2.0})
@@ -249,7 +248,7 @@ def test_a_side_scaled_up_is_limited_where_it_opens_the_valve_and_a_users_limit_
             break
     u_comp = [o["u_comp"] for o in client.outputs.values()]
     assert min(u_comp) == -0.5                      # held at 1 / 2.0 on the negative side
-    assert client.sample() == ctl._compensator(-0.5) == -1.0    # the full valve, not beyond
+    assert client.sample() == -1.0          # -0.5 scaled by 2.0: the full valve, not beyond
     assert client.set("gain_scale_neg", 1.0).successful          # by hand: the user's limit
     for _ in range(600):
         client.sample()
