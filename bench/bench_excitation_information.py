@@ -179,10 +179,8 @@ def main(argv=None) -> int:
     tau_ok, theta_ok = _goal_share(step_info, kept, budget)
     print(f"  steps for {budget:g} s at the experiment's rate  {100 * tau_ok:5.1f} % / "
           f"{100 * theta_ok:5.1f} %")
-    tau_run = np.mean([_goal_share(i[None], [p], s)[0] for i, p, s in
-                       zip(step_info, kept, seconds)])
-    theta_run = np.mean([_goal_share(i[None], [p], s)[1] for i, p, s in
-                         zip(step_info, kept, seconds)])
+    tau_run, theta_run = np.mean([_goal_share(info[None], [plant], s) for info, plant, s in
+                                  zip(step_info, kept, seconds)], axis=0)
     print(f"  (the steps as run, for their own time:  {100 * tau_run:5.1f} % / "
           f"{100 * theta_run:5.1f} %)")
     print()
