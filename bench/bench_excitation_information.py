@@ -54,7 +54,7 @@ from bench_identification_robustness import TAU_SE_GOAL, draw_family  # noqa: E4
 from steertune_ros.core.experiments import SafetyConfig, StepConfig, StepExperiment  # noqa: E402
 from steertune_ros.core.pipeline import PipelineError, run_experiment  # noqa: E402
 from steertune_ros.core.plant import SteeringPlant  # noqa: E402
-from steertune_ros.core.plant_id import lag_standard_errors  # noqa: E402
+from steertune_ros.core.plant_id import _jacobian, lag_standard_errors  # noqa: E402
 
 THETA_SE_GOAL = 0.0075   # s: about 15 ms at two standard errors (the p95 goal)
 SQUARE_DURATION = 20.0   # s of each square wave (its information per second is about steady)
@@ -74,8 +74,8 @@ class _CountingPlant(SteeringPlant):
 
 
 def step_information(plant) -> tuple:
-    """Fisher information per second of the step experiment on `plant`: ``(2x2 array,
-    experiment seconds, steps)``; ``None`` where the experiment aborts."""
+    """Information per second of the step experiment on `plant` (`_information`):
+    ``(2-vector, experiment seconds, steps)``; ``None`` where the experiment aborts."""
     sim = _CountingPlant(plant)
     sim.reset(seed=0)
     config = StepConfig(d_pos=plant.d_pos, d_neg=plant.d_neg)
@@ -97,17 +97,11 @@ def _information(tau_se: float, theta_se: float) -> np.ndarray:
     return np.array([tau_se ** -2, theta_se ** -2])
 
 
-def _shape_and_derivatives(x: np.ndarray, tau: float):
-    """Unit step response of ``1 / (s (tau s + 1))`` at ``x >= 0`` after its (delayed) onset,
-    and its derivatives with respect to tau and the delay."""
-    e = np.exp(-x / tau)
-    return x - tau * (1.0 - e), -(1.0 - e) + (x / tau) * e, -(1.0 - e) * (x > 0)
-
-
 def square_wave_information(plant, amplitude: float, half_period_lags: float) -> tuple:
     """Fisher information per second of a square wave of `amplitude` switching every
     `half_period_lags` (tau + theta), at most the travel limit's worth: ``(2-vector, whether
-    the travel limit shortened the half-period)``."""
+    the travel limit shortened the half-period)``. Each half-period is a pulse of one
+    direction (`plant_id`'s step model and its Jacobian), the positive one first."""
     tau, theta, sigma = plant.tau, plant.delay, plant.noise_sigma
     gains = (plant.K, plant.K_neg or plant.K)
     half = max(MIN_HALF_PERIOD, half_period_lags * (tau + theta))
@@ -115,23 +109,15 @@ def square_wave_information(plant, amplitude: float, half_period_lags: float) ->
     capped = travel_half < half
     half = min(half, travel_half)
     t = np.arange(0.0, SQUARE_DURATION, plant.Ts)
-    sides = np.zeros((2, t.size))          # response to the positive and the negative part
-    d_tau, d_theta = np.zeros(t.size), np.zeros(t.size)
-    level = 0.0
+    unit = np.zeros((2, t.size))       # each direction's response per unit of its gain
+    shared = np.zeros((t.size, 2))     # the response's derivatives by tau and theta
     for k, onset in enumerate(np.arange(0.0, SQUARE_DURATION, half)):
-        new = amplitude if k % 2 == 0 else -amplitude
-        x = np.maximum(t - onset - theta, 0.0)
-        shape, s_tau, s_theta = _shape_and_derivatives(x, tau)
-        for value, sign in ((-level, level), (new, new)):   # the old side off, the new side on
-            if value == 0.0:
-                continue
-            side = 0 if sign > 0 else 1
-            sides[side] += value * shape
-            d_tau += gains[side] * value * s_tau
-            d_theta += gains[side] * value * s_theta
-        level = new
-    own = np.column_stack([np.ones(t.size), sides[0], sides[1]])
-    shared = np.column_stack([d_tau, d_theta])
+        side = k % 2
+        J = _jacobian(t - onset, gains[side], tau, theta, amplitude * (1 - 2 * side), True,
+                      half)
+        unit[side] += J[:, 0]
+        shared += J[:, 1:]
+    own = np.column_stack([np.ones(t.size), unit[0], unit[1]])
     A, B = own.T @ own, own.T @ shared
     info = (shared.T @ shared - B.T @ np.linalg.solve(A, B)) / sigma ** 2
     cov = np.linalg.inv(info)
