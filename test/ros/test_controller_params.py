@@ -23,7 +23,7 @@ from std_srvs.srv import SetBool
 
 from steertune_ros.nodes.controller import OUTPUT_FIELDS, Controller
 from steertune_ros.nodes.interfaces import (ANGLE_TOPIC, CONTROL_QOS, CONTROLLER_OUTPUT_TOPIC,
-                                            VALVE_CMD_TOPIC, angle_message)
+                                            VALVE_CMD_TOPIC, angle_message, stamp_to_sec)
 
 # Generous staleness limit: a slow machine must not disarm the controller between samples.
 BASE_PARAMS = {"angle_timeout": 5.0}
@@ -255,4 +255,11 @@ def test_a_side_scaled_up_is_limited_where_it_opens_the_valve_and_a_users_limit_
         if client.outputs[max(client.outputs)]["u_comp"] <= -0.9:
             break
     assert min(o["u_comp"] for o in client.outputs.values()) == -0.9
+    assert client.set("gain_scale_neg", 2.0).successful     # tightened while held at -0.9
+    stamp = client.publish()
+    key, t = (stamp.sec, stamp.nanosec), round(stamp_to_sec(stamp), 9)
+    client.ros.wait_for(lambda: key in client.commands and t in client.outputs,
+                        "the command and output answering that sample")
+    assert client.outputs[t]["u_comp"] == -0.5              # clipped at once
+    assert client.commands[key] == -1.0                     # -0.5 x 2.0: the full valve
     assert client.get("u_min", "u_max") == [-0.9, 0.6]
