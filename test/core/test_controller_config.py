@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from steertune_ros.core.adrc import AdrcError, AdrcParams, ErrorAdrc
 from steertune_ros.core.controller_config import (G_MIN, ScaledInverse, adrc_params,
@@ -53,6 +55,21 @@ def test_the_output_is_limited_by_the_user_and_where_a_scaled_side_opens_the_val
         scaled = float(direction_gain(u, *scales))
         assert abs(scaled) <= 1.0
         assert abs(scaled) == 1.0 or u == limit
+
+
+@given(scale_pos=st.floats(0.25, 4.0), scale_neg=st.floats(0.25, 4.0),
+       u_min=st.floats(-1.0, -0.01), u_max=st.floats(0.01, 1.0))
+def test_no_command_in_range_is_clipped_by_the_scaling_and_the_range_is_the_widest(
+        scale_pos, scale_neg, u_min, u_max):
+    """Inside the controller's limits the scaled command never passes the full valve (so the
+    valve saturates only where the controller knows it does), and each limit is the user's or
+    the full valve's: no authority is taken that neither asks for."""
+    p = adrc_params({**TUNED, "gain_scale_pos": scale_pos, "gain_scale_neg": scale_neg,
+                     "u_min": u_min, "u_max": u_max})
+    assert u_min <= p.u_min < 0.0 < p.u_max <= u_max
+    assert p.u_max * scale_pos <= 1.0 + 1e-12 and -p.u_min * scale_neg <= 1.0 + 1e-12
+    assert p.u_max == u_max or p.u_max * scale_pos == pytest.approx(1.0)
+    assert p.u_min == u_min or -p.u_min * scale_neg == pytest.approx(1.0)
 
 
 def test_the_compensator_is_the_hysteresis_inverse_of_start_and_stop():
