@@ -29,11 +29,13 @@ information per second of experiment.
 
 Printed per excitation: the information per second against the steps' (tau and theta, the
 ratio of the variance bounds per second; median and percentiles over the family), and the share
-of the family on which ``max_duration`` (300 s) of that excitation alone would bound tau's
-standard error by `TAU_SE_GOAL` (2.5 %, about 5 % at two of them) and theta's by
-`THETA_SE_GOAL` (the steps also for the time they ran: they stop once the delay's predicted
-error is `StepConfig.delay_se`). This is a bound on what a design can tell, not a run of one:
-the identification the tool ships fits the steps (bench_identification_robustness.py).
+of the family on which ``max_duration`` (300 s) of that excitation would bound tau's standard
+error by `TAU_SE_GOAL` (2.5 %, about 5 % at two of them) and theta's by `THETA_SE_GOAL`:
+alone, and after the steps as they ran (the square wave for the rest of the 300 s, both
+records fitted together). The steps are also shown for the time they ran: they stop once the
+delay's predicted error is `StepConfig.delay_se`. This is a bound on what a design can tell,
+not a run of one: the identification the tool ships fits the steps
+(bench_identification_robustness.py).
 """
 
 from __future__ import annotations
@@ -132,12 +134,11 @@ def run(plant):
     return plant, steps, waves
 
 
-def _goal_share(info_per_s: np.ndarray, plants, seconds: float) -> tuple:
-    """Shares of the plants on which `seconds` of the excitation bound tau's relative and
-    theta's standard error by the goals."""
+def _goal_share(information: np.ndarray, plants) -> tuple:
+    """Shares of the plants whose `information` (one row each, `_information`) bounds tau's
+    relative and theta's standard error by the goals."""
     tau = np.array([p.tau for p in plants])
-    tau_se = 1.0 / np.sqrt(info_per_s[:, 0] * seconds)
-    theta_se = 1.0 / np.sqrt(info_per_s[:, 1] * seconds)
+    tau_se, theta_se = 1.0 / np.sqrt(information.T)
     return float(np.mean(tau_se / tau <= TAU_SE_GOAL)), float(np.mean(theta_se <= THETA_SE_GOAL))
 
 
@@ -162,28 +163,31 @@ def main(argv=None) -> int:
           f"(median; p5-p95 {np.percentile(seconds, 5):.0f}-{np.percentile(seconds, 95):.0f} s)")
     print(f"share of the family where {budget:g} s bound tau SE by {100 * TAU_SE_GOAL:g} % "
           f"and theta SE by {1e3 * THETA_SE_GOAL:g} ms (tau / theta):")
-    tau_ok, theta_ok = _goal_share(step_info, kept, budget)
+    as_run = step_info * seconds[:, None]
+    tau_ok, theta_ok = _goal_share(step_info * budget, kept)
     print(f"  steps for {budget:g} s at the experiment's rate  {100 * tau_ok:5.1f} % / "
           f"{100 * theta_ok:5.1f} %")
-    tau_run, theta_run = np.mean([_goal_share(info[None], [plant], s) for info, plant, s in
-                                  zip(step_info, kept, seconds)], axis=0)
-    print(f"  (the steps as run, for their own time:  {100 * tau_run:5.1f} % / "
-          f"{100 * theta_run:5.1f} %)")
+    tau_ok, theta_ok = _goal_share(as_run, kept)
+    print(f"  (the steps as run, for their own time:  {100 * tau_ok:5.1f} % / "
+          f"{100 * theta_ok:5.1f} %)")
     print()
     print("excitation                         information per second / steps'     share at "
-          f"{budget:g} s  travel-")
+          f"{budget:g} s, tau / theta  travel-")
     print("                                   tau p5 / p50 / p95  theta p5 / p50 / p95  "
-          "tau / theta      capped")
+          "alone         after the steps  capped")
+    rest = np.maximum(budget - seconds, 0.0)[:, None]
     for i, (a, h) in enumerate(SQUARE_WAVES):
         info = np.array([w[i][0] for _, _, w in done])
         ratio = info / step_info
         capped = np.mean([w[i][1] for _, _, w in done])
-        tau_ok, theta_ok = _goal_share(info, kept, budget)
+        alone = _goal_share(info * budget, kept)
+        after = _goal_share(as_run + info * rest, kept)
         rt = np.percentile(ratio[:, 0], [5, 50, 95])
         rh = np.percentile(ratio[:, 1], [5, 50, 95])
         print(f"square +-{a:g}, half {h:g}(tau+theta)  {rt[0]:6.2f} /{rt[1]:6.2f} /{rt[2]:6.2f}"
-              f"  {rh[0]:6.2f} /{rh[1]:6.2f} /{rh[2]:6.2f}  {100 * tau_ok:5.1f} / "
-              f"{100 * theta_ok:5.1f} %  {100 * capped:5.1f} %")
+              f"  {rh[0]:6.2f} /{rh[1]:6.2f} /{rh[2]:6.2f}  {100 * alone[0]:5.1f} / "
+              f"{100 * alone[1]:5.1f} %  {100 * after[0]:5.1f} / {100 * after[1]:5.1f} %  "
+              f"{100 * capped:5.1f} %")
     return 0
 
 
