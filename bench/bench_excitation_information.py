@@ -31,11 +31,12 @@ Printed per excitation: the information per second against the steps' (tau and t
 ratio of the variance bounds per second; median and percentiles over the family), and the share
 of the family on which ``max_duration`` (300 s) of that excitation would bound tau's standard
 error by `TAU_SE_GOAL` (2.5 %, about 5 % at two of them) and theta's by `THETA_SE_GOAL`:
-alone, and after the steps as they ran (the square wave for the rest of the 300 s, both
-records fitted together). The steps are also shown for the time they ran: they stop once the
-delay's predicted error is `StepConfig.delay_se`. This is a bound on what a design can tell,
-not a run of one: the identification the tool ships fits the steps
-(bench_identification_robustness.py).
+alone, and after the steps as they ran or after `FEW_STEPS` per direction (the square wave for
+the rest of the 300 s, both records fitted together; their marginal informations added, which
+the joint fit's is at least, the Schur complement being superadditive). The steps are also
+shown for the time they ran: they stop once the delay's predicted error is
+`StepConfig.delay_se`. This is a bound on what a design can tell, not a run of one: the
+identification the tool ships fits the steps (bench_identification_robustness.py).
 """
 
 from __future__ import annotations
@@ -61,6 +62,7 @@ from steertune_ros.core.plant_id import _jacobian, lag_standard_errors  # noqa: 
 THETA_SE_GOAL = 0.0075   # s: about 15 ms at two standard errors (the p95 goal)
 SQUARE_DURATION = 20.0   # s of each square wave (its information per second is about steady)
 MIN_HALF_PERIOD = 0.1    # s
+FEW_STEPS = 2            # steps per direction before a square wave that takes the rest
 SQUARE_WAVES = ((0.8, 2.0), (0.8, 1.0), (0.4, 2.0), (0.4, 1.0))
 """(amplitude A of useful actuation, half-period in units of tau + theta) of the square waves."""
 
@@ -75,12 +77,14 @@ class _CountingPlant(SteeringPlant):
         return super().step(u)
 
 
-def step_information(plant) -> tuple:
-    """Information per second of the step experiment on `plant` (`_information`):
-    ``(2-vector, experiment seconds, steps)``; ``None`` where the experiment aborts."""
+def step_information(plant, repeats=None) -> tuple:
+    """Information per second of the step experiment on `plant` (`_information`), the default
+    one or exactly `repeats` steps per direction: ``(2-vector, experiment seconds, steps)``;
+    ``None`` where the experiment aborts."""
     sim = _CountingPlant(plant)
     sim.reset(seed=0)
-    config = StepConfig(d_pos=plant.d_pos, d_neg=plant.d_neg)
+    fixed = {} if repeats is None else {"repeats": repeats, "repeats_max": repeats}
+    config = StepConfig(d_pos=plant.d_pos, d_neg=plant.d_neg, **fixed)
     try:
         records = run_experiment(sim, StepExperiment(config), Ts=plant.Ts)
     except PipelineError:
@@ -127,11 +131,11 @@ def square_wave_information(plant, amplitude: float, half_period_lags: float) ->
 
 
 def run(plant):
-    steps = step_information(plant)
-    if steps is None:
+    steps, few = step_information(plant), step_information(plant, FEW_STEPS)
+    if steps is None or few is None:
         return None
     waves = [square_wave_information(plant, a, h) for a, h in SQUARE_WAVES]
-    return plant, steps, waves
+    return plant, steps, few, waves
 
 
 def _goal_share(information: np.ndarray, plants) -> tuple:
@@ -154,10 +158,12 @@ def main(argv=None) -> int:
     done = [r for r in results if r is not None]
     print(f"{len(done)} of {len(plants)} plants (the step experiment aborted on "
           f"{len(plants) - len(done)}), {time.perf_counter() - t0:.0f} s")
-    kept = [p for p, _, _ in done]
-    step_info = np.array([s[0] for _, s, _ in done])
-    seconds = np.array([s[1] for _, s, _ in done])
-    n_steps = np.array([s[2] for _, s, _ in done])
+    kept = [r[0] for r in done]
+    step_info = np.array([r[1][0] for r in done])
+    seconds = np.array([r[1][1] for r in done])
+    n_steps = np.array([r[1][2] for r in done])
+    few_info = np.array([r[2][0] for r in done])
+    few_seconds = np.array([r[2][1] for r in done])
     budget = SafetyConfig().max_duration
     print(f"step experiment: {np.median(n_steps):.0f} steps in {np.median(seconds):.0f} s "
           f"(median; p5-p95 {np.percentile(seconds, 5):.0f}-{np.percentile(seconds, 95):.0f} s)")
@@ -171,23 +177,27 @@ def main(argv=None) -> int:
     print(f"  (the steps as run, for their own time:  {100 * tau_ok:5.1f} % / "
           f"{100 * theta_ok:5.1f} %)")
     print()
+    print(f"two steps per direction: {np.median(few_seconds):.0f} s (median)")
+    print()
     print("excitation                         information per second / steps'     share at "
-          f"{budget:g} s, tau / theta  travel-")
+          f"{budget:g} s, tau / theta                  travel-")
     print("                                   tau p5 / p50 / p95  theta p5 / p50 / p95  "
-          "alone         after the steps  capped")
+          "alone         after the steps  after two steps  capped")
     rest = np.maximum(budget - seconds, 0.0)[:, None]
+    few_run, few_rest = few_info * few_seconds[:, None], np.maximum(budget - few_seconds, 0.0)
     for i, (a, h) in enumerate(SQUARE_WAVES):
-        info = np.array([w[i][0] for _, _, w in done])
+        info = np.array([r[3][i][0] for r in done])
         ratio = info / step_info
-        capped = np.mean([w[i][1] for _, _, w in done])
+        capped = np.mean([r[3][i][1] for r in done])
         alone = _goal_share(info * budget, kept)
         after = _goal_share(as_run + info * rest, kept)
+        after_few = _goal_share(few_run + info * few_rest[:, None], kept)
         rt = np.percentile(ratio[:, 0], [5, 50, 95])
         rh = np.percentile(ratio[:, 1], [5, 50, 95])
         print(f"square +-{a:g}, half {h:g}(tau+theta)  {rt[0]:6.2f} /{rt[1]:6.2f} /{rt[2]:6.2f}"
               f"  {rh[0]:6.2f} /{rh[1]:6.2f} /{rh[2]:6.2f}  {100 * alone[0]:5.1f} / "
               f"{100 * alone[1]:5.1f} %  {100 * after[0]:5.1f} / {100 * after[1]:5.1f} %  "
-              f"{100 * capped:5.1f} %")
+              f"{100 * after_few[0]:5.1f} / {100 * after_few[1]:5.1f} %   {100 * capped:5.1f} %")
     return 0
 
 
