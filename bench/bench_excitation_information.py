@@ -177,21 +177,22 @@ def main(argv=None) -> int:
     print(f"  (the steps as run, for their own time:  {100 * tau_ok:5.1f} % / "
           f"{100 * theta_ok:5.1f} %)")
     print()
-    print(f"two steps per direction: {np.median(few_seconds):.0f} s (median)")
+    print(f"{FEW_STEPS} steps per direction: {np.median(few_seconds):.0f} s (median)")
     print()
     print("excitation                         information per second / steps'     share at "
           f"{budget:g} s, tau / theta                  travel-")
     print("                                   tau p5 / p50 / p95  theta p5 / p50 / p95  "
-          "alone         after the steps  after two steps  capped")
+          f"alone         after the steps  after {FEW_STEPS} steps    capped")
     rest = np.maximum(budget - seconds, 0.0)[:, None]
-    few_run, few_rest = few_info * few_seconds[:, None], np.maximum(budget - few_seconds, 0.0)
+    few_run = few_info * few_seconds[:, None]
+    few_rest = np.maximum(budget - few_seconds, 0.0)[:, None]
     for i, (a, h) in enumerate(SQUARE_WAVES):
         info = np.array([r[3][i][0] for r in done])
         ratio = info / step_info
         capped = np.mean([r[3][i][1] for r in done])
         alone = _goal_share(info * budget, kept)
         after = _goal_share(as_run + info * rest, kept)
-        after_few = _goal_share(few_run + info * few_rest[:, None], kept)
+        after_few = _goal_share(few_run + info * few_rest, kept)
         rt = np.percentile(ratio[:, 0], [5, 50, 95])
         rh = np.percentile(ratio[:, 1], [5, 50, 95])
         print(f"square +-{a:g}, half {h:g}(tau+theta)  {rt[0]:6.2f} /{rt[1]:6.2f} /{rt[2]:6.2f}"
