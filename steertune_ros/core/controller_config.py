@@ -54,12 +54,16 @@ def adrc_params(values: Mapping[str, Any]) -> AdrcParams:
         A value `AdrcParams` refuses.
     """
     v = {**_ADRC_DEFAULTS, **values}
-    low, high = direction_gain_limits(float(v.get("gain_scale_pos", 1.0)),
-                                      float(v.get("gain_scale_neg", 1.0)))
+    low, high = direction_gain_limits(*_gain_scales(values))
     return AdrcParams(order=int(v["order"]), b0=float(v["b0"]), omega_cl=float(v["omega_cl"]),
                       k_eso=float(v["k_eso"]), Ts=float(v["Ts"]),
                       half_gain=bool(v["half_gain"]), u_min=max(float(v["u_min"]), low),
                       u_max=min(float(v["u_max"]), high), input_delay=int(v["input_delay"]))
+
+
+def _gain_scales(values: Mapping[str, Any]) -> tuple:
+    """``(gain_scale_pos, gain_scale_neg)`` of `values` (default 1: no scaling)."""
+    return float(values.get("gain_scale_pos", 1.0)), float(values.get("gain_scale_neg", 1.0))
 
 
 def _compensator_settings(values: Mapping[str, Any]):
@@ -69,8 +73,7 @@ def _compensator_settings(values: Mapping[str, Any]):
                     float(values.get("deadband_stop_neg") or start.d_neg), 1.0)
     g = float(effective_window(float(values["g"]), start.d_pos, start.d_neg))
     hysteresis = bool(values.get("hysteresis_compensation", True))
-    scales = (float(values.get("gain_scale_pos", 1.0)), float(values.get("gain_scale_neg", 1.0)))
-    return start, stop, g, hysteresis, scales
+    return start, stop, g, hysteresis, _gain_scales(values)
 
 
 def compensator(values: Mapping[str, Any]) -> Callable[[float], float]:

@@ -241,20 +241,19 @@ def test_a_side_scaled_up_is_limited_where_it_opens_the_valve_and_a_users_limit_
     result = client.set_atomically({"omega_cl": 4.0, "gain_scale_pos": 0.8,
                                     "gain_scale_neg": 2.0})
     assert result.successful, result.reason
+    def lowest_output_after_winding_down_to(u):
+        # held error, reference 0: the output winds down; at most 600 samples to reach `u`
+        for _ in range(600):
+            client.sample()
+            if client.outputs[max(client.outputs)]["u_comp"] <= u:
+                break
+        return min(o["u_comp"] for o in client.outputs.values())
+
     client.start()
-    for _ in range(600):
-        client.sample()
-        if client.outputs[max(client.outputs)]["u_comp"] <= -0.5:
-            break
-    u_comp = [o["u_comp"] for o in client.outputs.values()]
-    assert min(u_comp) == -0.5                      # held at 1 / 2.0 on the negative side
+    assert lowest_output_after_winding_down_to(-0.5) == -0.5   # 1 / 2.0 on the negative side
     assert client.sample() == -1.0          # -0.5 scaled by 2.0: the full valve, not beyond
     assert client.set("gain_scale_neg", 1.0).successful          # by hand: the user's limit
-    for _ in range(600):
-        client.sample()
-        if client.outputs[max(client.outputs)]["u_comp"] <= -0.9:
-            break
-    assert min(o["u_comp"] for o in client.outputs.values()) == -0.9
+    assert lowest_output_after_winding_down_to(-0.9) == -0.9
     assert client.set("gain_scale_neg", 2.0).successful     # tightened while held at -0.9
     stamp = client.publish()
     key, t = (stamp.sec, stamp.nanosec), round(stamp_to_sec(stamp), 9)
