@@ -18,11 +18,13 @@ import numpy as np
 from scipy.optimize import least_squares, minimize_scalar
 
 from .checks import real_number
+from .lag_response import input_response, side_inputs, switches
 
 __all__ = [
     "PlantIdentificationError",
     "StepFit",
     "JointStepFit",
+    "WaveFit",
     "step_response",
     "fit_step",
     "fit_steps",
@@ -130,6 +132,11 @@ class JointStepFit:
     creep : bool
         True if the model includes each step's initial rate (a vehicle still creeping at the
         onset, `fit_steps`).
+    waves : tuple of WaveFit
+        The square waves fitted with the steps (`fit_steps`), in input order.
+    wave_note : str
+        What the square waves did to the lag's and the delay's standard errors, or why the
+        fit kept the steps' own estimates; empty without waves.
     """
 
     fits: tuple
@@ -139,6 +146,8 @@ class JointStepFit:
     rss: float = float("nan")
     dof: int = 0
     creep: bool = False
+    waves: tuple = ()
+    wave_note: str = ""
 
     @property
     def fitted(self) -> tuple:
@@ -157,6 +166,33 @@ class JointStepFit:
         w = (1.0 / var) / np.sum(1.0 / var)
         v = float(w @ self.cov[:n, :n] @ w)
         return float(w @ K), (math.sqrt(v) if v >= 0 else float("nan"))
+
+
+@dataclass(frozen=True)
+class WaveFit:
+    """A square wave's part of `fit_steps`: its own gain by direction (the lag and delay are
+    the joint fit's).
+
+    Attributes
+    ----------
+    K_pos, K_neg : float
+        Gain while the input is positive / negative [rad/s per unit of useful actuation];
+        NaN for a side the wave never drove.
+    K_pos_se, K_neg_se : float
+        Their standard errors.
+    rmse : float
+        Root mean square residual of the wave's samples [rad].
+    n_samples, n_switches : int
+        Samples, and changes of the input.
+    """
+
+    K_pos: float
+    K_neg: float
+    K_pos_se: float
+    K_neg_se: float
+    rmse: float
+    n_samples: int
+    n_switches: int
 
 
 def _shape(ts: np.ndarray, tau: float) -> np.ndarray:
@@ -234,7 +270,7 @@ def _jacobian(ts_raw, K, tau, theta, u, with_theta, t_close=math.inf):
     return np.column_stack(cols)
 
 
-def lag_standard_errors(steps, tau: float, theta: float, sigma: float) -> tuple:
+def lag_standard_errors(steps, tau: float, theta: float, sigma: float, waves=()) -> tuple:
     """Standard errors ``(tau_se, theta_se)`` that `fit_steps` reaches on `steps` at best.
 
     The Cramer-Rao bound of the shared lag and delay for white sensor noise `sigma` [rad],
@@ -252,6 +288,9 @@ def lag_standard_errors(steps, tau: float, theta: float, sigma: float) -> tuple:
         Lag [s] (> 0) and delay [s] (>= 0) at which the bound is evaluated.
     sigma : float
         Standard deviation of the sensor noise [rad], > 0.
+    waves : sequence of (t, u, K_pos, K_neg)
+        Square waves as `fit_steps` takes them (sample times, the input held from each), with
+        the gain of each direction; the initial angle and both gains free.
 
     Returns
     -------
@@ -265,13 +304,16 @@ def lag_standard_errors(steps, tau: float, theta: float, sigma: float) -> tuple:
     for t, K, u, t_close in steps:
         t = np.asarray(t, dtype=float)
         J = _jacobian(t, K, tau, theta, u, True, t_close)      # columns K, tau, theta
-        own = np.column_stack([np.ones(t.size), J[:, 0]])       # initial angle, gain
-        shared = J[:, 1:]
-        A, B = own.T @ own, own.T @ shared
-        try:
-            info += shared.T @ shared - B.T @ np.linalg.solve(A, B)
-        except np.linalg.LinAlgError:
-            continue                                            # a step with no response
+        info += _schur(np.column_stack([np.ones(t.size), J[:, 0]]), J[:, 1:])
+    for t, u, K_pos, K_neg in waves:
+        t = np.asarray(t, dtype=float)
+        own, shared = [np.ones(t.size)], np.zeros((t.size, 2))
+        for K, side in zip((K_pos, K_neg), side_inputs(u)):
+            R, R_tau, R_theta = input_response(t, *switches(t, side), tau, theta)
+            if np.any(R):
+                own.append(R)
+                shared += K * np.column_stack([R_tau, R_theta])
+        info += _schur(np.column_stack(own), shared)
     try:
         cov = np.linalg.inv(info) * sigma ** 2
     except np.linalg.LinAlgError:
@@ -279,6 +321,16 @@ def lag_standard_errors(steps, tau: float, theta: float, sigma: float) -> tuple:
     var = np.diag(cov)
     return tuple(float(math.sqrt(v)) if v > 0 and math.isfinite(v) else math.inf
                  for v in var)
+
+
+def _schur(own: np.ndarray, shared: np.ndarray) -> np.ndarray:
+    """Information of the `shared` columns left once the `own` ones are projected out (zero
+    for a record with no response)."""
+    A, B = own.T @ own, own.T @ shared
+    try:
+        return shared.T @ shared - B.T @ np.linalg.solve(A, B)
+    except np.linalg.LinAlgError:
+        return np.zeros((shared.shape[1], shared.shape[1]))
 
 
 def _noise_sigma(y: np.ndarray) -> float:
@@ -435,7 +487,7 @@ def fit_step(t, y, u_step: float, *, fit_delay: bool = False, theta_max: float =
     return fit
 
 
-def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
+def fit_steps(steps, *, waves=(), fit_delay: bool = True, theta_max: float = THETA_MAX,
               Ts: float | None = None) -> JointStepFit:
     """Identify one ``tau`` (and ``theta``) from several step experiments, a gain per step.
 
@@ -457,6 +509,14 @@ def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
     ----------
     steps : sequence of (t, y, u_step) or (t, y, u_step, t_close)
         Each as `fit_step` takes it.
+    waves : sequence of (t, y, u)
+        Square waves (`experiments.StepConfig.wave`): sample times [s], angles [rad] and the
+        useful actuation held from each sample on (zero before the first; its sign the
+        direction). Each has its own initial angle and a gain per direction, and shares the
+        lag and delay with the steps (`lag_response`): the steps' fit is refined with them
+        jointly. A wave no fit can use, or a joint fit that does not converge to a physical
+        point with finite standard errors, leaves the steps' fit as it was, with the reason
+        in `JointStepFit.wave_note`.
     fit_delay, theta_max, Ts
         As in `fit_step`; ``Ts`` defaults to the first step's median sample interval.
 
@@ -491,7 +551,209 @@ def fit_steps(steps, *, fit_delay: bool = True, theta_max: float = THETA_MAX,
         raise PlantIdentificationError("bad_input", "no step to fit")
     joint = _fit_creep_if_it_pays(parts, Ts, theta_max, fit_delay)
     _check_span(max(spans), joint.fits[0])
-    return dataclasses.replace(joint, excluded=tuple(excluded))
+    joint = dataclasses.replace(joint, excluded=tuple(excluded))
+    return _with_waves(joint, parts, waves, Ts, theta_max, fit_delay) if len(waves) else joint
+
+
+WAVE_STARTS_SE = 2.0
+"""The joint fit with the square waves starts from the steps' delay and this many of its
+standard errors either side, and keeps the best: the waves' cost has a minimum a period of
+theirs away from the true delay, which the steps' estimate is far nearer."""
+
+
+def _wave_parts(waves):
+    """``(t, y, sides, n_switches)`` of each usable wave (``sides``: ``(t_k, du_k)`` of the
+    positive and the negative input, those it has), and the reasons of the others."""
+    parts, notes = [], []
+    for i, wave in enumerate(waves):
+        try:
+            t, y, u = (np.asarray(x, dtype=float) for x in wave)
+        except (TypeError, ValueError):
+            notes.append(f"wave {i + 1}: not (t, y, u) arrays")
+            continue
+        if not (t.ndim == 1 and t.shape == y.shape == u.shape and t.size >= MIN_SAMPLES):
+            notes.append(f"wave {i + 1}: t, y and u must be 1-d, of one length, at least "
+                         f"{MIN_SAMPLES} samples")
+        elif not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))
+                  and np.all(np.isfinite(u))):
+            notes.append(f"wave {i + 1}: non-finite samples")
+        elif np.any(np.diff(t) <= 0):
+            notes.append(f"wave {i + 1}: sample times not increasing")
+        else:
+            sides = [switches(t, side) for side in side_inputs(u)]
+            parts.append((t, y, [sw if sw[0].size else None for sw in sides],
+                          switches(t, u)[0].size))
+            continue
+    return parts, notes
+
+
+def _with_waves(joint: JointStepFit, steps, waves, Ts, theta_max, with_theta) -> JointStepFit:
+    """`joint` refined by least squares over the steps (`_fit_shared`'s model, with its
+    initial rates where `joint` has them) and the waves together; `joint` with the reason
+    in `wave_note` where that fails."""
+    parts, notes = _wave_parts(waves)
+    f0 = joint.fits[0]
+
+    def kept(why):
+        return dataclasses.replace(joint, wave_note="; ".join(notes + [why]))
+
+    if not parts:
+        return kept("the steps' fit alone")
+    creep = joint.creep
+    # parameters: per step [y0, v0 (with the creep), K], per wave [y0, K_pos, K_neg] (the
+    # sides it drives), then tau[, theta]
+    layout, n_lin = [], 0
+    for _ in steps:
+        names = ("y0", "v0", "K") if creep else ("y0", "K")
+        layout.append({name: n_lin + i for i, name in enumerate(names)})
+        n_lin += len(names)
+    for _, _, sides, _ in parts:
+        names = ["y0"] + [name for name, sw in zip(("K_pos", "K_neg"), sides) if sw is not None]
+        layout.append({name: n_lin + i for i, name in enumerate(names)})
+        n_lin += len(names)
+    n_rows = sum(p[0].size for p in steps) + sum(p[0].size for p in parts)
+
+    def columns(tau, theta):
+        """Per record: the columns of its linear parameters, and the derivatives of the model
+        in tau and theta per unit of each (as dicts by name)."""
+        out = []
+        for t, _, u, _, t_close in steps:
+            d = _jacobian(t, 1.0, tau, theta, u, True, t_close)
+            lin = {"y0": np.ones(t.size), "K": d[:, 0]}
+            nonlin = {"K": (d[:, 1], d[:, 2])}
+            if creep:
+                lin["v0"] = _creep(t, tau)
+                nonlin["v0"] = (_creep_dtau(t, tau), np.zeros(t.size))
+            out.append((lin, nonlin))
+        for t, _, sides, _ in parts:
+            lin, nonlin = {"y0": np.ones(t.size)}, {}
+            for name, sw in zip(("K_pos", "K_neg"), sides):
+                if sw is not None:
+                    R, R_tau, R_theta = input_response(t, *sw, tau, theta)
+                    lin[name], nonlin[name] = R, (R_tau, R_theta)
+            out.append((lin, nonlin))
+        return out
+
+    records = [(t, y) for t, y, *_ in steps] + [(t, y) for t, y, *_ in parts]
+
+    def split(p):
+        return p[n_lin], (p[n_lin + 1] if with_theta else 0.0)
+
+    def resid(p):
+        tau, theta = split(p)
+        return np.concatenate([sum(p[cols[k]] * c for k, c in lin.items()) - y
+                               for (lin, _), cols, (_, y) in zip(columns(tau, theta), layout,
+                                                                 records)])
+
+    def jac(p):
+        tau, theta = split(p)
+        J = np.zeros((n_rows, p.size))
+        row = 0
+        for (lin, nonlin), cols, (t, _) in zip(columns(tau, theta), layout, records):
+            rows = slice(row, row + t.size)
+            for k, c in lin.items():
+                J[rows, cols[k]] = c
+            for k, (d_tau, d_theta) in nonlin.items():
+                J[rows, n_lin] += p[cols[k]] * d_tau
+                if with_theta:
+                    J[rows, n_lin + 1] += p[cols[k]] * d_theta
+            row += t.size
+        return J
+
+    def linear_start(tau, theta):
+        x = np.zeros(n_lin)
+        for (lin, _), cols, (_, y) in zip(columns(tau, theta), layout, records):
+            names = list(lin)
+            A = np.column_stack([lin[k] for k in names])
+            coef = np.linalg.lstsq(A, y, rcond=None)[0]
+            for k, c in zip(names, coef):
+                x[cols[k]] = c
+        return x
+
+    tau_lo = 0.05 * Ts
+    theta_hi = 0.0
+    if with_theta:
+        theta_hi = max(0.0, min(min(theta_max, min(float(t[-1]), t_close)
+                                    - 10.0 * float(np.median(np.diff(t))))
+                                for t, _, _, _, t_close in steps))
+    starts = [f0.theta]
+    if with_theta and math.isfinite(f0.theta_se) and f0.theta_se > 0:
+        starts += [f0.theta - WAVE_STARTS_SE * f0.theta_se, f0.theta + WAVE_STARTS_SE * f0.theta_se]
+    lower = [-np.inf] * n_lin + [tau_lo] + ([0.0] if with_theta else [])
+    upper = [np.inf] * n_lin + [np.inf] + ([max(theta_hi, 1e-12)] if with_theta else [])
+    best = None
+    for theta in starts:
+        theta = min(max(theta, 0.0), upper[-1]) if with_theta else 0.0
+        tau = max(f0.tau, tau_lo)
+        x0 = list(linear_start(tau, theta)) + [tau] + ([theta] if with_theta else [])
+        try:
+            res = least_squares(resid, x0, jac=jac, method="trf", bounds=(lower, upper),
+                                x_scale="jac")
+        except (ValueError, np.linalg.LinAlgError):
+            continue
+        if res.success and (best is None or res.cost < best.cost):
+            best = res
+    if best is None:
+        return kept("the joint fit with the square wave did not converge; the steps' fit "
+                    "alone")
+    p = best.x
+    tau, theta = split(p)
+    gains = [p[cols[k]] for cols in layout for k in cols if k.startswith("K")]
+    if not (all(math.isfinite(k) and k > 0 for k in gains) and tau > 0):
+        return kept(f"the joint fit with the square wave ended at a non-physical point (tau "
+                    f"{tau:.4g} s); the steps' fit alone")
+    if with_theta and tau < Ts:
+        # where the data hardly depend on the lag, only the steps' profile bounds the split
+        return kept(f"the joint fit with the square wave put the lag below one sample "
+                    f"({tau:.2g} s); the steps' fit alone, whose profile bounds the split")
+    J = jac(p)
+    r = resid(p)
+    rss = float(r @ r)
+    cov = _covariance(J, rss)
+    se = _standard_errors(cov)
+    lag = [n_lin] + ([n_lin + 1] if with_theta else [])
+    if not np.all(np.isfinite(se[lag]) & (se[lag] > 0)):
+        return kept("the joint fit with the square wave left the lag or the delay without a "
+                    "standard error; the steps' fit alone")
+    model = "lag_delay" if with_theta else "lag"
+    tau_se = float(se[n_lin])
+    theta_se = float(se[n_lin + 1]) if with_theta else float("nan")
+    if with_theta:
+        var = cov[n_lin, n_lin] + cov[n_lin + 1, n_lin + 1] + 2.0 * cov[n_lin, n_lin + 1]
+        lag_sum_se = float(math.sqrt(var)) if var >= 0 else float("nan")
+    else:
+        lag_sum_se = tau_se
+    fits, waves_out, row = [], [], 0
+    for i, ((t, y), cols) in enumerate(zip(records, layout)):
+        r_i = r[row:row + t.size]
+        row += t.size
+        rss_i = float(r_i @ r_i)
+        if i < len(steps):
+            tss = float(np.sum((y - y.mean()) ** 2))
+            fits.append(StepFit(K=float(p[cols["K"]]), tau=float(tau), theta=float(theta),
+                                K_se=float(se[cols["K"]]), tau_se=tau_se, theta_se=theta_se,
+                                rmse=math.sqrt(rss_i / t.size),
+                                r2=1.0 - rss_i / tss if tss > 0 else float("nan"),
+                                n_samples=int(np.count_nonzero(t >= 0.0)),
+                                nfev=int(best.nfev), model=model))
+        else:
+            def gain(name, cols=cols):
+                return (float(p[cols[name]]), float(se[cols[name]])) if name in cols \
+                    else (float("nan"), float("nan"))
+            (kp, kp_se), (kn, kn_se) = gain("K_pos"), gain("K_neg")
+            waves_out.append(WaveFit(kp, kn, kp_se, kn_se, math.sqrt(rss_i / t.size),
+                                     int(t.size), int(parts[i - len(steps)][3])))
+    keep = [cols["K"] for cols in layout[:len(steps)]] + lag
+    seconds = sum(float(t[-1] - t[0]) for t, *_ in parts)
+    reversals = sum(w.n_switches for w in waves_out)
+    what = (f"the square wave ({seconds:.0f} s, {reversals} switches of the valve) fitted with "
+            f"the steps: "
+            f"the lag's standard error {1e3 * f0.tau_se:.2f} -> {1e3 * tau_se:.2f} ms")
+    if with_theta:
+        what += f", the delay's {1e3 * f0.theta_se:.2f} -> {1e3 * theta_se:.2f} ms"
+    return dataclasses.replace(
+        joint, fits=tuple(fits), lag_sum_se=lag_sum_se, cov=cov[np.ix_(keep, keep)], rss=rss,
+        dof=int(n_rows - p.size), waves=tuple(waves_out), wave_note="; ".join(notes + [what]))
 
 
 def _check_span(span: float, fit) -> None:

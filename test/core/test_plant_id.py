@@ -514,3 +514,123 @@ def test_lag_standard_errors_predicts_the_spread_of_the_fit():
     spread = np.std(np.array(fits), axis=0, ddof=1)
     bound = np.array(lag_standard_errors(BOUND_STEPS, tau, theta, sigma))
     assert np.all(spread > 0.7 * bound) and np.all(spread < 1.4 * bound), (spread, bound)
+
+
+# ------------------------------------------------------------------ square waves with the steps
+WAVE_GAINS = (0.1, 0.13)            # the plant's gain while the input is positive / negative
+
+
+def square_wave(half=0.8, periods=25, amplitude=0.8):
+    """Sample times and the held input of a square wave from rest: ``+a`` for `half` s, ``-a``
+    for `half` s, ..., then a zero-input coast of 2 s."""
+    t = np.arange(-50, int(round((2 * half * periods + 2.0) / TS))) * TS
+    phase = np.floor(t / half + 1e-9)
+    u = np.where(phase % 2 == 0, amplitude, -amplitude)
+    u[(t < 0.0) | (t >= 2 * half * periods - 1e-9)] = 0.0
+    return t, u
+
+
+def wave_angle(t, u, tau, theta, gains=WAVE_GAINS):
+    """The wave's angle change, summed from `step_response` at each switch of each side (not
+    through `lag_response`)."""
+    out = np.zeros(t.size)
+    for K, side in zip(gains, (np.maximum(u, 0.0), np.minimum(u, 0.0))):
+        du = np.diff(side, prepend=0.0)
+        for k in np.flatnonzero(du):
+            out += step_response(t - t[k], K, tau, du[k], theta)
+    return out
+
+
+def _wave_bound_by_finite_differences(steps, wave, tau, theta, sigma):
+    """`_bound_by_finite_differences` with one square wave added (its initial angle and both
+    gains free)."""
+    t_w, u_w = wave
+    n, h = len(steps), 1e-6
+    p = 2 * n + 3 + 2
+    blocks = []
+    for i, (t, K, u, t_close) in enumerate(steps):
+        def y(tau_, theta_):
+            return step_response(t, 1.0, tau_, u, theta_, t_close)
+        J = np.zeros((t.size, p))
+        J[:, 2 * i] = 1.0
+        J[:, 2 * i + 1] = y(tau, theta)
+        J[:, -2] = K * (y(tau + h, theta) - y(tau - h, theta)) / (2 * h)
+        J[:, -1] = K * (y(tau, theta + h) - y(tau, theta - h)) / (2 * h)
+        blocks.append(J)
+    J = np.zeros((t_w.size, p))
+    J[:, 2 * n] = 1.0
+    J[:, 2 * n + 1] = wave_angle(t_w, u_w, tau, theta, (1.0, 0.0))
+    J[:, 2 * n + 2] = wave_angle(t_w, u_w, tau, theta, (0.0, 1.0))
+    J[:, -2] = (wave_angle(t_w, u_w, tau + h, theta) - wave_angle(t_w, u_w, tau - h, theta)) \
+        / (2 * h)
+    J[:, -1] = (wave_angle(t_w, u_w, tau, theta + h) - wave_angle(t_w, u_w, tau, theta - h)) \
+        / (2 * h)
+    blocks.append(J)
+    J = np.vstack(blocks)
+    cov = np.linalg.inv(J.T @ J) * sigma ** 2
+    return math.sqrt(cov[-2, -2]), math.sqrt(cov[-1, -1])
+
+
+def test_lag_standard_errors_with_a_wave_is_the_cramer_rao_bound():
+    t, u = square_wave(periods=8)
+    got = lag_standard_errors(BOUND_STEPS, 0.3, 0.12, 0.004, waves=[(t, u, *WAVE_GAINS)])
+    np.testing.assert_allclose(
+        got, _wave_bound_by_finite_differences(BOUND_STEPS, (t, u), 0.3, 0.12, 0.004),
+        rtol=1e-5)
+    alone = lag_standard_errors(BOUND_STEPS, 0.3, 0.12, 0.004)
+    assert got[0] < 0.5 * alone[0] and got[1] < 0.5 * alone[1], (got, alone)
+
+
+def noisy_wave_data(seed, tau=0.3, theta=0.12, sigma=0.004, periods=25):
+    rng = np.random.default_rng(seed)
+    steps = [(t, 0.3 + step_response(t, K, tau, u, theta, t_close)
+              + rng.normal(0.0, sigma, t.size), u, t_close)
+             for t, K, u, t_close in BOUND_STEPS]
+    t, u = square_wave(periods=periods)
+    wave = (t, -0.1 + wave_angle(t, u, tau, theta) + rng.normal(0.0, sigma, t.size), u)
+    return steps, wave
+
+
+def test_a_wave_fitted_with_the_steps_narrows_the_lag_and_the_delay():
+    steps, wave = noisy_wave_data(11)
+    alone = fit_steps(steps, Ts=TS)
+    joint = fit_steps(steps, waves=[wave], Ts=TS)
+    f, f0 = joint.fits[0], alone.fits[0]
+    assert "square wave" in joint.wave_note and not alone.wave_note
+    assert f.tau_se < 0.5 * f0.tau_se and f.theta_se < 0.5 * f0.theta_se
+    assert abs(f.tau - 0.3) < 3 * f.tau_se and abs(f.theta - 0.12) < 3 * f.theta_se
+    (w,) = joint.waves
+    assert abs(w.K_pos - WAVE_GAINS[0]) < 3 * w.K_pos_se
+    assert abs(w.K_neg - WAVE_GAINS[1]) < 3 * w.K_neg_se
+    assert w.n_switches == 51 and w.n_samples == wave[0].size
+    for fit, (_, K, _, _) in zip(joint.fits, BOUND_STEPS):
+        assert abs(fit.K - K) < 3 * fit.K_se
+    assert joint.cov.shape == (len(steps) + 2,) * 2
+
+
+def test_the_joint_fit_scatters_as_its_bound_says():
+    """Over noise seeds the lag and delay of the steps with a wave scatter as
+    `lag_standard_errors` with the wave predicts (30 seeds: about 13 % precision)."""
+    fits = []
+    for seed in range(30):
+        steps, wave = noisy_wave_data(100 + seed, periods=10)
+        f = fit_steps(steps, waves=[wave], Ts=TS).fits[0]
+        fits.append((f.tau, f.theta))
+    spread = np.std(np.array(fits), axis=0, ddof=1)
+    t, u = square_wave(periods=10)
+    bound = np.array(lag_standard_errors(BOUND_STEPS, 0.3, 0.12, 0.004,
+                                         waves=[(t, u, *WAVE_GAINS)]))
+    assert np.all(spread > 0.7 * bound) and np.all(spread < 1.4 * bound), (spread, bound)
+
+
+@pytest.mark.parametrize("spoil, why", [
+    (lambda w: (w[0], np.where(w[0] > 3.0, np.nan, w[1]), w[2]), "non-finite"),
+    (lambda w: (w[0][:10], w[1][:10], w[2][:10]), "at least"),
+    (lambda w: (w[0][::-1], w[1], w[2]), "not increasing"),
+    (lambda w: (w[0], w[1]), "not (t, y, u)")])
+def test_an_unusable_wave_leaves_the_steps_fit_with_the_reason(spoil, why):
+    steps, wave = noisy_wave_data(12, periods=4)
+    alone = fit_steps(steps, Ts=TS)
+    kept = fit_steps(steps, waves=[spoil(wave)], Ts=TS)
+    assert kept.fits == alone.fits and not kept.waves
+    assert why in kept.wave_note and "the steps' fit alone" in kept.wave_note
