@@ -21,8 +21,9 @@ sensor noise sigma        0.0005-0.01 rad, log-uniform
 
 It prints the success rate, the reasons of every failure, the error percentiles of K (per
 side), tau, theta and each half-width against the truth, the runs with the largest errors,
-what the steps can tell (the fits' own standard errors, how often the delay could not be
-separated from the lag, and the steps a run would need for a 2.5 % standard error of tau),
+what the experiments can tell (the fits' own standard errors, how often the delay could not be
+separated from the lag, how often and how long the square wave ran, and what the runs short of
+a 2.5 % standard error of tau had),
 how often hysteresis was reported on plants without one, and, for the first ``--nrmse-runs``
 successful runs, the cost of the identification error: the tuning the search chose on the
 identified plant and the one the same search chooses on the true plant, both validated on the
@@ -35,6 +36,7 @@ import argparse
 import collections
 import math
 import multiprocessing
+import re
 import sys
 import time
 from dataclasses import replace
@@ -135,6 +137,7 @@ def run(job):
            "tau_rse": pl.tau_se / plant.tau, "theta_se": pl.theta_se,
            "repeats": min(sum(1 for key in pl.fits if key.split("_")[0] == side)
                           for side in ("pos", "neg")),
+           "wave": wave_seconds(pl.notes),
            "hyst_true": plant.d_stop_pos is not None, "hyst_found": db.hysteresis,
            "warnings": list(report.warnings)}
     if len(k_side) == 2:
@@ -153,10 +156,20 @@ def run(job):
     return out
 
 
+def wave_seconds(notes) -> float:
+    """Length [s] of the square wave fitted with the steps, from the plant's note of it (0:
+    none was fitted)."""
+    for note in notes:
+        found = re.match(r"the square wave \((\d+) s", note)
+        if found:
+            return float(found.group(1))
+    return 0.0
+
+
 def information(ok: list) -> None:
-    """Print what the steps can tell: the fits' own standard errors (the linearised Cramér-Rao
-    bound at the fit, which the errors above follow) and the steps a run would need for
-    `TAU_SE_GOAL` at 1/sqrt(n)."""
+    """Print what the experiments can tell: the fits' own standard errors (the linearised
+    Cramér-Rao bound at the fit, which the errors above follow), how often the square wave
+    was fitted with the steps, and what the runs short of `TAU_SE_GOAL` had."""
     fitted = [r for r in ok if math.isfinite(r["theta_se"])]
     lag_only = [r for r in ok if not math.isfinite(r["theta_se"])]
     print(f"\nthe fits' own standard errors (p50 / p95 / max): tau SE / tau [%] "
@@ -165,12 +178,14 @@ def information(ok: list) -> None:
     print(f"lag-only fits (delay and lag not separable, the delay taken into the lag) on "
           f"{len(lag_only)} of {len(ok)} runs: tau [%] "
           f"{percentiles([r['tau'] for r in lag_only], 100)}")
+    waved = [r["wave"] for r in ok if r["wave"] > 0]
+    print(f"square wave fitted with the steps on {len(waved)} of {len(ok)} runs, for "
+          f"{percentiles(waved)} s (p50 / p95 / max)")
     short = [r for r in ok if r["tau_rse"] > TAU_SE_GOAL]
-    need = [math.ceil(r["repeats"] * (r["tau_rse"] / TAU_SE_GOAL) ** 2) for r in short]
-    print(f"own tau SE above {100 * TAU_SE_GOAL:g} % (no estimator on these steps reaches a tau "
-          f"error p95 of {200 * TAU_SE_GOAL:g} % there) on {len(short)} of {len(ok)} runs; steps "
-          f"per direction in their fit: {percentiles([r['repeats'] for r in short])}, would "
-          f"need at 1/sqrt(n): {percentiles(need)}")
+    print(f"own tau SE above {100 * TAU_SE_GOAL:g} % (no estimator on these records reaches a "
+          f"tau error p95 of {200 * TAU_SE_GOAL:g} % there) on {len(short)} of {len(ok)} runs; "
+          f"their steps per direction {percentiles([r['repeats'] for r in short])}, square "
+          f"wave {percentiles([r['wave'] for r in short])} s")
 
 
 def z_score(error: float, se: float) -> float:

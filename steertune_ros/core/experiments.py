@@ -58,6 +58,7 @@ class Phase(str, enum.Enum):
     RAMP_UP = "ramp_up"
     RAMP_DOWN = "ramp_down"
     STEP = "step"
+    WAVE = "wave"
     HOLD = "hold"
     RETURN = "return"
     DONE = "done"
@@ -71,6 +72,7 @@ class Segment(enum.IntEnum):
     RAMP_UP = 1
     RAMP_DOWN = 2
     STEP = 3
+    WAVE = 4
 
 
 STANDSTILL_Z = 3.0
@@ -395,6 +397,31 @@ ROUND_TIME_MARGIN = 1.5
 """A step experiment adds a round only if this many times the mean round so far still ends
 within `SafetyConfig.max_duration` (the limit aborts the whole experiment)."""
 
+WAVE_THRESHOLD_LAGS = 0.5
+"""The square wave reverses where the angle has passed its centre by this many times the steps'
+rate times their delay plus lag: a half-period of about twice the delay plus lag, which tells
+the most about the lag per second (``bench/bench_excitation_information.py``)."""
+
+WAVE_NOISE_Z = 5.0
+"""The square wave's reversal threshold is at least this many standard deviations of the
+sensor noise (and `StepConfig.motion_threshold`): where the travel limit leaves less, the
+experiment runs rounds of steps instead."""
+
+WAVE_SWITCH_SAMPLES = 3
+"""The square wave reverses on the mean of this many recent angle samples, not on one."""
+
+WAVE_HALF_LIMIT = 5.0
+"""A half-period of the square wave that lasts this many times what the steps' rate and delay
+plus lag plan for it ends the wave (a vehicle that has stopped answering one way)."""
+
+WAVE_MIN_PERIODS = 4
+"""A square wave runs only where `SafetyConfig.max_duration` leaves room for this many of its
+periods (each about four times the steps' delay plus lag) besides the return."""
+
+WAVE_RESERVE = 2.0
+"""The square wave ends where the time left in `SafetyConfig.max_duration` falls below this
+many times the longest coast and return after a step (its own coast and return follow)."""
+
 STEP_REST_FRACTION = 0.01
 """Before a step, the drift must be below this fraction of the slowest step rate seen."""
 
@@ -436,6 +463,20 @@ class StepConfig:
         the prediction exceeds `delay_se`, `repeats_max` allows and the rounds so far say
         another ends within `SafetyConfig.max_duration` (`ROUND_TIME_MARGIN`); where it stops
         short of `delay_se`, it says so in `warnings`. A quiet sensor runs `repeats`.
+    wave : bool
+        After the `repeats` steps, where the delay's predicted standard error still exceeds
+        `delay_se`, run a square wave across the deadband instead of more rounds of steps:
+        the useful actuation `u_step` one way, then the other, reversed each time the angle
+        has passed the start angle by `WAVE_THRESHOLD_LAGS` times the steps' rate times their
+        delay plus lag (within `travel_limit`, their coasts allowed for), until the steps and
+        the wave so far predict `delay_se` or `SafetyConfig.max_duration` leaves only the
+        return (`WAVE_RESERVE`). Each reversal shows the delay and the lag as an onset and a
+        close do, at twice the rate change and with no return or standstill in between: on
+        the robustness family's plants it tells several times more about them per second
+        than the steps (``bench/bench_excitation_information.py``). It is recorded as one
+        ``WAVE`` record and fitted with the steps (`plant_id.fit_steps`). Where the travel
+        limit leaves no room for it (`WAVE_NOISE_Z`), or ``wave`` is False, rounds of steps
+        run as above.
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     u_step_low : float
@@ -473,6 +514,7 @@ class StepConfig:
     repeats: int = 4
     repeats_max: int = MAX_STEP_REPEATS
     delay_se: float = 0.005
+    wave: bool = True
     u_step: float = 0.8
     u_step_low: float = 0.4
     duration: float = 2.5
@@ -497,6 +539,8 @@ class StepConfig:
             raise ExperimentError(f"repeats_max must be an integer in [repeats={self.repeats}, "
                                   f"{MAX_STEP_REPEATS}], got {self.repeats_max!r}")
         _check("delay_se", self.delay_se, 0.0, lo_open=True)
+        if not isinstance(self.wave, (bool, np.bool_)):
+            raise ExperimentError(f"wave must be True or False, got {self.wave!r}")
         _check("u_step", self.u_step, 0.0, 1.0, lo_open=True)
         if not 0.0 <= _check("u_step_low", self.u_step_low, 0.0, 1.0) < self.u_step:
             raise ExperimentError(f"u_step_low must be 0 or below u_step={self.u_step}, got "
@@ -1010,6 +1054,23 @@ class RampExperiment(_Experiment):
         return 0.0
 
 
+@dataclass
+class _Wave:
+    """The square wave of a `StepExperiment`: its plan, then its state."""
+
+    threshold: float            # reversal where the angle passed the centre by this [rad]
+    rate: dict                  # direction -> the steps' rate at u_step [rad/s]
+    lag: float                  # the steps' delay plus lag [s]
+    reserve: float              # time kept for the coast and return after it [s]
+    record: Optional[Record] = field(default=None, repr=False)
+    onset: float = 0.0
+    t_switch: float = 0.0       # last reversal (or the onset) [s]
+    centre: float = 0.0
+    sign: int = 1
+    switches: int = 0
+    peak_rate: float = 0.0
+
+
 class StepExperiment(_Experiment):
     """Step to ``u_step`` of useful actuation and back in each direction (thesis 3.6.1)."""
 
@@ -1028,6 +1089,10 @@ class StepExperiment(_Experiment):
         self._hold_samples = collections.deque(maxlen=50)
         self._slowest = None             # slowest rate a step closed at [rad/s]
         self._shapes: list = []          # (rate [rad/s], delay plus lag [s]) at each close
+        self._t_close = None             # when the last step closed [s]
+        self._after_close = 0.0          # longest coast and return after a step [s]
+        self._wave: Optional[_Wave] = None   # the square wave, once planned
+        self._wave_planned = False       # whether the steps' end has considered it
 
     def amplitudes(self) -> list:
         """Planned useful-actuation amplitude of each step, in the order the steps run.
@@ -1060,6 +1125,10 @@ class StepExperiment(_Experiment):
         return direction * (d + u * (1.0 - d))
 
     def _part_progress(self) -> float:
+        w = self._wave
+        if self.phase is Phase.WAVE and self._last is not None:
+            budget = self._safety.max_duration - (w.onset - self._t0) - w.reserve
+            return 0.1 + 0.7 * min(1.0, (self._last[0] - w.onset) / max(budget, 1e-9))
         if self.phase is Phase.STEP and self._last is not None:
             return 0.1 + 0.7 * min(1.0, (self._last[0] - self._onset) / self._duration())
         if self.phase is Phase.HOLD:
@@ -1075,6 +1144,8 @@ class StepExperiment(_Experiment):
             u = self._settle_step(t, angle)
             if u is not None:
                 return u
+            if self._wave is not None:
+                return self._start_wave(t, angle)
             # The settled samples just before the onset give the fit its initial angle (t <= 0).
             self._onset = t
             pre = [(ts, a) for ts, a in self._settle if ts > t - c.pre_time - 1e-9] or \
@@ -1107,6 +1178,7 @@ class StepExperiment(_Experiment):
                 self._close = (travel, rate, factor)
                 self._shapes.append((rate, lag))
                 self._peak = travel
+                self._t_close = t
                 self._hold_samples.clear()
                 self._record.append(elapsed, 0.0, angle)
                 self._enter(Phase.HOLD, t)
@@ -1115,6 +1187,10 @@ class StepExperiment(_Experiment):
             if t > self._onset:
                 self._record.append(elapsed, u, angle)
             return u
+        if self.phase is Phase.WAVE:
+            return self._wave_step(t, angle)
+        if self.phase is Phase.HOLD and self._wave is not None:
+            return self._wave_hold(t, angle)
         if self.phase is Phase.HOLD:
             # The coast after the close shows the delay and the lag once more (the fit uses it).
             self._record.append(t - self._onset, 0.0, angle)
@@ -1134,11 +1210,127 @@ class StepExperiment(_Experiment):
         return 0.0
 
     def _next_direction(self, t) -> float:
-        if self._dir_index + 1 >= len(self._directions) and self._another_round(t):
-            n = len(tuple(self.config.directions))
-            self._directions.extend(self._directions[-n:])
-            self._amps.extend([self.config.u_step] * n)
+        if self._t_close is not None and self._wave is None:
+            self._after_close = max(self._after_close, t - self._t_close)
+        if self._dir_index + 1 >= len(self._directions) and self._wave is None:
+            wave = None if self._wave_planned else self._plan_wave(t)
+            self._wave_planned = True
+            if wave is not None:
+                self._wave = wave
+                self._directions.append(1)
+                self._amps.append(self.config.u_step)
+            elif self._another_round(t):
+                n = len(tuple(self.config.directions))
+                self._directions.extend(self._directions[-n:])
+                self._amps.extend([self.config.u_step] * n)
         return super()._next_direction(t)
+
+    # -- the square wave ----------------------------------------------------------------------
+    def _plan_wave(self, t: float) -> "Optional[_Wave]":
+        """The square wave to run after the steps (`StepConfig.wave`), or None: not enabled,
+        not needed, no room in the travel limit (a warning) or in the time left."""
+        c = self.config
+        if not c.wave or not self.predicted_delay_se() > c.delay_se:
+            return None
+        rates = {}
+        lags = []
+        for rec, (rate, lag) in zip(self.records, self._shapes):
+            if rate > 0.0 and lag > 0.0:
+                rates.setdefault(rec.direction, []).append(rate * c.u_step / abs(rec.u_lti))
+                lags.append(lag)
+        if set(rates) != {1, -1}:
+            return None
+        rate = {sign: float(np.median(r)) for sign, r in rates.items()}
+        lag = float(np.median(lags))
+        overshoot = max(rate[sign] * self._coast_time_after_close(sign) for sign in rate)
+        floor = max(c.motion_threshold, WAVE_NOISE_Z * self.noise_sigma)
+        room = c.travel_limit - overshoot
+        if room < floor:
+            self.warnings.append(
+                f"no room for the square wave: its coast ({overshoot:.3f} rad) leaves "
+                f"{room:.3f} rad of travel_limit = {c.travel_limit:g} rad for its threshold, "
+                f"below {floor:.3f} rad; rounds of steps instead")
+            return None
+        threshold = min(max(WAVE_THRESHOLD_LAGS * 0.5 * (rate[1] + rate[-1]) * lag, floor),
+                        room)
+        reserve = WAVE_RESERVE * self._after_close
+        left = self._safety.max_duration - (t - self._t0) - reserve
+        if left < WAVE_MIN_PERIODS * 4.0 * lag + self._safety.settle_time:
+            return None
+        return _Wave(threshold=threshold, rate=rate, lag=lag, reserve=reserve)
+
+    def _start_wave(self, t: float, angle: float) -> float:
+        c, w = self.config, self._wave
+        pre = [(ts, a) for ts, a in self._settle if t - c.pre_time - 1e-9 < ts < t] or \
+            [self._settle[-1]]
+        w.record = Record(Segment.WAVE, 1, c.u_step)
+        self.records.append(w.record)
+        for ts, a in pre:
+            w.record.append(ts - t, 0.0, a)
+        w.onset, w.t_switch, w.sign = t, t, 1
+        w.centre = float(np.mean([a for _, a in pre]))
+        self._enter(Phase.WAVE, t)
+        return self._wave_step(t, angle)
+
+    def _wave_step(self, t: float, angle: float) -> float:
+        """Reverse where the angle has passed the centre by the threshold (`WAVE_SWITCH_SAMPLES`
+        samples); end at the travel limit, where a half-period runs past `WAVE_HALF_LIMIT` of
+        what the steps' rate plans, at the reserve of time, or where the prediction meets
+        `StepConfig.delay_se` (checked once a period)."""
+        c, w = self.config, self._wave
+        elapsed = t - w.onset
+        if abs(angle - w.centre) >= c.travel_limit:
+            return self._end_wave(t, angle, f"the square wave reached travel_limit = "
+                                               f"{c.travel_limit:g} rad after {elapsed:.0f} s")
+        if self._safety.max_duration - (t - self._t0) <= w.reserve:
+            return self._end_wave(t, angle)
+        planned = 2.0 * w.threshold / w.rate[w.sign] + 2.0 * w.lag
+        if t - w.t_switch > WAVE_HALF_LIMIT * planned:
+            return self._end_wave(t, angle, f"a half-period of the square wave in direction "
+                                            f"{w.sign:+d} lasted {t - w.t_switch:.1f} s, "
+                                            f"{WAVE_HALF_LIMIT:g} x the {planned:.2f} s the "
+                                            f"steps' rate plans")
+        recent = [a for _, a in list(self._recent_samples)[-WAVE_SWITCH_SAMPLES:]]
+        if w.sign * (float(np.mean(recent)) - w.centre) >= w.threshold:
+            w.sign, w.t_switch = -w.sign, t
+            w.switches += 1
+            if w.sign > 0 and not self.predicted_delay_se() > c.delay_se:
+                return self._end_wave(t, angle)
+        u = self.valve_for(w.sign, c.u_step)
+        w.record.append(elapsed, u, angle)
+        return u
+
+    def _end_wave(self, t: float, angle: float, why: str = "", record: bool = True) -> float:
+        """Close the valve and coast (`_wave_hold`); a warning with `why` if given, and where
+        the delay's predicted error is still above `StepConfig.delay_se`."""
+        c, w = self.config, self._wave
+        if record:
+            w.record.append(t - w.onset, 0.0, angle)
+        w.peak_rate = w.rate[w.sign]
+        if why:
+            self.warnings.append(f"{why}; the wave ended there")
+        se = self.predicted_delay_se()
+        if se > c.delay_se:
+            self.warnings.append(
+                f"the delay's standard error is about {1e3 * se:.1f} ms after the steps and "
+                f"{t - w.onset:.0f} s of square wave, above delay_se = {1e3 * c.delay_se:g} "
+                f"ms")
+        self._hold_samples.clear()
+        self._enter(Phase.HOLD, t)
+        return 0.0
+
+    def _wave_hold(self, t: float, angle: float) -> float:
+        """The coast after the square wave, recorded as its end; then the return."""
+        w = self._wave
+        w.record.append(t - w.onset, 0.0, angle)
+        self._hold_samples.append((t, angle))
+        held = t - self._t_phase
+        if held >= self.config.post_time - 1e-9 and (
+                abs(self._rate(self._hold_samples)) <= 0.1 * w.peak_rate
+                or held >= self._safety.return_timeout):
+            c = self.config
+            self._start_return(t, c.d_pos if angle < self._home else c.d_neg, angle)
+        return 0.0
 
     def _another_round(self, t: float) -> bool:
         """True if one more round of steps is due (`StepConfig.delay_se`); a warning where the
@@ -1162,8 +1354,9 @@ class StepExperiment(_Experiment):
         return False
 
     def predicted_delay_se(self) -> float:
-        """Standard error [s] of the delay the steps recorded so far let the fit reach
-        (`StepConfig.delay_se`); 0 on a noiseless sensor, ``inf`` before a step closed."""
+        """Standard error [s] of the delay the steps (and the square wave) recorded so far let
+        the fit reach (`StepConfig.delay_se`); 0 on a noiseless sensor, ``inf`` before a step
+        closed."""
         sigma = self.noise_sigma
         if sigma <= 0.0:
             return 0.0
@@ -1176,9 +1369,15 @@ class StepExperiment(_Experiment):
             lags.append(lag)
         if not steps:
             return math.inf
+        waves = []
+        w = self._wave
+        if w is not None and w.record is not None and len(w.record) > 1:
+            t, u, _ = w.record.arrays()
+            u_lti = np.sign(u) * w.record.u_lti
+            waves.append((t, u_lti, w.rate[1] / w.record.u_lti, w.rate[-1] / w.record.u_lti))
         total = float(np.median(lags))
         return max(lag_standard_errors(steps, (1.0 - share) * total, share * total,
-                                       sigma)[1] for share in DELAY_SHARES)
+                                       sigma, waves)[1] for share in DELAY_SHARES)
 
     def _standstill_rate(self, sigma: float, dt: float) -> float:
         """`SafetyConfig.standstill_rate`, and at most `STEP_REST_FRACTION` of the slowest
@@ -1236,9 +1435,15 @@ class StepExperiment(_Experiment):
             self._coast_time[sign] = max(self._coast_time.get(sign, 0.0), seen)
 
     def _recording(self):
+        if self._wave is not None and self._wave.record is not None:
+            return self._wave.record if self.phase in (Phase.WAVE, Phase.HOLD) else None
         return self._record if self.phase in (Phase.STEP, Phase.HOLD) else None
 
     def _on_window(self, t, angle) -> float:
+        if self.phase is Phase.WAVE:
+            # (the sample is recorded already, with the zero sent)
+            return self._end_wave(t, angle, f"the square wave reached the window at "
+                                            f"{angle:.3f} rad", record=False)
         if self.phase is Phase.STEP:
             self._close, self._peak = (0.0, 0.0, 1.0), 0.0
             self._shapes.append((0.0, 0.0))         # no rate to plan with

@@ -355,6 +355,14 @@ def keyed_step_records(records):
         yield (side if repeat == 1 else f"{side}_{repeat}"), label, rec
 
 
+def wave_input(rec) -> tuple:
+    """``(t, y, u)`` of a ``WAVE`` record as `plant_id.fit_steps` takes it: the useful
+    actuation held from each sample, the record's amplitude with the sign of the valve
+    command (zero where it was closed)."""
+    t, u_valve, y = rec.arrays()
+    return t, y, np.sign(u_valve) * rec.u_lti
+
+
 def _combine_fits(fits, name: str):
     """Inverse-variance combination of the StepFit attribute `name` over `fits`: (value, se)."""
     fits = list(fits)
@@ -467,6 +475,7 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
         steps[key] = (label, t, y, rec.u_lti, rec.close_time())
     if not steps:
         raise PipelineError("plant", "no step record in the experiment data")
+    waves = [wave_input(rec) for rec in records if rec.segment is Segment.WAVE]
 
     def check_sides(fitted, failed):
         # A step that cannot be fitted is left out with a note; a direction none of whose steps
@@ -496,7 +505,7 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
 
     def fit_shared(with_delay):
         try:
-            joint = fit_steps([step[1:] for step in steps.values()],
+            joint = fit_steps([step[1:] for step in steps.values()], waves=waves,
                               fit_delay=with_delay, theta_max=theta_max, Ts=Ts)
         except PlantIdentificationError as exc:
             what = "the steps' fit" if exc.step is None else steps[keys[exc.step]][0]
@@ -506,6 +515,8 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
                                    for i, exc in joint.excluded})
         K, K_se = joint.combined_gain()
         f = joint.fits[0]
+        if joint.wave_note:
+            notes.append(joint.wave_note)
         return PlantResult(K, f.tau, f.theta, K_se, f.tau_se, f.theta_se, fits, tuple(notes),
                            lag_sum_se=joint.lag_sum_se)
 

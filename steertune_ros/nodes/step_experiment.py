@@ -50,12 +50,18 @@ class StepExperimentNode(ExperimentNode):
             description="Most steps per direction, at least repeats: further rounds run while "
                         "the delay's predicted standard error exceeds delay_se",
             integer_range=[IntegerRange(from_value=1, to_value=MAX_STEP_REPEATS, step=1)]))
+        self.declare_parameter("wave", StepConfig.wave, ParameterDescriptor(
+            description="After repeats, where the delay's predicted standard error exceeds "
+                        "delay_se: a square wave across the deadband (u_step either way, "
+                        "reversed about the start angle within travel_limit) instead of more "
+                        "rounds of steps"))
 
     def _make_experiment(self) -> StepExperiment:
         p = self.get_parameter
         config = StepConfig(directions=self._directions(), safety=self._safety(),
                             repeats=int(p("repeats").value),
                             repeats_max=int(p("repeats_max").value),
+                            wave=bool(p("wave").value),
                             **{k: float(p(k).value) for k in self.EXPERIMENT_PARAMS})
         return StepExperiment(config)
 

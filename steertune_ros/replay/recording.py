@@ -384,8 +384,10 @@ def load_recording(path, *, recover: bool = False) -> Recording:
         start = float(config["start_stamp"])
         parameters = dict(config["parameters"] or {})
         if name == "step_experiment" and "repeats" in parameters:
-            # a step experiment that predates its rounds ran exactly `repeats` steps
+            # a step experiment that predates its rounds ran exactly `repeats` steps, one that
+            # predates the square wave ran none
             parameters.setdefault("repeats_max", parameters["repeats"])
+            parameters.setdefault("wave", False)
         experiments.append(RecordedExperiment(name, start, parameters, data[name][0]))
     experiments.sort(key=lambda e: e.start)
 

@@ -622,3 +622,11 @@ def test_a_step_experiment_that_predates_its_rounds_replays_with_its_repeats(tmp
     new = load_recording(run_bag(tmp_path / "new",
                                  step_parameters={"repeats": 3, "repeats_max": 7}))
     assert new.experiment("step_experiment").parameters["repeats_max"] == 7
+
+
+def test_a_step_experiment_that_predates_the_square_wave_replays_without_it(tmp_path):
+    old = load_recording(run_bag(tmp_path / "old", step_parameters={"repeats": 3}))
+    assert old.experiment("step_experiment").parameters["wave"] is False
+    new = load_recording(run_bag(tmp_path / "new", step_parameters={"repeats": 3,
+                                                                     "wave": True}))
+    assert new.experiment("step_experiment").parameters["wave"] is True

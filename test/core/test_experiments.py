@@ -88,6 +88,7 @@ BAD_STEP = [
     ("motion_threshold", 0.0), ("motion_threshold", math.inf),
     ("repeats", 0), ("repeats", 11), ("repeats", 2.0), ("repeats", True), ("repeats", None),
     ("u_step_low", 0.8), ("u_step_low", 0.9), ("u_step_low", -0.1), ("u_step_low", math.nan),
+    ("wave", 1), ("wave", "yes"), ("wave", None),
 ]
 
 BAD_SAFETY = [
@@ -562,7 +563,8 @@ def test_step_repeats_start_each_step_from_the_start_angle(step_run):
 
 @pytest.mark.parametrize("repeats", [1, 2])
 def test_step_repeats_count(repeats):
-    cfg = StepConfig(d_pos=0.45, d_neg=0.35, repeats=repeats, repeats_max=repeats)
+    cfg = StepConfig(d_pos=0.45, d_neg=0.35, repeats=repeats, repeats_max=repeats,
+                     wave=False)
     exp = StepExperiment(cfg)
     drive(exp, make_plant(**ASYM))
     assert exp.done, exp.reason
@@ -614,7 +616,7 @@ def test_step_stops_at_duration():
     exp = StepExperiment(cfg)
     drive(exp, make_plant(**dict(ASYM, K=0.1)))  # 0.1*0.8*2.5 = 0.2 rad < travel_limit 0.3
     assert exp.done, exp.reason
-    for rec in exp.records:
+    for rec in (r for r in exp.records if r.segment is Segment.STEP):
         t, _, y = rec.arrays()
         close = rec.close_time()
         assert close == pytest.approx(cfg.duration * cfg.u_step / abs(rec.u_lti))
@@ -770,7 +772,7 @@ def test_step_rounds_are_added_until_the_predicted_delay_error_is_reached():
     """A small gain on a noisy sensor: the first rounds leave the delay's standard error
     above `delay_se`; rounds follow until the steps predict it, and the fit of them gets
     there (the prediction is the fit's own bound)."""
-    cfg = StepConfig(d_pos=0.3, d_neg=0.3, repeats=2, delay_se=0.012)
+    cfg = StepConfig(d_pos=0.3, d_neg=0.3, repeats=2, delay_se=0.012, wave=False)
     exp = StepExperiment(cfg)
     drive(exp, make_plant(**NOISY))
     assert exp.done and not exp.warnings, (exp.reason, exp.warnings)
@@ -797,7 +799,8 @@ def test_step_rounds_on_a_quiet_sensor_are_the_fewest():
 def test_step_rounds_stop_at_their_bounds_and_say_so(limit, why):
     """A delay error out of reach: the rounds end at `repeats_max`, or where another would not
     end within `max_duration` (the experiment completes, it does not hit the limit)."""
-    exp = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3, repeats=2, delay_se=0.002, **limit))
+    exp = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3, repeats=2, delay_se=0.002, wave=False,
+                                    **limit))
     log = drive(exp, make_plant(**NOISY))
     assert exp.done, exp.reason
     assert log["t"][-1] < exp.config.safety.max_duration
@@ -815,3 +818,117 @@ def test_step_rounds_stop_at_their_bounds_and_say_so(limit, why):
 def test_step_rounds_config_is_checked(bad, match):
     with pytest.raises(ExperimentError, match=match):
         StepExperiment(StepConfig(**bad))
+
+
+# ---------------------------------------------------------------------------- the square wave
+@pytest.fixture(scope="module")
+def wave_run():
+    """The noisy plant of the rounds tests with the default steps: four steps per direction
+    leave the delay's error above `delay_se`, and the square wave follows them."""
+    cfg = StepConfig(d_pos=0.3, d_neg=0.3)
+    exp = StepExperiment(cfg)
+    log = drive(exp, make_plant(**NOISY), after=50)
+    return cfg, exp, log
+
+
+def wave_samples(log):
+    return np.array([p is Phase.WAVE for p in log["phase"]])
+
+
+def test_the_square_wave_follows_the_fewest_steps(wave_run):
+    cfg, exp, log = wave_run
+    assert exp.done, exp.reason
+    kinds = [r.segment for r in exp.records]
+    assert kinds == [Segment.STEP] * (2 * cfg.repeats) + [Segment.WAVE]
+    steps_end = max(i for i, p in enumerate(log["phase"]) if p is Phase.STEP)
+    on = np.flatnonzero(wave_samples(log))
+    assert on[0] > steps_end and Phase.SETTLE in log["phase"][steps_end:on[0]]
+    assert log["t"][-1] < cfg.safety.max_duration
+
+
+def test_the_square_wave_drives_u_step_either_way_within_the_travel_limit(wave_run):
+    cfg, exp, log = wave_run
+    on = wave_samples(log)
+    u = log["u"][on]
+    levels = {exp.valve_for(1, cfg.u_step), exp.valve_for(-1, cfg.u_step)}
+    assert set(np.unique(u)) == levels
+    home = exp._home
+    assert np.max(np.abs(log["true"][on] - home)) < cfg.travel_limit
+    # each reversal on the mean of the last samples past the threshold, one way then the other
+    w = exp._wave
+    flips = np.flatnonzero(np.diff(np.sign(u))) + 1
+    assert len(flips) >= 2 * 4
+    idx = np.flatnonzero(on)
+    for k in flips:
+        i = idx[k]
+        mean = np.mean(log["y"][i - 2:i + 1])
+        assert np.sign(u[k - 1]) * (mean - w.centre) >= w.threshold
+    # the valve closes at the end and the vehicle is brought back
+    end = idx[-1] + 1
+    back = end + log["phase"][end:].index(Phase.RETURN)
+    assert log["phase"][end] is Phase.HOLD and np.all(log["u"][end:back] == 0.0)
+    assert log["u"][-1] == 0.0
+    assert abs(log["true"][-1] - home) < cfg.safety.return_tol + 4 * NOISY["noise_sigma"]
+
+
+def test_the_square_wave_record_is_what_was_sent(wave_run):
+    _, exp, log = wave_run
+    rec = exp.records[-1]
+    t, u, y = rec.arrays()
+    on = np.flatnonzero(wave_samples(log))
+    onset = log["t"][on[0]]
+    np.testing.assert_allclose(t[t >= 0][:on.size], log["t"][on] - onset, atol=1e-9)
+    np.testing.assert_array_equal(u[t >= 0][:on.size], log["u"][on])
+    np.testing.assert_array_equal(y[t >= 0][:on.size], log["y"][on])
+    assert np.all(u[t < 0] == 0.0) and u[-1] == 0.0 and np.all(np.diff(t) > 0)
+    assert records_from_array(records_to_array(exp.records))[-1] == rec
+
+
+def test_the_square_wave_narrows_the_fit(wave_run):
+    """The fit of the steps with the wave reaches `delay_se` where the steps alone (rounds
+    to the time limit) did not, and the truth is within its errors."""
+    cfg, exp, _ = wave_run
+    fit = identify_plant(exp.records)
+    assert any("square wave" in n for n in fit.notes)
+    rounds = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3, wave=False))
+    drive(rounds, make_plant(**NOISY))
+    alone = identify_plant(rounds.records)
+    assert fit.theta_se < 0.7 * alone.theta_se and fit.tau_se < 0.7 * alone.tau_se
+    assert fit.theta_se <= 1.25 * cfg.delay_se
+    assert abs(fit.theta - NOISY["delay"]) < 3 * fit.theta_se
+    assert abs(fit.tau - NOISY["tau"]) < 3 * fit.tau_se
+
+
+class OneWayDies:
+    """A plant whose negative direction stops answering once the square wave has begun."""
+
+    def __init__(self, plant, experiment):
+        self.plant, self.exp = plant, experiment
+
+    def __getattr__(self, name):
+        return getattr(self.plant, name)
+
+    def step(self, u):
+        if self.exp.phase is Phase.WAVE and u < 0:
+            u = 0.0
+        return self.plant.step(u)
+
+
+def test_a_direction_that_stops_answering_ends_the_wave():
+    exp = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3))
+    plant = make_plant(**NOISY)
+    log = drive(exp, OneWayDies(plant, exp))
+    assert exp.done, exp.reason
+    assert any("half-period of the square wave in direction -1" in w for w in exp.warnings)
+    on = wave_samples(log)
+    assert np.max(np.abs(log["true"][on] - exp._home)) < exp.config.travel_limit
+
+
+def test_no_wave_where_the_travel_limit_leaves_no_room():
+    """A coast longer than the travel limit allows: rounds of steps instead, and a warning."""
+    exp = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3, travel_limit=0.05, repeats=2,
+                                    repeats_max=3))
+    drive(exp, make_plant(**NOISY))
+    assert exp.done, exp.reason
+    assert all(r.segment is Segment.STEP for r in exp.records) and len(exp.records) == 6
+    assert any("no room for the square wave" in w for w in exp.warnings)

@@ -339,10 +339,11 @@ def test_no_hysteresis_reported_for_plant_without_it(name):
 def test_plant_unresolved_short_split_uses_the_lag_only_fit():
     """K = 0.145, tau = 0.025 s, no delay, noisy: even four steps per direction together
     cannot split 0.025 s into lag and delay; the pipeline describes the response by the lag
-    alone. (More rounds of steps would resolve it: `repeats_max` keeps them to four.)"""
+    alone. (More rounds of steps, or the square wave, would resolve it: `repeats_max` keeps
+    them to four, and ``wave=False`` leaves the wave out.)"""
     rep = identify_offline(PlantConfig(K=0.145, tau=0.025, d_pos=0.54, d_neg=0.54,
                                        noise_sigma=4 * SIGMA, seed=1), seed=1, rule="thesis",
-                           step=StepConfig(repeats_max=StepConfig.repeats))
+                           step=StepConfig(repeats_max=StepConfig.repeats, wave=False))
     assert rep.plant.notes and all("not separable" in n for n in rep.plant.notes)
     assert {f.model for f in rep.plant.fits.values()} == {"lag"}
     assert rep.plant.theta == 0.0 and abs(rep.plant.tau - 0.025) < 0.01
@@ -357,7 +358,8 @@ def split_unresolved_steps(seed):
                       seed=seed)
     plant = SteeringPlant(cfg)
     plant.reset(seed=seed)
-    return cfg, run_experiment(plant, StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3)))
+    return cfg, run_experiment(plant, StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3,
+                                                                wave=False)))
 
 
 @pytest.fixture(scope="module")
@@ -502,10 +504,10 @@ def test_plant_single_direction_is_that_fit():
 def test_plant_repeated_steps_combine_every_step():
     """Four steps per direction (the default): eight steps in one fit, keyed by direction and
     repeat, whose delay is tighter than that of one step per direction."""
-    res = identify_plant(records("thesis", "step"))
+    res = identify_plant(records("thesis", "step", wave=False))
     assert list(res.fits) == ["pos", "neg", "pos_2", "neg_2", "pos_3", "neg_3", "pos_4", "neg_4"]
     assert_shared_fit(res)
-    single = identify_plant(records("thesis", "step", repeats=1, repeats_max=1))
+    single = identify_plant(records("thesis", "step", repeats=1, repeats_max=1, wave=False))
     assert res.theta_se < 0.7 * single.theta_se
 
 
@@ -520,7 +522,7 @@ def test_plant_split_no_step_resolves_alone_is_resolved_by_all():
     pc = PlantConfig(K=0.145, tau=0.05, d_pos=0.54, d_neg=0.54, noise_sigma=SIGMA, seed=2)
     plant = SteeringPlant(pc)
     plant.reset(seed=2)
-    recs = run_experiment(plant, StepExperiment(StepConfig(d_pos=0.54, d_neg=0.54)))
+    recs = run_experiment(plant, StepExperiment(StepConfig(d_pos=0.54, d_neg=0.54, wave=False)))
     alone = [fit_step(*rec.arrays()[::2], rec.u_lti, fit_delay=True, Ts=TS,
                       t_close=rec.close_time()) for rec in recs]
     resolved = [f.tau_se <= max(0.25 * f.tau, 2 * TS) for f in alone]

@@ -65,10 +65,11 @@ def assert_tunes_as_recorded(summary: dict, golden: str) -> None:
 
 
 QUICK_EXPERIMENTS = {"ramp_experiment": {"slope": 0.06},
-                     "step_experiment": {"repeats": 2, "repeats_max": 2}}
+                     "step_experiment": {"repeats": 2, "repeats_max": 2, "wave": False}}
 """Experiment parameters for the runs whose tuning a test does not check (a signal, a full disk,
-the installed executable): a ramp four times as steep and two steps per direction. The default
-simulated vehicle is still identified and tuned, on less than half the simulated time."""
+the installed executable): a ramp four times as steep and two steps per direction, no square
+wave. The default simulated vehicle is still identified and tuned, on less than half the
+simulated time."""
 
 
 def quick_params_file(directory: Path, base: Path | None = None) -> Path:

@@ -65,3 +65,11 @@ def test_rounds_parameters_reach_the_experiment(step_node):
     assert set_("repeats", 8).successful
     with pytest.raises(ExperimentError, match="repeats_max"):
         node._make_experiment()
+
+
+def test_the_square_wave_parameter_reaches_the_experiment(step_node):
+    node, set_, get = step_node
+    assert get("wave") is StepConfig.wave is True
+    assert not set_("wave", 1).successful               # a bool, not a number
+    assert set_("wave", False).successful
+    assert node._make_experiment().config.wave is False
