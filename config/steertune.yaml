@@ -22,6 +22,8 @@ step_experiment:
     repeats: 4          # fewest steps per direction: each narrows the delay/lag split by ~1/sqrt(n)
     repeats_max: 10     # more rounds of steps, up to this, while the predicted delay error
     delay_se: 0.005     # exceeds this standard error [s] (a noisy sensor, a small gain)
+    wave: true          # ...or, in their place, a square wave across the deadband (u_step either
+                        # way about the start angle, within travel_limit) until it is reached
     u_step: 0.8
     u_step_low: 0.4     # the first repeat: a second valve current for the flow line (deadband)
     duration: 2.5
