@@ -580,9 +580,12 @@ def _wave_parts(waves):
         elif np.any(np.diff(t) <= 0):
             notes.append(f"wave {i + 1}: sample times not increasing")
         else:
+            n_switches = switches(t, u)[0].size
+            if n_switches == 0:
+                notes.append(f"wave {i + 1}: the input never leaves zero")
+                continue
             sides = [switches(t, side) for side in side_inputs(u)]
-            parts.append((t, y, [sw if sw[0].size else None for sw in sides],
-                          switches(t, u)[0].size))
+            parts.append((t, y, [sw if sw[0].size else None for sw in sides], n_switches))
             continue
     return parts, notes
 
@@ -718,6 +721,14 @@ def _with_waves(joint: JointStepFit, steps, waves, Ts, theta_max, with_theta) ->
     model = "lag_delay" if with_theta else "lag"
     tau_se = float(se[n_lin])
     theta_se = float(se[n_lin + 1]) if with_theta else float("nan")
+    if tau_se > f0.tau_se or (with_theta and theta_se > f0.theta_se):
+        # The waves only add information, so the joint errors cannot exceed the steps' alone;
+        # where the curvature says they do, it is not the error there (a lag of about a
+        # sample, whose steps' error is the profile's reach)
+        return kept(f"the joint fit with the square wave widened the lag's or the delay's "
+                    f"standard error ({1e3 * f0.tau_se:.2f} -> {1e3 * tau_se:.2f} ms, "
+                    f"{1e3 * f0.theta_se:.2f} -> {1e3 * theta_se:.2f} ms); the steps' fit "
+                    f"alone")
     if with_theta:
         var = cov[n_lin, n_lin] + cov[n_lin + 1, n_lin + 1] + 2.0 * cov[n_lin, n_lin + 1]
         lag_sum_se = float(math.sqrt(var)) if var >= 0 else float("nan")

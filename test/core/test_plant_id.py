@@ -627,7 +627,8 @@ def test_the_joint_fit_scatters_as_its_bound_says():
     (lambda w: (w[0], np.where(w[0] > 3.0, np.nan, w[1]), w[2]), "non-finite"),
     (lambda w: (w[0][:10], w[1][:10], w[2][:10]), "at least"),
     (lambda w: (w[0][::-1], w[1], w[2]), "not increasing"),
-    (lambda w: (w[0], w[1]), "not (t, y, u)")])
+    (lambda w: (w[0], w[1]), "not (t, y, u)"),
+    (lambda w: (w[0], w[1], 0.0 * w[2]), "never leaves zero")])
 def test_an_unusable_wave_leaves_the_steps_fit_with_the_reason(spoil, why):
     steps, wave = noisy_wave_data(12, periods=4)
     alone = fit_steps(steps, Ts=TS)
