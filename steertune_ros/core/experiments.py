@@ -1068,6 +1068,9 @@ class _Wave:
     centre: float = 0.0
     sign: int = 1
     switches: int = 0
+    checked: bool = False       # the prediction made in this period
+    ending: bool = False        # the prediction met delay_se: close on the next sample
+    seconds: float = 0.0        # how long it ran [s]
     peak_rate: float = 0.0
 
 
@@ -1276,9 +1279,13 @@ class StepExperiment(_Experiment):
         """Reverse where the angle has passed the centre by the threshold (`WAVE_SWITCH_SAMPLES`
         samples); end at the travel limit, where a half-period runs past `WAVE_HALF_LIMIT` of
         what the steps' rate plans, at the reserve of time, or where the prediction meets
-        `StepConfig.delay_se` (checked once a period)."""
+        `StepConfig.delay_se`. The prediction is made once a period, a delay plus lag after
+        its first reversal, while the command stays as it is; a wave it ends closes on the
+        next sample, so the time it takes delays no switch of the valve."""
         c, w = self.config, self._wave
         elapsed = t - w.onset
+        if w.ending:
+            return self._end_wave(t, angle)
         if abs(angle - w.centre) >= c.travel_limit:
             return self._end_wave(t, angle, f"the square wave reached travel_limit = "
                                                f"{c.travel_limit:g} rad after {elapsed:.0f} s")
@@ -1294,41 +1301,43 @@ class StepExperiment(_Experiment):
         if w.sign * (float(np.mean(recent)) - w.centre) >= w.threshold:
             w.sign, w.t_switch = -w.sign, t
             w.switches += 1
-            if w.sign > 0 and not self.predicted_delay_se() > c.delay_se:
-                return self._end_wave(t, angle)
+            w.checked = w.checked and w.sign < 0
+        elif w.sign > 0 and not w.checked and t - w.t_switch >= w.lag:
+            w.checked = True
+            w.ending = not self.predicted_delay_se() > c.delay_se
         u = self.valve_for(w.sign, c.u_step)
         w.record.append(elapsed, u, angle)
         return u
 
     def _end_wave(self, t: float, angle: float, why: str = "", record: bool = True) -> float:
-        """Close the valve and coast (`_wave_hold`); a warning with `why` if given, and where
-        the delay's predicted error is still above `StepConfig.delay_se`."""
-        c, w = self.config, self._wave
+        """Close the valve and coast (`_wave_hold`), with a warning that says `why` if given."""
+        w = self._wave
         if record:
             w.record.append(t - w.onset, 0.0, angle)
         w.peak_rate = w.rate[w.sign]
+        w.seconds = t - w.onset
         if why:
             self.warnings.append(f"{why}; the wave ended there")
-        se = self.predicted_delay_se()
-        if se > c.delay_se:
-            self.warnings.append(
-                f"the delay's standard error is about {1e3 * se:.1f} ms after the steps and "
-                f"{t - w.onset:.0f} s of square wave, above delay_se = {1e3 * c.delay_se:g} "
-                f"ms")
         self._hold_samples.clear()
         self._enter(Phase.HOLD, t)
         return 0.0
 
     def _wave_hold(self, t: float, angle: float) -> float:
-        """The coast after the square wave, recorded as its end; then the return."""
-        w = self._wave
+        """The coast after the square wave, recorded as its end; then the return, and a warning
+        where the delay's predicted error is still above `StepConfig.delay_se`."""
+        c, w = self.config, self._wave
         w.record.append(t - w.onset, 0.0, angle)
         self._hold_samples.append((t, angle))
         held = t - self._t_phase
-        if held >= self.config.post_time - 1e-9 and (
+        if held >= c.post_time - 1e-9 and (
                 abs(self._rate(self._hold_samples)) <= 0.1 * w.peak_rate
                 or held >= self._safety.return_timeout):
-            c = self.config
+            se = self.predicted_delay_se()
+            if se > c.delay_se:
+                self.warnings.append(
+                    f"the delay's standard error is about {1e3 * se:.1f} ms after the steps "
+                    f"and {w.seconds:.0f} s of square wave, above delay_se = "
+                    f"{1e3 * c.delay_se:g} ms")
             self._start_return(t, c.d_pos if angle < self._home else c.d_neg, angle)
         return 0.0
 
