@@ -450,7 +450,10 @@ def identify_plant(records, *, fit_delay: bool = True, theta_max: float = THETA_
     Parameters
     ----------
     records : sequence of Record
-        Output of `StepExperiment`; ``STEP`` records carry the nominal useful actuation.
+        Output of `StepExperiment`; ``STEP`` records carry the nominal useful actuation. A
+        ``WAVE`` record (the square wave, `StepConfig.wave`) is fitted with the steps where
+        the delay is (`plant_id.fit_steps`): it narrows the lag and delay, its gains are not
+        combined into ``K``; the thesis's fit leaves it out.
     fit_delay : bool
         Fit the transport delay (default); False reproduces the thesis's fit (3.16)-(3.18).
     theta_max : float
