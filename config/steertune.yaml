@@ -24,6 +24,7 @@ step_experiment:
     delay_se: 0.005     # exceeds this standard error [s] (a noisy sensor, a small gain)
     wave: true          # ...or, in their place, a square wave across the deadband (u_step either
                         # way about the start angle, within travel_limit) until it is reached
+    lag_rse: 0.025      # and the lag's standard error is this fraction of the lag
     u_step: 0.8
     u_step_low: 0.4     # the first repeat: a second valve current for the flow line (deadband)
     duration: 2.5

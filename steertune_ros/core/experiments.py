@@ -469,14 +469,18 @@ class StepConfig:
         the useful actuation `u_step` one way, then the other, reversed each time the angle
         has passed the start angle by `WAVE_THRESHOLD_LAGS` times the steps' rate times their
         delay plus lag (within `travel_limit`, their coasts allowed for), until the steps and
-        the wave so far predict `delay_se` or `SafetyConfig.max_duration` leaves only the
-        return (`WAVE_RESERVE`). Each reversal shows the delay and the lag as an onset and a
+        the wave so far predict `delay_se` and `lag_rse`, or `SafetyConfig.max_duration`
+        leaves only the return (`WAVE_RESERVE`). Each reversal shows the delay and the lag as an onset and a
         close do, at twice the rate change and with no return or standstill in between: on
         the robustness family's plants it tells several times more about them per second
         than the steps (``bench/bench_excitation_information.py``). It is recorded as one
         ``WAVE`` record and fitted with the steps (`plant_id.fit_steps`). Where the travel
         limit leaves no room for it (`WAVE_NOISE_Z`), or ``wave`` is False, rounds of steps
         run as above.
+    lag_rse : float
+        Standard error of the lag, over the lag, that the square wave aims for besides
+        `delay_se`, in (0, 1]: it runs on until both are predicted (a lag error of 5 % at two
+        standard errors for the default 0.025).
     u_step : float
         Step amplitude in normalised useful actuation, in (0, 1].
     u_step_low : float
@@ -515,6 +519,7 @@ class StepConfig:
     repeats_max: int = MAX_STEP_REPEATS
     delay_se: float = 0.005
     wave: bool = True
+    lag_rse: float = 0.025
     u_step: float = 0.8
     u_step_low: float = 0.4
     duration: float = 2.5
@@ -541,6 +546,7 @@ class StepConfig:
         _check("delay_se", self.delay_se, 0.0, lo_open=True)
         if not isinstance(self.wave, (bool, np.bool_)):
             raise ExperimentError(f"wave must be True or False, got {self.wave!r}")
+        _check("lag_rse", self.lag_rse, 0.0, 1.0, lo_open=True)
         _check("u_step", self.u_step, 0.0, 1.0, lo_open=True)
         if not 0.0 <= _check("u_step_low", self.u_step_low, 0.0, 1.0) < self.u_step:
             raise ExperimentError(f"u_step_low must be 0 or below u_step={self.u_step}, got "
@@ -1279,7 +1285,7 @@ class StepExperiment(_Experiment):
         """Reverse where the angle has passed the centre by the threshold (`WAVE_SWITCH_SAMPLES`
         samples); end at the travel limit, where a half-period runs past `WAVE_HALF_LIMIT` of
         what the steps' rate plans, at the reserve of time, or where the prediction meets
-        `StepConfig.delay_se`. The prediction is made once a period, a delay plus lag after
+        `StepConfig.delay_se` and `StepConfig.lag_rse`. The prediction is made once a period, a delay plus lag after
         its first reversal, while the command stays as it is; a wave it ends closes on the
         next sample, so the time it takes delays no switch of the valve."""
         c, w = self.config, self._wave
@@ -1304,7 +1310,8 @@ class StepExperiment(_Experiment):
             w.checked = w.checked and w.sign < 0
         elif w.sign > 0 and not w.checked and t - w.t_switch >= w.lag:
             w.checked = True
-            w.ending = not self.predicted_delay_se() > c.delay_se
+            lag_rse, delay_se = self.predicted_errors()
+            w.ending = not (delay_se > c.delay_se or lag_rse > c.lag_rse)
         u = self.valve_for(w.sign, c.u_step)
         w.record.append(elapsed, u, angle)
         return u
@@ -1332,12 +1339,17 @@ class StepExperiment(_Experiment):
         if held >= c.post_time - 1e-9 and (
                 abs(self._rate(self._hold_samples)) <= 0.1 * w.peak_rate
                 or held >= self._safety.return_timeout):
-            se = self.predicted_delay_se()
-            if se > c.delay_se:
-                self.warnings.append(
-                    f"the delay's standard error is about {1e3 * se:.1f} ms after the steps "
-                    f"and {w.seconds:.0f} s of square wave, above delay_se = "
-                    f"{1e3 * c.delay_se:g} ms")
+            lag_rse, delay_se = self.predicted_errors()
+            short = [f"{what} is about {value:.{digits}f} {unit}, above {name} = {target:g} "
+                     f"{unit}" for what, value, digits, unit, name, target in (
+                         ("the delay's standard error", 1e3 * delay_se, 1, "ms", "delay_se",
+                          1e3 * c.delay_se),
+                         ("the lag's relative standard error", 100 * lag_rse, 1, "%",
+                          "lag_rse", 100 * c.lag_rse))
+                     if value > target]
+            if short:
+                self.warnings.append(f"after the steps and {w.seconds:.0f} s of square wave "
+                                     + " and ".join(short))
             self._start_return(t, c.d_pos if angle < self._home else c.d_neg, angle)
         return 0.0
 
@@ -1366,9 +1378,17 @@ class StepExperiment(_Experiment):
         """Standard error [s] of the delay the steps (and the square wave) recorded so far let
         the fit reach (`StepConfig.delay_se`); 0 on a noiseless sensor, ``inf`` before a step
         closed."""
+        return self.predicted_errors()[1]
+
+    def predicted_errors(self) -> tuple:
+        """``(lag_rse, delay_se)``: the standard error of the lag, over the lag, and that of
+        the delay [s], that the steps (and the square wave) recorded so far let the fit reach
+        (`plant_id.lag_standard_errors`; the least favourable of `DELAY_SHARES` of the delay
+        plus lag the steps' tangents showed as delay); ``(0, 0)`` on a noiseless sensor,
+        ``(inf, inf)`` before a step closed."""
         sigma = self.noise_sigma
         if sigma <= 0.0:
-            return 0.0
+            return 0.0, 0.0
         steps, lags = [], []
         for rec, (rate, lag) in zip(self.records, self._shapes):
             if rate <= 0.0 or lag <= 0.0:
@@ -1377,7 +1397,7 @@ class StepExperiment(_Experiment):
             steps.append((t, rate / abs(rec.u_lti), rec.u_lti, rec.close_time()))
             lags.append(lag)
         if not steps:
-            return math.inf
+            return math.inf, math.inf
         waves = []
         w = self._wave
         if w is not None and w.record is not None and len(w.record) > 1:
@@ -1385,8 +1405,11 @@ class StepExperiment(_Experiment):
             u_lti = np.sign(u) * w.record.u_lti
             waves.append((t, u_lti, w.rate[1] / w.record.u_lti, w.rate[-1] / w.record.u_lti))
         total = float(np.median(lags))
-        return max(lag_standard_errors(steps, (1.0 - share) * total, share * total,
-                                       sigma, waves)[1] for share in DELAY_SHARES)
+        errors = [(tau_se / ((1.0 - share) * total), theta_se)
+                  for share in DELAY_SHARES
+                  for tau_se, theta_se in [lag_standard_errors(
+                      steps, (1.0 - share) * total, share * total, sigma, waves)]]
+        return max(e[0] for e in errors), max(e[1] for e in errors)
 
     def _standstill_rate(self, sigma: float, dt: float) -> float:
         """`SafetyConfig.standstill_rate`, and at most `STEP_REST_FRACTION` of the slowest

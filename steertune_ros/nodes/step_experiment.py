@@ -36,6 +36,8 @@ class StepExperimentNode(ExperimentNode):
         "delay_se": ("Standard error of the transport delay the steps aim for: rounds of steps "
                      "are added beyond repeats (up to repeats_max) while the steps so far "
                      "predict a larger one [s]", 1e-4, 1.0),
+        "lag_rse": ("Relative standard error of the lag the square wave aims for besides "
+                    "delay_se: it runs on while either is predicted larger", 1e-3, 1.0),
     }
 
     def __init__(self, **kwargs):

@@ -89,6 +89,7 @@ BAD_STEP = [
     ("repeats", 0), ("repeats", 11), ("repeats", 2.0), ("repeats", True), ("repeats", None),
     ("u_step_low", 0.8), ("u_step_low", 0.9), ("u_step_low", -0.1), ("u_step_low", math.nan),
     ("wave", 1), ("wave", "yes"), ("wave", None),
+    ("lag_rse", 0.0), ("lag_rse", 1.5), ("lag_rse", math.nan),
 ]
 
 BAD_SAFETY = [
@@ -932,3 +933,22 @@ def test_no_wave_where_the_travel_limit_leaves_no_room():
     assert exp.done, exp.reason
     assert all(r.segment is Segment.STEP for r in exp.records) and len(exp.records) == 6
     assert any("no room for the square wave" in w for w in exp.warnings)
+
+
+@pytest.mark.parametrize("lag_rse", [1.0, 0.002])
+def test_the_square_wave_runs_on_until_the_lag_is_known_too(lag_rse):
+    """A loose lag target: the wave ends once the delay's is met; one out of reach: it runs to
+    the reserve of `max_duration` and says which target it missed."""
+    exp = StepExperiment(StepConfig(d_pos=0.3, d_neg=0.3, lag_rse=lag_rse))
+    drive(exp, make_plant(**NOISY))
+    assert exp.done, exp.reason
+    lag_rse_now, delay_se_now = exp.predicted_errors()
+    seconds = exp._wave.seconds
+    if lag_rse == 1.0:
+        assert delay_se_now <= exp.config.delay_se and not exp.warnings
+        assert seconds < 0.5 * exp.config.safety.max_duration
+    else:
+        (warning,) = exp.warnings
+        assert "above lag_rse = 0.2 %" in warning and "delay_se" not in warning
+        assert lag_rse_now > lag_rse and delay_se_now < exp.config.delay_se
+        assert seconds > 0.5 * exp.config.safety.max_duration

@@ -72,4 +72,8 @@ def test_the_square_wave_parameter_reaches_the_experiment(step_node):
     assert get("wave") is StepConfig.wave is True
     assert not set_("wave", 1).successful               # a bool, not a number
     assert set_("wave", False).successful
-    assert node._make_experiment().config.wave is False
+    assert get("lag_rse") == StepConfig.lag_rse
+    assert not set_("lag_rse", 0.0).successful                 # below its range
+    assert set_("lag_rse", 0.05).successful
+    config = node._make_experiment().config
+    assert (config.wave, config.lag_rse) == (False, 0.05)
