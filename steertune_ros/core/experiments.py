@@ -470,10 +470,10 @@ class StepConfig:
         has passed the start angle by `WAVE_THRESHOLD_LAGS` times the steps' rate times their
         delay plus lag (within `travel_limit`, their coasts allowed for), until the steps and
         the wave so far predict `delay_se` and `lag_rse`, or `SafetyConfig.max_duration`
-        leaves only the return (`WAVE_RESERVE`). Each reversal shows the delay and the lag as an onset and a
-        close do, at twice the rate change and with no return or standstill in between: on
-        the robustness family's plants it tells several times more about them per second
-        than the steps (``bench/bench_excitation_information.py``). It is recorded as one
+        leaves only the return (`WAVE_RESERVE`). Each reversal shows the delay and the lag
+        as an onset and a close do, at twice the rate change and with no return or standstill
+        in between: on the robustness family's plants it tells several times more about them
+        per second than the steps (``bench/bench_excitation_information.py``). It is recorded as one
         ``WAVE`` record and fitted with the steps (`plant_id.fit_steps`). Where the travel
         limit leaves no room for it (`WAVE_NOISE_Z`), or ``wave`` is False, rounds of steps
         run as above.
@@ -1285,9 +1285,9 @@ class StepExperiment(_Experiment):
         """Reverse where the angle has passed the centre by the threshold (`WAVE_SWITCH_SAMPLES`
         samples); end at the travel limit, where a half-period runs past `WAVE_HALF_LIMIT` of
         what the steps' rate plans, at the reserve of time, or where the prediction meets
-        `StepConfig.delay_se` and `StepConfig.lag_rse`. The prediction is made once a period, a delay plus lag after
-        its first reversal, while the command stays as it is; a wave it ends closes on the
-        next sample, so the time it takes delays no switch of the valve."""
+        `StepConfig.delay_se` and `StepConfig.lag_rse`. The prediction is made once a period,
+        a delay plus lag after its first reversal, while the command stays as it is; a wave it
+        ends closes on the next sample, so the time it takes delays no switch of the valve."""
         c, w = self.config, self._wave
         elapsed = t - w.onset
         if w.ending:
