@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 175440000000
+    nanoseconds: 372200000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 71081
+  message_count: 151164
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17444
+    message_count: 37120
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 17447
+    message_count: 37123
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 222
+    message_count: 616
   - topic_metadata:
       name: /controller/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -343,21 +343,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 875
+    message_count: 1860
   - topic_metadata:
       name: /can/rx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17445
+    message_count: 37121
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 17444
+    message_count: 37120
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -367,7 +367,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 175440000000
-    message_count: 71081
+      nanoseconds: 372200000000
+    message_count: 151164
   custom_data: {}
   ros_distro: ''

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 185510000000
+    nanoseconds: 374430000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 75191
+  message_count: 152084
   topics_with_message_count:
   - topic_metadata:
       name: /steering/angle
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 18451
+    message_count: 37343
   - topic_metadata:
       name: /steering/valve_cmd
       type: sensor_msgs/msg/JointState
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 18454
+    message_count: 37346
   - topic_metadata:
       name: /steering/reference
       type: std_msgs/msg/Float64
@@ -226,7 +226,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 234
+    message_count: 612
   - topic_metadata:
       name: /controller/status
       type: diagnostic_msgs/msg/DiagnosticStatus
@@ -270,7 +270,7 @@ rosbag2_bagfile_information:
           nsec: 0
         avoid_ros_namespace_conventions: false
       type_description_hash: ''
-    message_count: 28
+    message_count: 30
   - topic_metadata:
       name: /can_bridge/config
       type: std_msgs/msg/String
@@ -343,21 +343,21 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 925
+    message_count: 1870
   - topic_metadata:
       name: /can/rx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 18452
+    message_count: 37344
   - topic_metadata:
       name: /can/tx
       type: can_msgs/msg/Frame
       serialization_format: cdr
       offered_qos_profiles: []
       type_description_hash: ''
-    message_count: 18451
+    message_count: 37343
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -367,7 +367,7 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 0
     duration:
-      nanoseconds: 185510000000
-    message_count: 75191
+      nanoseconds: 374430000000
+    message_count: 152084
   custom_data: {}
   ros_distro: ''
