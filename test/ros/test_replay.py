@@ -46,9 +46,9 @@ def test_the_golden_bags_are_there_and_small():
             "golden_multibody"} <= names
     size = sum(f.stat().st_size for p in BAGS for f in (p.rglob("*") if p.is_dir() else [p])
                if f.is_file())
-    # five bags of a probe and a slow ramp per direction and four steps per direction (the
-    # first twice as long; the fast vehicle's delay error takes eight): about 15 MB
-    assert size < 17e6, f"golden bags take {size / 1e6:.1f} MB"
+    # five bags of a probe and a slow ramp per direction and four steps per direction, two of
+    # them with a square wave of about 200 s (the fast vehicle and the multibody V0): 20 MB
+    assert size < 22e6, f"golden bags take {size / 1e6:.1f} MB"
 
 
 @pytest.mark.slow
