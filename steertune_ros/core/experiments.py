@@ -113,6 +113,13 @@ class Record:
         return (np.asarray(self.t, float), np.asarray(self.u_valve, float),
                 np.asarray(self.angle, float))
 
+    def held_actuation(self) -> np.ndarray:
+        """The useful actuation held from each sample: the record's amplitude `u_lti` with the
+        sign of the valve command sent there, zero where the valve was closed (a square wave's
+        input, as `plant_id.fit_steps` takes it)."""
+        _, u, _ = self.arrays()
+        return np.sign(u) * abs(self.u_lti)
+
     def close_time(self) -> float:
         """Time [s] of a step's first zero valve command after its onset: the valve closed
         there and the samples after it are the coast. ``inf`` if the record ends with the valve
@@ -1073,11 +1080,9 @@ class _Wave:
     t_switch: float = 0.0       # last reversal (or the onset) [s]
     centre: float = 0.0
     sign: int = 1
-    switches: int = 0
     checked: bool = False       # the prediction made in this period
     ending: bool = False        # the prediction met delay_se: close on the next sample
     seconds: float = 0.0        # how long it ran [s]
-    peak_rate: float = 0.0
 
 
 class StepExperiment(_Experiment):
@@ -1243,10 +1248,9 @@ class StepExperiment(_Experiment):
             return None
         rates = {}
         lags = []
-        for rec, (rate, lag) in zip(self.records, self._shapes):
-            if rate > 0.0 and lag > 0.0:
-                rates.setdefault(rec.direction, []).append(rate * c.u_step / abs(rec.u_lti))
-                lags.append(lag)
+        for rec, gain, lag in self._closed_steps():
+            rates.setdefault(rec.direction, []).append(gain * c.u_step)
+            lags.append(lag)
         if set(rates) != {1, -1}:
             return None
         rate = {sign: float(np.median(r)) for sign, r in rates.items()}
@@ -1306,7 +1310,6 @@ class StepExperiment(_Experiment):
         recent = [a for _, a in list(self._recent_samples)[-WAVE_SWITCH_SAMPLES:]]
         if w.sign * (float(np.mean(recent)) - w.centre) >= w.threshold:
             w.sign, w.t_switch = -w.sign, t
-            w.switches += 1
             w.checked = w.checked and w.sign < 0
         elif w.sign > 0 and not w.checked and t - w.t_switch >= w.lag:
             w.checked = True
@@ -1321,7 +1324,6 @@ class StepExperiment(_Experiment):
         w = self._wave
         if record:
             w.record.append(t - w.onset, 0.0, angle)
-        w.peak_rate = w.rate[w.sign]
         w.seconds = t - w.onset
         if why:
             self.warnings.append(f"{why}; the wave ended there")
@@ -1337,7 +1339,7 @@ class StepExperiment(_Experiment):
         self._hold_samples.append((t, angle))
         held = t - self._t_phase
         if held >= c.post_time - 1e-9 and (
-                abs(self._rate(self._hold_samples)) <= 0.1 * w.peak_rate
+                abs(self._rate(self._hold_samples)) <= 0.1 * w.rate[w.sign]
                 or held >= self._safety.return_timeout):
             lag_rse, delay_se = self.predicted_errors()
             short = [f"{what} is about {value:.{digits}f} {unit}, above {name} = {target:g} "
@@ -1390,26 +1392,30 @@ class StepExperiment(_Experiment):
         if sigma <= 0.0:
             return 0.0, 0.0
         steps, lags = [], []
-        for rec, (rate, lag) in zip(self.records, self._shapes):
-            if rate <= 0.0 or lag <= 0.0:
-                continue
-            t = np.asarray(rec.t)
-            steps.append((t, rate / abs(rec.u_lti), rec.u_lti, rec.close_time()))
+        for rec, gain, lag in self._closed_steps():
+            steps.append((np.asarray(rec.t), gain, rec.u_lti, rec.close_time()))
             lags.append(lag)
         if not steps:
             return math.inf, math.inf
         waves = []
         w = self._wave
         if w is not None and w.record is not None and len(w.record) > 1:
-            t, u, _ = w.record.arrays()
-            u_lti = np.sign(u) * w.record.u_lti
-            waves.append((t, u_lti, w.rate[1] / w.record.u_lti, w.rate[-1] / w.record.u_lti))
+            rec = w.record
+            waves.append((np.asarray(rec.t), rec.held_actuation(), w.rate[1] / rec.u_lti,
+                          w.rate[-1] / rec.u_lti))
         total = float(np.median(lags))
         errors = [(tau_se / ((1.0 - share) * total), theta_se)
                   for share in DELAY_SHARES
                   for tau_se, theta_se in [lag_standard_errors(
                       steps, (1.0 - share) * total, share * total, sigma, waves)]]
         return max(e[0] for e in errors), max(e[1] for e in errors)
+
+    def _closed_steps(self):
+        """``(record, gain, delay plus lag)`` of each step whose close showed a rate: its rate
+        per unit of useful actuation and the time-axis intercept of its tangent."""
+        for rec, (rate, lag) in zip(self.records, self._shapes):
+            if rate > 0.0 and lag > 0.0:
+                yield rec, rate / abs(rec.u_lti), lag
 
     def _standstill_rate(self, sigma: float, dt: float) -> float:
         """`SafetyConfig.standstill_rate`, and at most `STEP_REST_FRACTION` of the slowest

@@ -359,8 +359,8 @@ def wave_input(rec) -> tuple:
     """``(t, y, u)`` of a ``WAVE`` record as `plant_id.fit_steps` takes it: the useful
     actuation held from each sample, the record's amplitude with the sign of the valve
     command (zero where it was closed)."""
-    t, u_valve, y = rec.arrays()
-    return t, y, np.sign(u_valve) * rec.u_lti
+    t, _, y = rec.arrays()
+    return t, y, rec.held_actuation()
 
 
 def _combine_fits(fits, name: str):
