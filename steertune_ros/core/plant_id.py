@@ -10,6 +10,7 @@ asks for after the delay of Chapter 4 was folded into the fitted lag (0.288 s = 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -616,9 +617,11 @@ def _with_waves(joint: JointStepFit, steps, waves, Ts, theta_max, with_theta) ->
         n_lin += len(names)
     n_rows = sum(p[0].size for p in steps) + sum(p[0].size for p in parts)
 
+    @functools.lru_cache(maxsize=1)
     def columns(tau, theta):
         """Per record: the columns of its linear parameters, and the derivatives of the model
-        in tau and theta per unit of each (as dicts by name)."""
+        in tau and theta per unit of each (as dicts by name). The last point's are kept:
+        least squares asks for the residuals and the Jacobian at the same point."""
         out = []
         for t, _, u, _, t_close in steps:
             d = _jacobian(t, 1.0, tau, theta, u, True, t_close)
@@ -640,7 +643,7 @@ def _with_waves(joint: JointStepFit, steps, waves, Ts, theta_max, with_theta) ->
     records = [(t, y) for t, y, *_ in steps] + [(t, y) for t, y, *_ in parts]
 
     def split(p):
-        return p[n_lin], (p[n_lin + 1] if with_theta else 0.0)
+        return float(p[n_lin]), (float(p[n_lin + 1]) if with_theta else 0.0)
 
     def resid(p):
         tau, theta = split(p)
